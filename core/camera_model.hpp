@@ -1,0 +1,56 @@
+#pragma once
+// Pinhole camera with the kind of range it reports. The sensor frame is x right, y down,
+// z forward (optical axis); pixel (u, v) has its centre at integer coordinates.
+#include <Eigen/Core>
+
+namespace sightline::core {
+
+enum class RangeKind {
+  kRadial,  // distance along the line of sight from the optical centre (phase ToF, the DP200)
+  kZDepth,  // distance along the optical axis (Kinect-style datasets)
+};
+
+struct CameraModel {
+  int width = 64;
+  int height = 64;
+  double fx = 61.5;  // focal lengths in pixels (64 px over about 55 degrees)
+  double fy = 61.5;
+  double cx = 31.5;  // principal point in pixels
+  double cy = 31.5;
+  RangeKind range_kind = RangeKind::kRadial;
+
+  int PixelCount() const { return width * height; }
+
+  // Direction through pixel (u, v) with z = 1 (not unit length).
+  Eigen::Vector3d RayZ1(double u, double v) const { return {(u - cx) / fx, (v - cy) / fy, 1.0}; }
+  // Unit line-of-sight direction through pixel (u, v).
+  Eigen::Vector3d UnitRay(double u, double v) const { return RayZ1(u, v).normalized(); }
+
+  // Sensor-frame point of pixel (u, v) with the given range (in this camera's range kind), m.
+  Eigen::Vector3d Backproject(double u, double v, double range_m) const {
+    return range_kind == RangeKind::kRadial ? UnitRay(u, v) * range_m : RayZ1(u, v) * range_m;
+  }
+  // Range (in this camera's kind) of a sensor-frame point.
+  double RangeOf(const Eigen::Vector3d& p_sensor) const {
+    return range_kind == RangeKind::kRadial ? p_sensor.norm() : p_sensor.z();
+  }
+  // Continuous pixel coordinates of a point with z > 0.
+  Eigen::Vector2d Project(const Eigen::Vector3d& p_sensor) const {
+    return {fx * p_sensor.x() / p_sensor.z() + cx, fy * p_sensor.y() / p_sensor.z() + cy};
+  }
+  bool IsValid() const { return width > 0 && height > 0 && fx > 0 && fy > 0; }
+
+  // The same camera at 1/2 the resolution (pyramid level): pixel centres stay consistent.
+  CameraModel Halved() const {
+    CameraModel c = *this;
+    c.width = width / 2;
+    c.height = height / 2;
+    c.fx = fx / 2;
+    c.fy = fy / 2;
+    c.cx = (cx + 0.5) / 2 - 0.5;
+    c.cy = (cy + 0.5) / 2 - 0.5;
+    return c;
+  }
+};
+
+}  // namespace sightline::core

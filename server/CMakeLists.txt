@@ -1,0 +1,1 @@
+# Filled by the service issues (proto v1, server, agent).

@@ -1,0 +1,6 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_subdirectory(unit)
+if(NOT SIGHTLINE_CORE_ONLY)
+  add_subdirectory(integration)
+endif()
