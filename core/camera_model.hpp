@@ -2,6 +2,7 @@
 // Pinhole camera with the kind of range it reports. The sensor frame is x right, y down,
 // z forward (optical axis); pixel (u, v) has its centre at integer coordinates.
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace sightline::core {
 

@@ -1,0 +1,200 @@
+#include "core/line_of_sight_icp.hpp"
+
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "core/point_to_plane.hpp"
+
+namespace sightline::core {
+
+namespace {
+
+// A model vertex ready for the iterations: point, normal and the base weight of its pixel.
+struct ModelSample {
+  Eigen::Vector3f x_model;
+  Eigen::Vector3f n_model;
+  float inv_sigma;  // 1/sigma of the pixel, m^-1
+};
+
+std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride) {
+  std::vector<ModelSample> samples;
+  const int w = model.width(), h = model.height();
+  stride = std::max(stride, 1);
+  samples.reserve(static_cast<size_t>(w / stride + 1) * (h / stride + 1));
+  for (int v = 0; v < h; v += stride) {
+    for (int u = 0; u < w; u += stride) {
+      const int k = v * w + u;
+      if (!model.normals[k].allFinite() || !std::isfinite(model.sigma_m[k])) continue;
+      samples.push_back({model.points[k], model.normals[k], 1.0f / model.sigma_m[k]});
+    }
+  }
+  return samples;
+}
+
+double BaseWeight(Weighting weighting, double inv_sigma) {
+  switch (weighting) {
+    case Weighting::kNone:
+      return 1.0;
+    case Weighting::kInverseSigma:
+      return inv_sigma;  // eq. (4): rho = 1/sigma(I)
+    case Weighting::kInverseVariance:
+      return inv_sigma * inv_sigma;
+  }
+  return 1.0;
+}
+
+// IRLS weight of a residual measured in sigmas.
+double KernelWeight(RobustKernel kernel, double residual_sigmas, double scale) {
+  const double a = std::abs(residual_sigmas);
+  switch (kernel) {
+    case RobustKernel::kNone:
+      return 1.0;
+    case RobustKernel::kHuber:
+      return a <= scale ? 1.0 : scale / a;
+    case RobustKernel::kTukey: {
+      if (a >= scale) return 0.0;
+      const double q = 1.0 - (a / scale) * (a / scale);
+      return q * q;
+    }
+  }
+  return 1.0;
+}
+
+// Normal equations accumulated as the upper triangle of H (21 terms) and g (6 terms).
+struct NormalEquations {
+  std::array<double, 21> h{};
+  std::array<double, 6> g{};
+  double sum_sq_residual = 0;
+  double sum_sq_range = 0;
+  int count = 0;
+
+  void Add(const Vector6d& J, double residual, double weight) {
+    int k = 0;
+    for (int a = 0; a < 6; ++a) {
+      const double wa = weight * J(a);
+      g[a] += wa * residual;
+      for (int b = a; b < 6; ++b) h[k++] += wa * J(b);
+    }
+  }
+  Matrix6d H() const {
+    Matrix6d m;
+    int k = 0;
+    for (int a = 0; a < 6; ++a)
+      for (int b = a; b < 6; ++b) m(a, b) = m(b, a) = h[k++];
+    return m;
+  }
+  Vector6d G() const { return Eigen::Map<const Vector6d>(g.data()); }
+};
+
+enum class Pass { kSolve, kStatistics };
+
+// One association pass over all samples at pose T_scene_model.
+NormalEquations Accumulate(const std::vector<ModelSample>& samples, const SurfaceFrame& scene,
+                           const Eigen::Isometry3d& T_scene_model, const IcpConfig& config,
+                           Pass pass) {
+  NormalEquations eq;
+  const Eigen::Matrix3f R = T_scene_model.linear().cast<float>();
+  const Eigen::Vector3f t = T_scene_model.translation().cast<float>();
+  const float max_distance = static_cast<float>(config.max_distance_m);
+  const float min_cos = static_cast<float>(config.min_normal_cos);
+  for (const ModelSample& s : samples) {
+    const Eigen::Vector3f x = R * s.x_model + t;
+    const auto match = IntersectLineOfSight(scene, x);
+    if (!match) continue;
+    const Eigen::Vector3f n = R * s.n_model;
+    if (n.dot(match->normal_scene) < min_cos) continue;      // normals disagree: false match
+    if ((match->y_scene - x).norm() > max_distance) continue;  // too far along the ray
+    const PointToPlaneTerm term =
+        LinearizePointToPlane(x.cast<double>(), n.cast<double>(), match->y_scene.cast<double>());
+    const double inv_sigma = s.inv_sigma;
+    if (pass == Pass::kSolve) {
+      const double weight =
+          BaseWeight(config.weighting, inv_sigma) *
+          KernelWeight(config.kernel, term.residual_m * inv_sigma, config.kernel_scale_sigmas);
+      if (weight <= 0) continue;
+      eq.Add(term.jacobian, term.residual_m, weight);
+    } else {
+      eq.Add(term.jacobian, term.residual_m, inv_sigma * inv_sigma);  // Fisher information
+    }
+    eq.sum_sq_residual += term.residual_m * term.residual_m;
+    eq.sum_sq_range += match->y_scene.squaredNorm();
+    ++eq.count;
+  }
+  return eq;
+}
+
+}  // namespace
+
+std::optional<LineOfSightMatch> IntersectLineOfSight(const SurfaceFrame& scene,
+                                                     const Eigen::Vector3f& x_scene) {
+  if (!(x_scene.z() > 0)) return std::nullopt;
+  const CameraModel& cam = scene.camera;
+  const double u = cam.fx * x_scene.x() / x_scene.z() + cam.cx;
+  const double v = cam.fy * x_scene.y() / x_scene.z() + cam.cy;
+  if (!(u >= 0 && v >= 0)) return std::nullopt;  // also rejects NaN
+  const int i = static_cast<int>(u), j = static_cast<int>(v);
+  if (i >= cam.width - 1 || j >= cam.height - 1) return std::nullopt;
+  const int q = scene.QuadIndex(i, j);
+  // The grid triangle containing (u, v): A above the diagonal (frac u >= frac v), B below.
+  const bool in_a = (u - i) >= (v - j);
+  if (!(scene.triangles[q] & (in_a ? kTriangleA : kTriangleB))) return std::nullopt;
+  const Eigen::Vector4f& plane = scene.triangle_planes[2 * q + (in_a ? 0 : 1)];
+  const Eigen::Vector3f normal = plane.head<3>();
+  const float denom = normal.dot(x_scene);
+  // The triangle's vertices lie on the rays of its pixels, so the ray through (u, v) meets it
+  // inside; only a ray nearly parallel to the plane is rejected (< ~2.5 deg of grazing).
+  if (!(std::abs(denom) > 0.045f * x_scene.norm())) return std::nullopt;
+  return LineOfSightMatch{x_scene * (plane.w() / denom), normal};
+}
+
+IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
+                           const Eigen::Isometry3d& T_scene_model_init, const IcpConfig& config) {
+  IcpResult result;
+  result.T_scene_model = T_scene_model_init;
+  if (model.points.empty() || scene.points.empty() || scene.width() < 2 || scene.height() < 2)
+    return result;
+  const std::vector<ModelSample> samples = CollectSamples(model, config.model_stride);
+  if (static_cast<int>(samples.size()) < config.min_inliers) return result;
+
+  Eigen::Isometry3d T = T_scene_model_init;
+  bool step_converged = false;
+  for (int iteration = 0; iteration < config.max_iterations; ++iteration) {
+    const NormalEquations eq = Accumulate(samples, scene, T, config, Pass::kSolve);
+    result.iterations = iteration + 1;
+    if (eq.count < config.min_inliers) break;
+    const Matrix6d H = eq.H();
+    Vector6d delta;
+    if (config.freeze_degenerate) {
+      const double length_scale = std::sqrt(eq.sum_sq_range / eq.count);
+      delta = SolveConstrained(H, eq.G(),
+                               AnalyzeDegeneracy(H, length_scale, config.degenerate_eigen_ratio));
+    } else {
+      delta = H.ldlt().solve(-eq.G());
+    }
+    if (!delta.allFinite()) break;
+    T = ExpSE3(delta) * T;  // left update, as core/se3.hpp fixes
+    if (delta.head<3>().norm() < config.stop_translation_m &&
+        delta.tail<3>().norm() < config.stop_rotation_rad) {
+      step_converged = true;
+      break;
+    }
+  }
+
+  const NormalEquations stats = Accumulate(samples, scene, T, config, Pass::kStatistics);
+  result.T_scene_model = T;
+  result.inliers = stats.count;
+  if (stats.count > 0) {
+    result.rms_residual_m = std::sqrt(stats.sum_sq_residual / stats.count);
+    result.information = stats.H();
+    result.degeneracy = AnalyzeDegeneracy(result.information,
+                                          std::sqrt(stats.sum_sq_range / stats.count),
+                                          config.degenerate_eigen_ratio);
+  } else {
+    result.degeneracy = AnalyzeDegeneracy(Matrix6d::Zero(), 1.0, config.degenerate_eigen_ratio);
+  }
+  result.converged = step_converged && stats.count >= config.min_inliers;
+  return result;
+}
+
+}  // namespace sightline::core

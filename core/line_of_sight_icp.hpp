@@ -1,0 +1,68 @@
+#pragma once
+// Line-of-sight ICP (paper §3.1-3.2). Each model vertex, under the current pose, is carried along
+// the scene camera's viewing ray and intersected with the scene's triangle mesh; the error is
+// n . (y - x) (eq. 1), weighted by rho = 1/sigma(I) (eq. 4-5) or another scheme, linearised for
+// small rotations and solved as 6x6 normal equations until the step is small.
+#include <optional>
+
+#include "core/degeneracy.hpp"
+#include "core/se3.hpp"
+#include "core/surface_frame.hpp"
+
+namespace sightline::core {
+
+enum class Weighting {
+  kNone,             // every pair counts the same
+  kInverseSigma,     // the paper's rho = 1/sigma(I(x)), eq. (4)
+  kInverseVariance,  // 1/sigma^2: the maximum-likelihood weight for Gaussian range noise
+};
+
+enum class RobustKernel {
+  kNone,   // plain least squares, as the paper
+  kHuber,  // linear beyond kernel_scale_sigmas * sigma
+  kTukey,  // zero weight beyond kernel_scale_sigmas * sigma
+};
+
+struct IcpConfig {
+  int max_iterations = 30;
+  double max_distance_m = 0.10;      // reject pairs with |y - x| (along the line of sight) above
+  double min_normal_cos = 0.7;       // reject pairs whose model and scene normals differ > ~45 deg
+  double stop_translation_m = 1e-5;  // converged when both parts of a step fall below
+  double stop_rotation_rad = 1e-5;
+  Weighting weighting = Weighting::kInverseSigma;
+  RobustKernel kernel = RobustKernel::kNone;
+  double kernel_scale_sigmas = 3.0;  // robust kernel threshold in units of each pixel's sigma
+  int model_stride = 1;              // use every n-th model pixel in u and v (speed)
+  int min_inliers = 30;              // fewer pairs than this: not converged
+  double degenerate_eigen_ratio = 1e-3;  // lambda_min / lambda_max below this: degenerate
+  bool freeze_degenerate = false;    // beyond the paper: no update along unconstrained directions
+};
+
+struct IcpResult {
+  Eigen::Isometry3d T_scene_model = Eigen::Isometry3d::Identity();
+  bool converged = false;
+  int iterations = 0;
+  int inliers = 0;              // pairs used at the solution
+  double rms_residual_m = 0;    // unweighted RMS of n . (y - x) at the solution
+  Matrix6d information = Matrix6d::Zero();  // sum J^T J / sigma^2 at the solution, [v; w]
+  Degeneracy degeneracy;
+};
+
+// A model vertex's line-of-sight match in the scene.
+struct LineOfSightMatch {
+  Eigen::Vector3f y_scene;       // intersection of the viewing ray with the scene mesh, m
+  Eigen::Vector3f normal_scene;  // normal of the scene triangle hit, facing the sensor
+};
+
+// Intersects the scene camera's ray through x_scene (a point in the scene's sensor frame) with the
+// scene mesh. nullopt when x projects outside the image, behind the sensor or onto a non-surface
+// triangle, or when the ray grazes the triangle.
+std::optional<LineOfSightMatch> IntersectLineOfSight(const SurfaceFrame& scene,
+                                                     const Eigen::Vector3f& x_scene);
+
+// Aligns `model` to `scene` starting from T_scene_model_init (maps model-frame points into the
+// scene frame). Bad data (empty, all invalid, no overlap) gives converged = false.
+IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
+                           const Eigen::Isometry3d& T_scene_model_init, const IcpConfig& config);
+
+}  // namespace sightline::core

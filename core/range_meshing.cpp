@@ -1,0 +1,39 @@
+#include "core/range_meshing.hpp"
+
+namespace sightline::core {
+
+TriangleMesh MeshSurface(const SurfaceFrame& frame) {
+  TriangleMesh mesh;
+  const int w = frame.width(), h = frame.height();
+  std::vector<int> vertex_of_pixel(frame.points.size(), -1);
+  auto vertex = [&](int k) {
+    if (vertex_of_pixel[k] < 0) {
+      vertex_of_pixel[k] = static_cast<int>(mesh.vertices.size());
+      mesh.vertices.push_back(frame.points[k]);
+      const Eigen::Vector3f& n = frame.normals[k];
+      // A surface pixel without its own normal (grid border) takes the view direction's reverse.
+      mesh.normals.push_back(n.allFinite() ? n : Eigen::Vector3f(-frame.points[k].normalized()));
+    }
+    return vertex_of_pixel[k];
+  };
+  for (int j = 0; j + 1 < h; ++j) {
+    for (int i = 0; i + 1 < w; ++i) {
+      const uint8_t bits = frame.triangles[frame.QuadIndex(i, j)];
+      if (!bits) continue;
+      const int p00 = j * w + i, p10 = p00 + 1, p01 = p00 + w, p11 = p01 + 1;
+      // Vertex order chosen so (b - a) x (c - a) points toward the sensor (x right, y down).
+      if (bits & kTriangleA) mesh.triangles.emplace_back(vertex(p00), vertex(p11), vertex(p10));
+      if (bits & kTriangleB) mesh.triangles.emplace_back(vertex(p00), vertex(p01), vertex(p11));
+    }
+  }
+  return mesh;
+}
+
+TriangleMesh MeshSurfaceInWorld(const SurfaceFrame& frame,
+                                const Eigen::Isometry3d& T_world_sensor) {
+  TriangleMesh mesh = MeshSurface(frame);
+  mesh.Transform(T_world_sensor);
+  return mesh;
+}
+
+}  // namespace sightline::core

@@ -1,0 +1,43 @@
+#pragma once
+// A range image prepared for registration and meshing: sensor-frame vertices, normals, the noise
+// sigma of every pixel, and which triangles of the pixel grid are surface.
+//
+// Triangulation of the grid (paper §3.1): the quad with top-left pixel (i, j) is split along its
+// diagonal (i, j)-(i+1, j+1) into triangle A = {(i,j), (i+1,j), (i+1,j+1)} (covering
+// frac(u) >= frac(v)) and triangle B = {(i,j), (i+1,j+1), (i,j+1)}. A triangle is surface when
+// its three pixels are valid and pairwise continuous (ContinuityTest).
+#include <cstdint>
+#include <vector>
+
+#include "core/camera_model.hpp"
+#include "core/noise_model.hpp"
+#include "core/range_image.hpp"
+#include "core/surface_continuity.hpp"
+
+namespace sightline::core {
+
+inline constexpr uint8_t kTriangleA = 1;
+inline constexpr uint8_t kTriangleB = 2;
+
+struct SurfaceFrame {
+  CameraModel camera;
+  std::vector<float> range_m;           // the (bias-corrected) range image; NaN = invalid
+  std::vector<Eigen::Vector3f> points;  // sensor frame, m; NaN where invalid
+  std::vector<Eigen::Vector3f> normals; // unit, facing the sensor; NaN where not estimable
+  std::vector<float> sigma_m;           // range noise sigma per pixel from the noise model
+  std::vector<uint8_t> triangles;       // (width-1)*(height-1) quads, kTriangleA | kTriangleB bits
+  // Plane of every surface triangle, 2 per quad (A then B): unit normal facing the sensor (xyz)
+  // and offset w = n.p, so a ray x*s meets it at s = w / (n.x). Zero for non-surface triangles.
+  std::vector<Eigen::Vector4f> triangle_planes;
+
+  int width() const { return camera.width; }
+  int height() const { return camera.height; }
+  int QuadIndex(int i, int j) const { return j * (camera.width - 1) + i; }
+  int ValidNormalCount() const;
+};
+
+// Precondition: image.width/height equal camera's. Pixels with no intensity use sigma(range).
+SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
+                            const NoiseModel& noise, const ContinuityConfig& continuity = {});
+
+}  // namespace sightline::core

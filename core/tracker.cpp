@@ -1,0 +1,101 @@
+#include "core/tracker.hpp"
+
+#include <algorithm>
+
+namespace sightline::core {
+
+Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config)
+    : noise_(noise), config_(config) {
+  cameras_.push_back(camera);
+  for (int level = 1; level < std::max(config_.pyramid_levels, 1); ++level) {
+    const CameraModel coarser = cameras_.back().Halved();
+    if (coarser.width < 8 || coarser.height < 8) break;  // too small to register
+    cameras_.push_back(coarser);
+  }
+}
+
+Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame) const {
+  Pyramid pyramid;
+  pyramid.reserve(cameras_.size());
+  pyramid.push_back(PrepareSurface(frame, cameras_[0], noise_, config_.continuity));
+  RangeImage image = frame;
+  for (size_t level = 1; level < cameras_.size(); ++level) {
+    image = Downsample2x(image, static_cast<float>(config_.continuity.noise_margin_m));
+    pyramid.push_back(PrepareSurface(image, cameras_[level], noise_, config_.continuity));
+  }
+  return pyramid;
+}
+
+IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
+                                const Eigen::Isometry3d& T_scene_model_init) const {
+  Eigen::Isometry3d T = T_scene_model_init;
+  int coarse_iterations = 0;
+  for (size_t level = model.size() - 1; level >= 1; --level) {
+    IcpConfig coarse = config_.icp;
+    coarse.max_iterations = config_.coarse_max_iterations;
+    coarse.model_stride = 1;
+    // Fewer pixels at a coarse level: scale the minimum so the level still counts.
+    coarse.min_inliers = std::max(6, config_.icp.min_inliers >> (2 * level));
+    const IcpResult r = AlignLineOfSight(model[level], scene[level], T, coarse);
+    coarse_iterations += r.iterations;
+    if (r.inliers >= coarse.min_inliers) T = r.T_scene_model;  // keep a usable coarse estimate
+  }
+  IcpResult fine = AlignLineOfSight(model[0], scene[0], T, config_.icp);
+  fine.iterations += coarse_iterations;
+  return fine;
+}
+
+TrackedFrame Tracker::Track(const RangeImage& frame) {
+  TrackedFrame out;
+  out.index = frame_count_++;
+  out.t_capture_ns = frame.t_capture_ns;
+  Pyramid pyramid = BuildPyramid(frame);
+
+  if (reference_.empty()) {
+    // The first usable frame defines the world frame.
+    out.T_world_sensor = T_world_last_;
+    out.tracked = pyramid[0].ValidNormalCount() >= config_.icp.min_inliers;
+    if (out.tracked) {
+      out.icp.converged = true;
+      out.keyframe = true;
+      reference_ = pyramid;
+      T_world_reference_ = T_world_last_;
+    }
+    levels_last_ = std::move(pyramid);
+    return out;
+  }
+
+  // Prediction: the paper starts at the previous pose; the motion prior adds the last motion.
+  const Eigen::Isometry3d T_world_predicted =
+      config_.constant_velocity ? T_world_last_ * T_last_motion_ : T_world_last_;
+  const Eigen::Isometry3d T_ref_init = T_world_reference_.inverse() * T_world_predicted;
+  out.icp = AlignPyramid(pyramid, reference_, T_ref_init);
+  out.tracked = out.icp.converged;
+  out.T_world_sensor = out.tracked ? T_world_reference_ * out.icp.T_scene_model : T_world_predicted;
+
+  T_last_motion_ = out.tracked ? T_world_last_.inverse() * out.T_world_sensor
+                               : Eigen::Isometry3d::Identity();
+  T_world_last_ = out.T_world_sensor;
+
+  if (out.tracked) {
+    bool new_reference = true;  // the paper: every frame is the next one's reference
+    if (config_.keyframes) {
+      const Eigen::Isometry3d T_ref_frame = out.icp.T_scene_model;
+      const int stride = std::max(config_.icp.model_stride, 1);
+      const double inlier_ratio = static_cast<double>(out.icp.inliers) * stride * stride /
+                                  std::max(1, pyramid[0].ValidNormalCount());
+      new_reference = T_ref_frame.translation().norm() > config_.keyframe_translation_m ||
+                      RotationAngle(T_ref_frame.linear()) > config_.keyframe_rotation_rad ||
+                      inlier_ratio < config_.keyframe_min_inlier_ratio;
+    }
+    if (new_reference) {
+      out.keyframe = true;
+      reference_ = pyramid;
+      T_world_reference_ = out.T_world_sensor;
+    }
+  }
+  levels_last_ = std::move(pyramid);
+  return out;
+}
+
+}  // namespace sightline::core
