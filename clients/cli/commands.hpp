@@ -1,0 +1,36 @@
+#pragma once
+// The `sightline` subcommands: one file per command (cmd_<name>.cpp), one row per command here.
+//
+// To add a command, e.g. `sightline track`:
+//   1. write clients/cli/cmd_track.cpp defining `int RunTrack(std::span<const std::string> args)`
+//      (args are what follows the command name; parse them with flags.hpp, handle --help, print
+//      one clear line on stderr and return kExitUsage / kExitFailure on error);
+//   2. declare it below and add {"track", "<one-line summary>", RunTrack} to kCommands.
+// The CMake glob picks up the new file; main.cpp needs no change.
+#include <span>
+#include <string>
+#include <string_view>
+
+namespace sightline::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;  // the command ran and failed (bad file, too few poses)
+inline constexpr int kExitUsage = 2;    // the command line itself was wrong
+
+using CommandFunction = int (*)(std::span<const std::string> args);
+
+struct Command {
+  std::string_view name;     // what follows `sightline`
+  std::string_view summary;  // one line for `sightline --help`
+  CommandFunction run;       // receives the arguments after the name; returns the exit code
+};
+
+// Trajectory error of an estimate against ground truth (TUM files), as evaluate_traj.py.
+int RunEvaluate(std::span<const std::string> args);
+
+inline constexpr Command kCommands[] = {
+    {"evaluate", "ATE/RPE of an estimated trajectory against ground truth (TUM files)",
+     RunEvaluate},
+};
+
+}  // namespace sightline::cli
