@@ -38,17 +38,17 @@ Degeneracy AnalyzeDegeneracy(const Matrix6d& H, double length_scale_m, double ra
 }
 
 Vector6d SolveConstrained(const Matrix6d& H, const Vector6d& g, const Degeneracy& degeneracy) {
-  // In scaled coordinates z = S^-1 x: (S H S) z = -S g. Invert only the constrained eigenvalues.
+  // Solve in the span C of the constrained eigenvectors (scaled coordinates z = S^-1 x):
+  // (C^T S H S C) a = -C^T S g, x = S C a. Unconstrained directions get no update.
+  const int free_directions = degeneracy.degenerate_directions;
+  if (free_directions >= 6) return Vector6d::Zero();
   const Vector6d s = Scaling(degeneracy.length_scale_m);
-  const Matrix6d H_scaled = s.asDiagonal() * H * s.asDiagonal();
-  const Eigen::SelfAdjointEigenSolver<Matrix6d> solver(H_scaled);
-  const Vector6d rhs = solver.eigenvectors().transpose() * (-(s.asDiagonal() * g));
-  const double lmax = solver.eigenvalues()(5);
-  Vector6d z_eigen = Vector6d::Zero();
-  const int skip = degeneracy.degenerate_directions;
-  for (int k = skip; k < 6; ++k)
-    if (solver.eigenvalues()(k) > 1e-12 * lmax) z_eigen(k) = rhs(k) / solver.eigenvalues()(k);
-  return s.asDiagonal() * (solver.eigenvectors() * z_eigen);
+  const Eigen::Matrix<double, 6, Eigen::Dynamic> C =
+      degeneracy.eigenvectors.rightCols(6 - free_directions);
+  const Eigen::MatrixXd H_c = C.transpose() * s.asDiagonal() * H * s.asDiagonal() * C;
+  const Eigen::VectorXd g_c = C.transpose() * (s.asDiagonal() * g);
+  const Eigen::VectorXd a = H_c.ldlt().solve(-g_c);
+  return s.asDiagonal() * (C * a);
 }
 
 }  // namespace sightline::core

@@ -19,8 +19,8 @@ struct Degeneracy {
 // Eigen-analysis of a normal-equations matrix H (in [v; w] coordinates).
 Degeneracy AnalyzeDegeneracy(const Matrix6d& H, double length_scale_m, double ratio_threshold);
 
-// Solves H x = -g, leaving x at zero along the directions `degeneracy` found unconstrained
-// (solution remapping): those directions keep their prior (initial) value.
+// Solves H x = -g within the directions `degeneracy` found constrained, leaving x at zero along
+// the unconstrained ones (solution remapping): those keep their prior (initial) value.
 Vector6d SolveConstrained(const Matrix6d& H, const Vector6d& g, const Degeneracy& degeneracy);
 
 }  // namespace sightline::core

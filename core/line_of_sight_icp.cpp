@@ -15,7 +15,13 @@ struct ModelSample {
   Eigen::Vector3f x_model;
   Eigen::Vector3f n_model;
   float inv_sigma;  // 1/sigma of the pixel, m^-1
+  int block;        // kBlockPx x kBlockPx image block of the pixel (degeneracy analysis)
 };
+
+// Degeneracy is judged on normals averaged over image blocks: single-pixel normals of a ToF
+// image carry degrees of noise, whose random tangential parts would look like constraints on
+// directions the geometry leaves free (a wall's in-plane motion).
+constexpr int kBlockPx = 8;
 
 std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride) {
   std::vector<ModelSample> samples;
@@ -26,7 +32,8 @@ std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride) {
     for (int u = 0; u < w; u += stride) {
       const int k = v * w + u;
       if (!model.normals[k].allFinite() || !std::isfinite(model.sigma_m[k])) continue;
-      samples.push_back({model.points[k], model.normals[k], 1.0f / model.sigma_m[k]});
+      const int block = (v / kBlockPx) * ((w + kBlockPx - 1) / kBlockPx) + u / kBlockPx;
+      samples.push_back({model.points[k], model.normals[k], 1.0f / model.sigma_m[k], block});
     }
   }
   return samples;
@@ -77,6 +84,11 @@ struct NormalEquations {
       for (int b = a; b < 6; ++b) h[k++] += wa * J(b);
     }
   }
+  void AddMatrix(const Vector6d& J, double weight) {
+    int k = 0;
+    for (int a = 0; a < 6; ++a)
+      for (int b = a; b < 6; ++b) h[k++] += weight * J(a) * J(b);
+  }
   Matrix6d H() const {
     Matrix6d m;
     int k = 0;
@@ -87,12 +99,34 @@ struct NormalEquations {
   Vector6d G() const { return Eigen::Map<const Vector6d>(g.data()); }
 };
 
+// Per-block sums of matched normals and points, for the block-averaged geometry matrix.
+struct BlockSums {
+  std::vector<Eigen::Vector3d> normal_sum, point_sum;
+  std::vector<int> count;
+  explicit BlockSums(size_t blocks) : normal_sum(blocks, Eigen::Vector3d::Zero()),
+                                      point_sum(blocks, Eigen::Vector3d::Zero()), count(blocks, 0) {}
+  // sum over blocks of count * J J^T for the block's mean normal and point.
+  Matrix6d GeometryMatrix() const {
+    NormalEquations eq;
+    for (size_t b = 0; b < count.size(); ++b) {
+      if (count[b] < 4) continue;
+      const Eigen::Vector3d n = normal_sum[b].normalized();
+      const Eigen::Vector3d y = point_sum[b] / count[b];
+      Vector6d J;
+      J << -n, n.cross(y);
+      eq.AddMatrix(J, count[b]);
+    }
+    return eq.H();
+  }
+};
+
 enum class Pass { kSolve, kStatistics };
 
-// One association pass over all samples at pose T_scene_model.
+// One association pass over all samples at pose T_scene_model; `blocks` (optional) collects the
+// block sums for the degeneracy analysis.
 NormalEquations Accumulate(const std::vector<ModelSample>& samples, const SurfaceFrame& scene,
                            const Eigen::Isometry3d& T_scene_model, const IcpConfig& config,
-                           Pass pass) {
+                           Pass pass, BlockSums* blocks) {
   NormalEquations eq;
   const Eigen::Matrix3f R = T_scene_model.linear().cast<float>();
   const Eigen::Vector3f t = T_scene_model.translation().cast<float>();
@@ -116,6 +150,11 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
       eq.Add(term.jacobian, term.residual_m, weight);
     } else {
       eq.Add(term.jacobian, term.residual_m, inv_sigma * inv_sigma);  // Fisher information
+    }
+    if (blocks) {
+      blocks->normal_sum[s.block] += n.cast<double>();
+      blocks->point_sum[s.block] += match->y_scene.cast<double>();
+      ++blocks->count[s.block];
     }
     eq.sum_sq_residual += term.residual_m * term.residual_m;
     eq.sum_sq_range += match->y_scene.squaredNorm();
@@ -157,37 +196,57 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   const std::vector<ModelSample> samples = CollectSamples(model, config.model_stride);
   if (static_cast<int>(samples.size()) < config.min_inliers) return result;
 
+  const size_t block_count = static_cast<size_t>((model.width() + kBlockPx - 1) / kBlockPx) *
+                             ((model.height() + kBlockPx - 1) / kBlockPx);
   Eigen::Isometry3d T = T_scene_model_init;
   bool step_converged = false;
+  Vector6d previous_delta = Vector6d::Zero();
   for (int iteration = 0; iteration < config.max_iterations; ++iteration) {
-    const NormalEquations eq = Accumulate(samples, scene, T, config, Pass::kSolve);
+    std::optional<BlockSums> blocks;
+    if (config.freeze_degenerate) blocks.emplace(block_count);
+    const NormalEquations eq =
+        Accumulate(samples, scene, T, config, Pass::kSolve, blocks ? &*blocks : nullptr);
     result.iterations = iteration + 1;
     if (eq.count < config.min_inliers) break;
     const Matrix6d H = eq.H();
     Vector6d delta;
-    if (config.freeze_degenerate) {
+    if (blocks) {
       const double length_scale = std::sqrt(eq.sum_sq_range / eq.count);
       delta = SolveConstrained(H, eq.G(),
-                               AnalyzeDegeneracy(H, length_scale, config.degenerate_eigen_ratio));
+                               AnalyzeDegeneracy(blocks->GeometryMatrix(), length_scale,
+                                                 config.degenerate_eigen_ratio));
     } else {
       delta = H.ldlt().solve(-eq.G());
     }
     if (!delta.allFinite()) break;
-    T = ExpSE3(delta) * T;  // left update, as core/se3.hpp fixes
-    if (delta.head<3>().norm() < config.stop_translation_m &&
-        delta.tail<3>().norm() < config.stop_rotation_rad) {
+    T = Orthonormalized(ExpSE3(delta) * T);  // left update, as core/se3.hpp fixes
+    auto small = [&](const Vector6d& d) {
+      return d.head<3>().norm() < config.stop_translation_m &&
+             d.tail<3>().norm() < config.stop_rotation_rad;
+    };
+    if (small(delta)) {
       step_converged = true;
       break;
     }
+    // With noisy data a pixel entering and leaving the pair set can make the iterations hop
+    // between two poses (delta, then about -delta). The minimum lies between: stop at the middle.
+    if (iteration > 0 && small(delta + previous_delta)) {
+      T = ExpSE3(-0.5 * delta) * T;
+      step_converged = true;
+      break;
+    }
+    previous_delta = delta;
   }
 
-  const NormalEquations stats = Accumulate(samples, scene, T, config, Pass::kStatistics);
+  BlockSums blocks(block_count);
+  const NormalEquations stats =
+      Accumulate(samples, scene, T, config, Pass::kStatistics, &blocks);
   result.T_scene_model = T;
   result.inliers = stats.count;
   if (stats.count > 0) {
     result.rms_residual_m = std::sqrt(stats.sum_sq_residual / stats.count);
     result.information = stats.H();
-    result.degeneracy = AnalyzeDegeneracy(result.information,
+    result.degeneracy = AnalyzeDegeneracy(blocks.GeometryMatrix(),
                                           std::sqrt(stats.sum_sq_range / stats.count),
                                           config.degenerate_eigen_ratio);
   } else {

@@ -27,8 +27,9 @@ struct IcpConfig {
   int max_iterations = 30;
   double max_distance_m = 0.10;      // reject pairs with |y - x| (along the line of sight) above
   double min_normal_cos = 0.7;       // reject pairs whose model and scene normals differ > ~45 deg
-  double stop_translation_m = 1e-5;  // converged when both parts of a step fall below
-  double stop_rotation_rad = 1e-5;
+  double stop_translation_m = 1e-4;  // converged when both parts of a step fall below (far
+                                     // under a ToF pixel's noise; iterations past it only jitter)
+  double stop_rotation_rad = 1e-4;
   Weighting weighting = Weighting::kInverseSigma;
   RobustKernel kernel = RobustKernel::kNone;
   double kernel_scale_sigmas = 3.0;  // robust kernel threshold in units of each pixel's sigma

@@ -7,11 +7,14 @@
 
 namespace sightline::core {
 
-// Normal of every pixel from the cross product of its horizontal and vertical tangents (central
-// differences, one-sided where a neighbour is missing or across a discontinuity), oriented toward
-// the sensor. NaN where a pixel has no continuous neighbour on one of the axes.
+// Normal of every pixel from the cross product of its horizontal and vertical tangents, taken
+// between the neighbours `radius_px` pixels away on each side (one-sided where a neighbour is
+// missing or across a discontinuity), oriented toward the sensor. A wider baseline divides the
+// normal's noise by about the radius: with centimetre ToF noise on a 64x64 grid, radius 1 gives
+// ~12 degrees of normal noise, which the ICP would read as spurious constraints. NaN where a
+// pixel has no continuous neighbour on one of the axes.
 std::vector<Eigen::Vector3f> EstimateNormals(const VertexMap& vertices,
                                              const std::vector<float>& range_m,
-                                             const ContinuityTest& continuous);
+                                             const ContinuityTest& continuous, int radius_px = 1);
 
 }  // namespace sightline::core

@@ -47,6 +47,13 @@ Vector6d LogSE3(const Eigen::Isometry3d& T) {
   return xi;
 }
 
+Eigen::Isometry3d Orthonormalized(const Eigen::Isometry3d& T) {
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
+  out.translation() = T.translation();
+  return out;
+}
+
 double RotationAngle(const Eigen::Matrix3d& R) {
   // atan2 keeps full precision near 0 and pi, where acos of the trace does not.
   const Eigen::Vector3d axis_sin(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));

@@ -28,6 +28,10 @@ Eigen::Isometry3d ExpSE3(const Vector6d& xi);
 // SE(3) logarithm, inverse of ExpSE3.
 Vector6d LogSE3(const Eigen::Isometry3d& T);
 
+// The nearest proper pose: rotation re-orthonormalised (through a unit quaternion). Apply after
+// composing poses, whose rounding errors otherwise compound.
+Eigen::Isometry3d Orthonormalized(const Eigen::Isometry3d& T);
+
 // Geodesic rotation angle of R in radians, in [0, pi].
 double RotationAngle(const Eigen::Matrix3d& R);
 

@@ -22,9 +22,10 @@ class ContinuityTest {
         slope_per_m_(std::tan(config.max_incidence_deg * M_PI / 180.0) /
                      std::min(camera.fx, camera.fy)) {}
 
-  bool Continuous(float range_a_m, float range_b_m) const {
+  // `pixels` apart: the slope allowance grows with the distance on the grid.
+  bool Continuous(float range_a_m, float range_b_m, int pixels = 1) const {
     const float r = std::max(range_a_m, range_b_m);
-    return std::abs(range_a_m - range_b_m) <= margin_m_ + slope_per_m_ * r;
+    return std::abs(range_a_m - range_b_m) <= margin_m_ + slope_per_m_ * r * pixels;
   }
 
  private:

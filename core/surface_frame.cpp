@@ -12,14 +12,14 @@ int SurfaceFrame::ValidNormalCount() const {
 }
 
 SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
-                            const NoiseModel& noise, const ContinuityConfig& continuity) {
+                            const NoiseModel& noise, const SurfaceConfig& config) {
   SurfaceFrame frame;
   frame.camera = camera;
   frame.range_m = image.range_m;
   const VertexMap vertices = ComputeVertexMap(image, camera);
   frame.points = vertices.points;
-  const ContinuityTest continuous(camera, continuity);
-  frame.normals = EstimateNormals(vertices, frame.range_m, continuous);
+  const ContinuityTest continuous(camera, config.continuity);
+  frame.normals = EstimateNormals(vertices, frame.range_m, continuous, config.normal_radius_px);
 
   const int w = camera.width, h = camera.height;
   frame.sigma_m.assign(frame.range_m.size(), kInvalidRange);

@@ -36,8 +36,13 @@ struct SurfaceFrame {
   int ValidNormalCount() const;
 };
 
+struct SurfaceConfig {
+  ContinuityConfig continuity;
+  int normal_radius_px = 2;  // tangent baseline for normals (see EstimateNormals)
+};
+
 // Precondition: image.width/height equal camera's. Pixels with no intensity use sigma(range).
 SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
-                            const NoiseModel& noise, const ContinuityConfig& continuity = {});
+                            const NoiseModel& noise, const SurfaceConfig& config = {});
 
 }  // namespace sightline::core

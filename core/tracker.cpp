@@ -17,11 +17,11 @@ Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const Track
 Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame) const {
   Pyramid pyramid;
   pyramid.reserve(cameras_.size());
-  pyramid.push_back(PrepareSurface(frame, cameras_[0], noise_, config_.continuity));
+  pyramid.push_back(PrepareSurface(frame, cameras_[0], noise_, config_.surface));
   RangeImage image = frame;
   for (size_t level = 1; level < cameras_.size(); ++level) {
-    image = Downsample2x(image, static_cast<float>(config_.continuity.noise_margin_m));
-    pyramid.push_back(PrepareSurface(image, cameras_[level], noise_, config_.continuity));
+    image = Downsample2x(image, static_cast<float>(config_.surface.continuity.noise_margin_m));
+    pyramid.push_back(PrepareSurface(image, cameras_[level], noise_, config_.surface));
   }
   return pyramid;
 }
@@ -68,10 +68,14 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
   // Prediction: the paper starts at the previous pose; the motion prior adds the last motion.
   const Eigen::Isometry3d T_world_predicted =
       config_.constant_velocity ? T_world_last_ * T_last_motion_ : T_world_last_;
-  const Eigen::Isometry3d T_ref_init = T_world_reference_.inverse() * T_world_predicted;
+  const Eigen::Isometry3d T_ref_init =
+      Orthonormalized(T_world_reference_.inverse() * T_world_predicted);
   out.icp = AlignPyramid(pyramid, reference_, T_ref_init);
   out.tracked = out.icp.converged;
-  out.T_world_sensor = out.tracked ? T_world_reference_ * out.icp.T_scene_model : T_world_predicted;
+  // Composition multiplies rounding errors: without re-orthonormalising, R^T R drifts from I by
+  // a factor ~3 per frame through the inverse-as-transpose of Isometry3d.
+  out.T_world_sensor = Orthonormalized(out.tracked ? T_world_reference_ * out.icp.T_scene_model
+                                                   : T_world_predicted);
 
   T_last_motion_ = out.tracked ? T_world_last_.inverse() * out.T_world_sensor
                                : Eigen::Isometry3d::Identity();

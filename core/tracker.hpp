@@ -19,7 +19,7 @@ namespace sightline::core {
 
 struct TrackerConfig {
   IcpConfig icp;                  // used at the finest level
-  ContinuityConfig continuity;
+  SurfaceConfig surface;
   int pyramid_levels = 1;         // 1 = the paper (full resolution only); each level halves
   int coarse_max_iterations = 15; // ICP iterations allowed at each coarser level
   bool constant_velocity = false; // false = the paper: start at frame i-1's pose
