@@ -1,0 +1,217 @@
+// The paper's experiments (§4) reproduced on the DP200 simulator, plus the exactness checks of the
+// registration: noise-free known motion, degeneracy of a single wall.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "core/line_of_sight_icp.hpp"
+#include "core/range_correction.hpp"
+#include "core/sim/dp200_simulator.hpp"
+#include "core/sim/scenes.hpp"
+#include "core/sim/sim_trajectories.hpp"
+#include "core/tracker.hpp"
+
+namespace sightline::core {
+namespace {
+
+// The room's surfaces lie 1.5-3.5 m away; exposure 3 puts most of them in the band where the
+// paper's sensor is usable (intensity 50-350), as an operator would set the DP200.
+sim::Dp200Config SensorConfig(bool with_noise, uint64_t seed = 1, double exposure = 1.0) {
+  sim::Dp200Config config;
+  config.with_noise = with_noise;
+  config.seed = seed;
+  config.exposure = exposure;
+  return config;
+}
+constexpr double kRoomExposure = 3.0;
+
+// What the robot does before registration: validity window and bias correction (paper §2.2).
+RangeImage Corrected(const RangeImage& raw, const NoiseModel& noise) {
+  return CorrectRange(raw, noise).image;
+}
+
+void ExpectPoseNear(const Eigen::Isometry3d& actual, const Eigen::Isometry3d& expected,
+                    double max_angle_rad, double max_translation_m) {
+  const Eigen::Isometry3d error = expected.inverse() * actual;
+  EXPECT_LT(RotationAngle(error.linear()), max_angle_rad);
+  EXPECT_LT(error.translation().norm(), max_translation_m);
+}
+
+// A room of planes and boxes only: the grid mesh of a noise-free render lies exactly on the
+// surfaces, so at the true pose every interior pair has zero error.
+sim::Scene PlanarRoom() {
+  sim::Scene room;
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX(), y = Eigen::Vector3d::UnitY(),
+                        z = Eigen::Vector3d::UnitZ();
+  room.AddRectangle({0, 0.4, 1}, x, z, 2, 2.5, 0.7);     // floor
+  room.AddRectangle({0, -2.1, 1}, x, z, 2, 2.5, 0.8);    // ceiling
+  room.AddRectangle({0, -0.85, 3.5}, x, y, 2, 1.25, 0.9);  // far wall
+  room.AddRectangle({2, -0.85, 1}, z, y, 2.5, 1.25, 0.6);  // right wall
+  room.AddRectangle({-2, -0.85, 1}, z, y, 2.5, 1.25, 0.5);  // left wall
+  room.AddAlignedBox({-1.3, -1.5, 3.0}, {-0.1, 0.4, 3.45}, 0.6);
+  room.AddAlignedBox({-1.5, -0.35, 1.8}, {-0.6, 0.4, 2.6}, 0.5);
+  room.AddBox(MakePose({1.0, 0, 2.0}, {0, 0.6, 0}), {0.3, 0.4, 0.3}, 0.7);
+  return room;
+}
+
+IcpResult AlignNoiseFree(const sim::Scene& scene_geometry, const Eigen::Isometry3d& T_scene_model) {
+  const sim::Dp200Config sensor = SensorConfig(/*with_noise=*/false);
+  sim::Dp200Simulator dp200(sensor);
+  const RangeImage scene = dp200.Capture(scene_geometry, Eigen::Isometry3d::Identity());
+  const RangeImage model = dp200.Capture(scene_geometry, T_scene_model);
+  IcpConfig config;
+  config.stop_translation_m = 1e-6;  // noise-free: iterate to the float floor
+  config.stop_rotation_rad = 1e-6;
+  return AlignLineOfSight(PrepareSurface(model, sensor.camera, sensor.noise),
+                          PrepareSurface(scene, sensor.camera, sensor.noise),
+                          Eigen::Isometry3d::Identity(), config);
+}
+
+TEST(LineOfSightIcp, RecoversKnownMotionInPlanarRoomNoiseFree) {
+  const Eigen::Isometry3d T_scene_model = MakePose({0.03, -0.01, 0.02}, {0.005, 0.02, -0.01});
+  const IcpResult result = AlignNoiseFree(PlanarRoom(), T_scene_model);
+  ASSERT_TRUE(result.converged) << "iterations " << result.iterations;
+  // Exact geometry: only float rounding of the vertex maps and the 1e-6 stopping step remain.
+  ExpectPoseNear(result.T_scene_model, T_scene_model, /*max_angle_rad=*/1e-4,
+                 /*max_translation_m=*/1e-4);
+  EXPECT_FALSE(result.degeneracy.degenerate) << result.degeneracy.min_eigen_ratio;
+  EXPECT_LT(result.rms_residual_m, 1e-5);
+}
+
+TEST(LineOfSightIcp, RecoversKnownMotionInFurnishedRoomNoiseFree) {
+  const Eigen::Isometry3d T_scene_model = MakePose({0.03, -0.01, 0.02}, {0.005, 0.02, -0.01});
+  const IcpResult result = AlignNoiseFree(sim::FurnishedRoom(/*seed=*/7), T_scene_model);
+  ASSERT_TRUE(result.converged) << "iterations " << result.iterations;
+  // The room's cylinders are curved: the chords of a 64x64 grid mesh sag ~0.5 mm from them.
+  ExpectPoseNear(result.T_scene_model, T_scene_model, /*max_angle_rad=*/1e-3,
+                 /*max_translation_m=*/1e-3);
+}
+
+TEST(LineOfSightIcp, SingleFlatWallIsFlaggedDegenerate) {
+  const sim::Scene wall = sim::FlatWall(/*distance_m=*/1.0);
+  const sim::Dp200Config sensor = SensorConfig(/*with_noise=*/true, /*seed=*/3);
+  sim::Dp200Simulator dp200(sensor);
+  const RangeImage scene = dp200.Capture(wall, Eigen::Isometry3d::Identity());
+  const RangeImage model = dp200.Capture(wall, MakePose({0, 0, 0.01}, {0, 0, 0}));
+  const IcpResult result = AlignLineOfSight(PrepareSurface(model, sensor.camera, sensor.noise),
+                                            PrepareSurface(scene, sensor.camera, sensor.noise),
+                                            Eigen::Isometry3d::Identity(), {});
+  ASSERT_GT(result.inliers, 1000);
+  EXPECT_TRUE(result.degeneracy.degenerate);
+  // A plane fixes depth and two tilts; in-plane translation and the roll about its normal are
+  // free: three unconstrained directions.
+  EXPECT_EQ(result.degeneracy.degenerate_directions, 3);
+  // What the wall does constrain is still recovered: the 1 cm step along the line of sight.
+  EXPECT_NEAR(result.T_scene_model.translation().z(), 0.01, 0.002);
+}
+
+// Table 1: a stationary sensor, 50 captures, tracked sequentially; the RMS of the estimated
+// positions (the truth is the origin) with and without the paper's weighting.
+struct PositionRms {
+  double distance_m = 0, x_m = 0, y_m = 0, z_m = 0;
+};
+
+PositionRms StationaryRms(Weighting weighting) {
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const sim::Dp200Config sensor = SensorConfig(/*with_noise=*/true, /*seed=*/42, kRoomExposure);
+  sim::Dp200Simulator dp200(sensor);
+  TrackerConfig config;
+  config.icp.weighting = weighting;
+  Tracker tracker(sensor.camera, sensor.noise, config);
+  PositionRms rms;
+  const int frames = 50;
+  for (int i = 0; i < frames; ++i) {
+    const TrackedFrame f =
+        tracker.Track(Corrected(dp200.Capture(room, Eigen::Isometry3d::Identity()), sensor.noise));
+    EXPECT_TRUE(f.tracked) << "frame " << i << " iterations " << f.icp.iterations << " inliers "
+                           << f.icp.inliers << " rms " << f.icp.rms_residual_m;
+    const Eigen::Vector3d p = SensorPosition(f.T_world_sensor);
+    rms.x_m += p.x() * p.x();
+    rms.y_m += p.y() * p.y();
+    rms.z_m += p.z() * p.z();
+  }
+  rms.distance_m = std::sqrt((rms.x_m + rms.y_m + rms.z_m) / frames);
+  rms.x_m = std::sqrt(rms.x_m / frames);
+  rms.y_m = std::sqrt(rms.y_m / frames);
+  rms.z_m = std::sqrt(rms.z_m / frames);
+  return rms;
+}
+
+TEST(PaperTable1, WeightingByInverseSigmaReducesStationaryPositionError) {
+  const PositionRms none = StationaryRms(Weighting::kNone);
+  const PositionRms inv_sigma = StationaryRms(Weighting::kInverseSigma);
+  const PositionRms inv_var = StationaryRms(Weighting::kInverseVariance);
+  std::printf("Table 1 (RMS of estimated position, cm; stationary sensor, 50 captures)\n");
+  std::printf("%-22s %9s %7s %7s %7s\n", "", "distance", "x", "y", "z");
+  std::printf("%-22s %9.3f %7.3f %7.3f %7.3f\n", "paper, no weighting", 0.828, 0.304, 0.753, 0.160);
+  std::printf("%-22s %9.3f %7.3f %7.3f %7.3f\n", "paper, 1/sigma", 0.508, 0.165, 0.462, 0.134);
+  for (const auto& [name, r] : {std::pair{"ours, no weighting", none},
+                                std::pair{"ours, 1/sigma", inv_sigma},
+                                std::pair{"ours, 1/sigma^2", inv_var}})
+    std::printf("%-22s %9.3f %7.3f %7.3f %7.3f\n", name, 100 * r.distance_m, 100 * r.x_m,
+                100 * r.y_m, 100 * r.z_m);
+  std::printf("1/sigma over none: %.0f %% (paper: 61 %%)\n",
+              100 * inv_sigma.distance_m / none.distance_m);
+  EXPECT_LE(inv_sigma.distance_m, 0.75 * none.distance_m);
+  // Along the line of sight (z) the range measures position directly: its error is smaller than
+  // the per-axis error across it (RMS over x and y). In our room y (vertical) dominates the
+  // across error, as in the paper; x alone can come out below z.
+  for (const PositionRms& r : {none, inv_sigma}) {
+    const double across_m = std::sqrt((r.x_m * r.x_m + r.y_m * r.y_m) / 2);
+    EXPECT_LT(r.z_m, across_m);
+  }
+}
+
+// Figs. 10-11: iterations to converge against the step between two frames. Noise-free frames
+// and a fine stopping step, so the count measures the convergence rate, not noise jitter.
+int IterationsForStep(const Eigen::Vector3d& step_m, uint64_t seed) {
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const sim::Dp200Config sensor = SensorConfig(/*with_noise=*/false, seed, kRoomExposure);
+  sim::Dp200Simulator dp200(sensor);
+  const Eigen::Isometry3d T_scene_model = MakePose(step_m, Eigen::Vector3d::Zero());
+  const RangeImage scene = Corrected(dp200.Capture(room, Eigen::Isometry3d::Identity()), sensor.noise);
+  const RangeImage model = Corrected(dp200.Capture(room, T_scene_model), sensor.noise);
+  IcpConfig config;
+  config.max_iterations = 100;
+  config.stop_translation_m = 1e-5;  // count iterations to a fine convergence, as the figures do
+  config.stop_rotation_rad = 1e-5;
+  const IcpResult r = AlignLineOfSight(PrepareSurface(model, sensor.camera, sensor.noise),
+                                       PrepareSurface(scene, sensor.camera, sensor.noise),
+                                       Eigen::Isometry3d::Identity(), config);
+  EXPECT_TRUE(r.converged) << "step " << step_m.transpose();
+  // A centimetre is the per-frame accuracy the paper's speed limit uses.
+  EXPECT_LT((r.T_scene_model.translation() - step_m).norm(), 0.01) << "step " << step_m.transpose();
+  return r.iterations;
+}
+
+double MeanIterations(const Eigen::Vector3d& step_m) {
+  double sum = 0;
+  const int trials = 4;
+  for (int seed = 1; seed <= trials; ++seed) sum += IterationsForStep(step_m, seed);
+  return sum / trials;
+}
+
+TEST(PaperFigs10And11, IterationsGrowWithLateralStepNotWithForwardStep) {
+  std::printf("step (cm)  lateral iterations  forward iterations\n");
+  std::vector<double> lateral, forward;
+  for (double step_cm : {1.0, 4.0, 8.0, 12.0, 16.0}) {
+    lateral.push_back(MeanIterations({step_cm / 100, 0, 0}));
+    forward.push_back(MeanIterations({0, 0, step_cm / 100}));
+    std::printf("%9.1f  %18.1f  %18.1f\n", step_cm, lateral.back(), forward.back());
+  }
+  // Sideways: each step moves every line of sight across the surface, and the linearisation has
+  // more to catch up; forward: the ray measures the step directly, so the count stays nearly flat.
+  // (Our Gauss-Newton with the exact rotation Jacobian converges in fewer iterations than the
+  // paper's at small steps, so the growth shows over 1-16 cm rather than 1-5 cm.)
+  const double lateral_growth = lateral.back() - lateral.front();
+  const double forward_growth = forward.back() - forward.front();
+  EXPECT_GE(lateral_growth, 3.0);
+  EXPECT_LE(forward_growth, 2.0);
+  EXPECT_GT(lateral_growth, forward_growth);
+}
+
+}  // namespace
+}  // namespace sightline::core
