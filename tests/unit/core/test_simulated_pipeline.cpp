@@ -1,0 +1,147 @@
+// The paper's sensor experiments and the robot run, on the DP200 simulator: median filtering of
+// a static plane (Fig. 7), calibration of sigma(I) (§2.2), and the robot run tracked end to end.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "core/median_filter.hpp"
+#include "core/noise_calibration.hpp"
+#include "core/range_correction.hpp"
+#include "core/sim/dp200_simulator.hpp"
+#include "core/sim/scenes.hpp"
+#include "core/sim/sim_trajectories.hpp"
+#include "core/tracker.hpp"
+#include "core/trajectory_metrics.hpp"
+
+namespace sightline::core {
+namespace {
+
+std::vector<RangeImage> Captures(const sim::Scene& scene, int count, uint64_t seed,
+                                 double exposure) {
+  sim::Dp200Config config;
+  config.seed = seed;
+  config.exposure = exposure;
+  sim::Dp200Simulator dp200(config);
+  std::vector<RangeImage> out;
+  for (int i = 0; i < count; ++i) out.push_back(dp200.Capture(scene, Eigen::Isometry3d::Identity()));
+  return out;
+}
+
+// Mean over the interior pixels of the temporal std of range (frames from `first` on).
+double MeanTemporalStd(const std::vector<RangeImage>& frames, int first) {
+  const int w = frames[0].width, h = frames[0].height;
+  double sum = 0;
+  int pixels = 0;
+  for (int v = 4; v < h - 4; ++v)
+    for (int u = 4; u < w - 4; ++u) {
+      double s = 0, s2 = 0;
+      int n = 0;
+      for (size_t f = first; f < frames.size(); ++f) {
+        const float r = frames[f].Range(u, v);
+        if (!std::isfinite(r)) continue;
+        s += r;
+        s2 += r * r;
+        ++n;
+      }
+      if (n < 10) continue;
+      const double mean = s / n;
+      sum += std::sqrt(std::max(0.0, s2 / n - mean * mean) * n / (n - 1));
+      ++pixels;
+    }
+  return pixels ? sum / pixels : NAN;
+}
+
+TEST(PaperFig7, EveryMedianConfigurationLowersPerPixelSigmaOfAPlaneAt60cm) {
+  // A dark plane (albedo 0.25) at 60 cm stays below saturation at exposure 1.
+  const std::vector<RangeImage> raw =
+      Captures(sim::FlatWall(/*distance_m=*/0.6, /*albedo=*/0.25), 100, /*seed=*/5, 1.0);
+  const double raw_std = MeanTemporalStd(raw, 2);
+  std::printf("Fig. 7 (per-pixel std of range, plane at 60 cm, 100 captures)\n");
+  std::printf("  raw     %.2f mm\n", 1000 * raw_std);
+  for (const char* size : {"1x1x3", "3x3x1", "3x3x3"}) {
+    const std::optional<MedianConfig> config = ParseMedianConfig(size);
+    ASSERT_TRUE(config.has_value());
+    const double filtered_std = MeanTemporalStd(MedianFilterStack(raw, *config), 2);
+    std::printf("  %s   %.2f mm\n", size, 1000 * filtered_std);
+    // Median of 3 Gaussian samples: std ~0.67x; of 9: ~0.42x. 0.8 leaves room for the seed.
+    EXPECT_LT(filtered_std, 0.8 * raw_std) << size;
+  }
+}
+
+TEST(NoiseCalibration, RecoversTheSimulatorsSigmaWithin10Percent) {
+  // Planes at several distances widen the intensity range, as the paper's procedure allows.
+  const CameraModel camera;  // the simulator's default DP200 camera
+  std::vector<std::vector<RangeImage>> captures;
+  std::vector<PlaneCaptureSet> sets;
+  for (double d : {0.9, 1.2, 1.6, 2.1}) {
+    captures.push_back(Captures(sim::FlatWall(d, /*albedo=*/0.7), 100, /*seed=*/11, 1.0));
+  }
+  const double distances[] = {0.9, 1.2, 1.6, 2.1};
+  for (size_t k = 0; k < captures.size(); ++k) sets.push_back({distances[k], captures[k]});
+  const CalibrationResult result = CalibrateNoiseModel(sets, camera);
+  ASSERT_TRUE(result.error.empty()) << result.error;
+  const NoiseModel truth = sim::Dp200NoiseModel();
+  ASSERT_GE(result.bins.size(), 4u);
+  for (const CalibrationBin& bin : result.bins) {
+    // 100 captures per pixel and >= 10 pixels per bin: the pooled std is good to ~3 %.
+    const double expected = truth.Sigma(bin.intensity, 1.0);
+    EXPECT_NEAR(bin.sigma_m, expected, 0.10 * expected) << "bin at I = " << bin.intensity;
+    EXPECT_NEAR(result.model.Sigma(bin.intensity, 1.0), expected, 0.10 * expected);
+    EXPECT_NEAR(bin.bias_m, truth.Bias(bin.intensity), 0.002) << "bin at I = " << bin.intensity;
+  }
+}
+
+struct RunResult {
+  TrajectoryErrors errors;
+  int failures = 0;
+};
+
+RunResult TrackRobotRun(const TrackerConfig& config) {
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  sim::Dp200Config sensor;
+  sensor.exposure = 3.0;
+  sensor.seed = 2;
+  sim::Dp200Simulator dp200(sensor);
+  Tracker tracker(sensor.camera, sensor.noise, config);
+  const Trajectory truth = sim::RobotRunTrajectory();
+  Trajectory estimate;
+  RunResult run;
+  for (const StampedPose& pose : truth) {
+    const RangeImage frame =
+        CorrectRange(dp200.Capture(room, pose.T_world_sensor), sensor.noise).image;
+    const TrackedFrame f = tracker.Track(frame);
+    run.failures += f.tracked ? 0 : 1;
+    estimate.push_back({pose.t_s, f.T_world_sensor});
+  }
+  const TrajectoryEvaluation eval = EvaluateTrajectory(truth, estimate);
+  EXPECT_TRUE(eval.ok()) << eval.error;
+  run.errors = eval.errors;
+  return run;
+}
+
+// The paper's robot run: 150 frames at 3 Hz, 2 m with two turns in place at 3 deg/frame.
+TEST(RobotRun, TrackedEndToEndWithinTheStatedAteBound) {
+  const RunResult paper = TrackRobotRun(TrackerConfig{});  // previous frame, zero-motion start
+  TrackerConfig with_prior;
+  with_prior.constant_velocity = true;
+  const RunResult prior = TrackRobotRun(with_prior);
+  for (const auto& [name, r] : {std::pair{"paper (zero-motion start)", paper},
+                                std::pair{"constant-velocity prior", prior}})
+    std::printf("robot run, %-26s: %d not converged, ATE %.1f mm, RPE %.1f mm/s %.2f deg/s, "
+                "path %.2f m\n",
+                name, r.failures, 1000 * r.errors.ate_rmse_m,
+                1000 * r.errors.rpe_trans_rmse_m_per_delta, r.errors.rpe_rot_rmse_deg_per_delta,
+                r.errors.gt_path_length_m);
+  EXPECT_EQ(paper.errors.pairs, 150);
+  // Measured (seed 2): paper 124 mm, prior 8.8 mm; over seeds 1-3 the paper's mean is 169 mm,
+  // the prior's 18 mm. The paper itself reports the estimate as unstable during rotation.
+  EXPECT_LT(paper.errors.ate_rmse_m, 0.30);
+  EXPECT_LE(paper.failures, 10);
+  EXPECT_LT(prior.errors.ate_rmse_m, 0.05);
+  EXPECT_LT(prior.errors.ate_rmse_m, 0.5 * paper.errors.ate_rmse_m);
+}
+
+}  // namespace
+}  // namespace sightline::core
