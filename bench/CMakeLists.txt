@@ -1,1 +1,12 @@
-# Benchmarks are added as they are written.
+# Benchmarks (docs/benchmarks.md); run them all with ./dev bench (bench/run.sh).
+find_package(benchmark REQUIRED)
+
+# Google Benchmark timings: one ICP iteration, PrepareSurface, Tracker::Track per frame.
+add_executable(sightline_bench_icp bench_icp.cpp)
+target_link_libraries(sightline_bench_icp PRIVATE sightline_core sightline_sim benchmark::benchmark)
+sightline_warnings(sightline_bench_icp)
+
+# The paper's speed-limit experiment (Figs. 10-13) on the simulator: prints a table.
+add_executable(sightline_bench_speed speed_limits.cpp)
+target_link_libraries(sightline_bench_speed PRIVATE sightline_core sightline_sim)
+sightline_warnings(sightline_bench_speed)

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Runs Sightline's benchmarks from a build directory and prints the results (docs/benchmarks.md).
+#   bash bench/run.sh BUILD_DIR      (./dev bench does this with build/release)
+# Google Benchmark runs 5 repetitions and reports mean, median, stddev and cv; both programs are
+# pinned to CPU 0 with taskset when it is available, so the numbers are single-core.
+set -euo pipefail
+BUILD=${1:?usage: bash bench/run.sh BUILD_DIR}
+ICP="$BUILD/bench/sightline_bench_icp"
+SPEED="$BUILD/bench/sightline_bench_speed"
+for exe in "$ICP" "$SPEED"; do
+  [ -x "$exe" ] || { echo "run.sh: $exe not built (cmake --build $BUILD --target $(basename "$exe"))" >&2; exit 1; }
+done
+PIN=()
+command -v taskset >/dev/null && PIN=(taskset -c 0)
+
+echo "== machine"
+echo "date:    $(date -u '+%Y-%m-%d %H:%M:%S UTC')"
+echo "nproc:   $(nproc)"
+echo "cpu:     $(lscpu | grep 'Model name' | sed 's/Model name: *//')"
+echo "load:    $(cut -d' ' -f1-3 /proc/loadavg) (1, 5, 15 min)"
+echo "pinned:  ${PIN[*]:-no (taskset missing)}"
+echo "commit:  $(git -C "$(dirname "$0")/.." rev-parse --short HEAD 2>/dev/null || echo unknown)"
+echo
+
+echo "== sightline_bench_icp (5 repetitions; aggregates)"
+"${PIN[@]}" "$ICP" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true \
+  ${SIGHTLINE_BENCH_ARGS:-}
+echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo
+
+echo "== sightline_bench_speed"
+"${PIN[@]}" "$SPEED"
+echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
