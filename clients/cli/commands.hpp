@@ -27,10 +27,20 @@ struct Command {
 
 // Trajectory error of an estimate against ground truth (TUM files), as evaluate_traj.py.
 int RunEvaluate(std::span<const std::string> args);
+// A simulated DP200 dataset folder (core/sim): depth + intensity PNGs, ground truth, sensor.json.
+int RunSimulate(std::span<const std::string> args);
+// Line-of-sight ICP tracking of a dataset folder -> TUM trajectory (and optional PLY mesh).
+int RunTrack(std::span<const std::string> args);
+// Noise-model calibration from captures of a plane at a known distance -> noise model JSON.
+int RunCalibrate(std::span<const std::string> args);
 
 inline constexpr Command kCommands[] = {
     {"evaluate", "ATE/RPE of an estimated trajectory against ground truth (TUM files)",
      RunEvaluate},
+    {"simulate", "simulated DP200 dataset (scene x trajectory) with ground truth", RunSimulate},
+    {"track", "track a dataset with line-of-sight ICP -> TUM trajectory (+ PLY mesh)", RunTrack},
+    {"calibrate", "noise model sigma(I), bias(I) from captures of a plane at a known distance",
+     RunCalibrate},
 };
 
 }  // namespace sightline::cli

@@ -40,12 +40,15 @@ ParsedFlags ParseFlags(std::span<const std::string> args, std::span<const FlagSp
       parsed.help = true;
       continue;
     }
-    if (arg.rfind("--", 0) != 0) {
+    // One-letter flags may also be given with one dash: `-o FILE` is `--o FILE`.
+    const size_t dashes = arg.rfind("--", 0) == 0 ? 2 : 1;
+    const size_t eq = arg.find('=');
+    const std::string name =
+        arg.substr(dashes, eq == std::string::npos ? std::string::npos : eq - dashes);
+    if (dashes == 1 && name.size() != 1) {
       parsed.error = "unknown flag " + arg + " (flags are long: --name)";
       return parsed;
     }
-    const size_t eq = arg.find('=');
-    const std::string name = arg.substr(2, eq == std::string::npos ? std::string::npos : eq - 2);
     const FlagSpec* spec = FindSpec(specs, name);
     if (!spec) {
       parsed.error = "unknown flag --" + name;
@@ -85,7 +88,7 @@ std::string FormatFlagHelp(std::span<const FlagSpec> specs) {
   size_t width = 0;
   for (const FlagSpec& spec : specs) {
     // Appends instead of "literal" + string: GCC 12 warns falsely (-Wrestrict) on the latter.
-    std::string l = "  --";
+    std::string l = spec.name.size() == 1 ? "  -" : "  --";
     l += spec.name;
     if (!spec.value_name.empty()) {
       l += ' ';

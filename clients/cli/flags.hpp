@@ -1,6 +1,7 @@
 #pragma once
 // A tiny flag parser for the subcommands: long flags `--name value` or `--name=value`, switches
-// `--name`, positional arguments, `--` ending flags, and `--help`/`-h`.
+// `--name`, positional arguments, `--` ending flags, and `--help`/`-h`. A one-letter flag may be
+// written with one dash too (`-o FILE`).
 #include <map>
 #include <span>
 #include <string>

@@ -1,0 +1,245 @@
+// `sightline track DATASET_DIR -o trajectory.tum [...]`: the offline pipeline of the paper on a
+// dataset folder: range correction (§2.2) -> optional spatio-temporal median (§2.3) -> sequential
+// line-of-sight ICP tracking (§3); writes the TUM trajectory and optionally a PLY mesh map.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <optional>
+#include <string>
+
+#include "clients/cli/commands.hpp"
+#include "clients/cli/flags.hpp"
+#include "core/median_filter.hpp"
+#include "core/ply_writer.hpp"
+#include "core/range_correction.hpp"
+#include "core/range_meshing.hpp"
+#include "core/tracker.hpp"
+#include "core/trajectory_metrics.hpp"
+#include "core/tum_format.hpp"
+#include "io/dataset.hpp"
+#include "io/sensor_file.hpp"
+
+namespace sightline::cli {
+namespace {
+
+constexpr FlagSpec kTrackFlags[] = {
+    {"o", "FILE", "output TUM trajectory (required)"},
+    {"mesh", "FILE", "also write a PLY mesh map of every --mesh-every'th tracked frame"},
+    {"mesh-every", "N", "mesh every N-th tracked frame (default 5)"},
+    {"ascii-ply", "", "write the mesh as ASCII PLY (default binary little-endian)"},
+    {"sensor", "FILE|NAME", "sensor.json path or preset (tum | 7scenes); default DATASET_DIR's"},
+    {"weighting", "W", "none | inv-sigma | inv-var (default inv-sigma, the paper's 1/sigma(I))"},
+    {"median", "XxYxT", "spatio-temporal median filter, odd sizes, e.g. 3x3x3 (default off)"},
+    {"pyramid", "L", "coarse-to-fine levels, 1 = full resolution only as the paper (default 1)"},
+    {"motion-prior", "", "start each frame at a constant-velocity prediction"},
+    {"keyframes", "", "align to the last keyframe instead of the previous frame"},
+    {"stride", "N", "use every N-th model pixel in u and v (default 1)"},
+    {"max-frames", "N", "track only the first N frames (default all)"},
+};
+
+void PrintTrackUsage(std::FILE* out) {
+  std::fprintf(out,
+               "usage: sightline track DATASET_DIR -o TRAJECTORY.tum [--mesh MAP.ply] "
+               "[--mesh-every N] [--ascii-ply]\n"
+               "                       [--sensor FILE|tum|7scenes] [--weighting "
+               "none|inv-sigma|inv-var] [--median XxYxT]\n"
+               "                       [--pyramid L] [--motion-prior] [--keyframes] "
+               "[--stride N] [--max-frames N]\n"
+               "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
+               "groundtruth.txt, sensor.json)\nwith line-of-sight ICP: per frame range "
+               "correction (validity window + bias, intensity noise models\nonly), the "
+               "optional median filter, then frame-to-frame registration. With ground truth "
+               "the output\nstarts at ground truth's first pose and ATE/RPE are printed.\n\n%s",
+               FormatFlagHelp(kTrackFlags).c_str());
+}
+
+// Integer flag >= lo, or an error message.
+std::string GetInt(const ParsedFlags& flags, std::string_view name, int fallback, int lo,
+                   int* value) {
+  *value = fallback;
+  if (!flags.Has(name)) return {};
+  const FlagNumber n = GetDouble(flags, name, fallback);
+  if (!n.ok()) return n.error;
+  if (n.value != std::floor(n.value) || n.value < lo || n.value > 1e9)
+    return "--" + std::string(name) + ": expected an integer >= " + std::to_string(lo) +
+           ", got '" + flags.values.find(name)->second + "'";
+  *value = static_cast<int>(n.value);
+  return {};
+}
+
+std::optional<core::Weighting> ParseWeighting(std::string_view text) {
+  if (text == "none") return core::Weighting::kNone;
+  if (text == "inv-sigma") return core::Weighting::kInverseSigma;
+  if (text == "inv-var") return core::Weighting::kInverseVariance;
+  return std::nullopt;
+}
+
+// Ground truth's pose nearest in time to t_s (the trajectory is sorted; non-empty).
+Eigen::Isometry3d NearestPose(const core::Trajectory& trajectory, double t_s) {
+  const core::StampedPose* best = &trajectory.front();
+  for (const core::StampedPose& p : trajectory)
+    if (std::abs(p.t_s - t_s) < std::abs(best->t_s - t_s)) best = &p;
+  return best->T_world_sensor;
+}
+
+double MsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+}  // namespace
+
+int RunTrack(std::span<const std::string> args) {
+  const ParsedFlags flags = ParseFlags(args, kTrackFlags);
+  if (flags.help) {
+    PrintTrackUsage(stdout);
+    return kExitOk;
+  }
+  auto usage_error = [](const std::string& message) {
+    std::fprintf(stderr, "sightline track: %s\n", message.c_str());
+    return kExitUsage;
+  };
+  auto failure = [](const std::string& message) {
+    std::fprintf(stderr, "sightline track: %s\n", message.c_str());
+    return kExitFailure;
+  };
+  if (!flags.ok()) return usage_error(flags.error);
+  if (flags.positional.size() != 1)
+    return usage_error("expected one DATASET_DIR, got " +
+                       std::to_string(flags.positional.size()) + " arguments (see --help)");
+  if (!flags.Has("o")) return usage_error("-o TRAJECTORY.tum is required");
+  const std::string& dataset_dir = flags.positional[0];
+  const std::string& trajectory_path = flags.values.find("o")->second;
+  const std::string mesh_path = flags.Has("mesh") ? flags.values.find("mesh")->second : "";
+
+  core::TrackerConfig config;
+  int mesh_every = 5, stride = 1, max_frames = 0;
+  for (const std::string& error :
+       {GetInt(flags, "mesh-every", 5, 1, &mesh_every),
+        GetInt(flags, "pyramid", 1, 1, &config.pyramid_levels),
+        GetInt(flags, "stride", 1, 1, &stride), GetInt(flags, "max-frames", 0, 1, &max_frames)})
+    if (!error.empty()) return usage_error(error);
+  if (config.pyramid_levels > 8) return usage_error("--pyramid: at most 8 levels");
+  config.icp.model_stride = stride;
+  config.constant_velocity = flags.Has("motion-prior");
+  config.keyframes = flags.Has("keyframes");
+  if (flags.Has("weighting")) {
+    const std::string& text = flags.values.find("weighting")->second;
+    const std::optional<core::Weighting> weighting = ParseWeighting(text);
+    if (!weighting)
+      return usage_error("--weighting: expected none | inv-sigma | inv-var, got '" + text + "'");
+    config.icp.weighting = *weighting;
+  }
+  std::optional<core::SpatioTemporalMedianFilter> median;
+  if (flags.Has("median")) {
+    const std::string& text = flags.values.find("median")->second;
+    const std::optional<core::MedianConfig> median_config = core::ParseMedianConfig(text);
+    if (!median_config)
+      return usage_error("--median: expected XxYxT (three positive integers), got '" + text + "'");
+    const std::string invalid = median_config->Validate();
+    if (!invalid.empty()) return usage_error("--median " + text + ": " + invalid);
+    median.emplace(*median_config);
+  }
+
+  std::optional<io::SensorDescription> sensor;
+  if (flags.Has("sensor")) {
+    const std::string& text = flags.values.find("sensor")->second;
+    sensor = io::SensorPreset(text);
+    if (!sensor) {
+      io::SensorLoadResult loaded = io::LoadSensorFile(text);
+      if (!loaded.ok()) return failure("--sensor: " + loaded.error);
+      sensor = std::move(loaded.sensor);
+    }
+  }
+  io::DatasetOpenResult opened = io::DatasetReader::Open(dataset_dir, sensor);
+  if (!opened.ok()) return failure(opened.error);
+  const io::DatasetReader& reader = *opened.reader;
+  const io::SensorDescription& sensor_used = reader.Sensor();
+  const int frames = max_frames > 0 ? std::min(max_frames, reader.FrameCount())
+                                    : reader.FrameCount();
+  if (frames == 0) return failure(dataset_dir + ": no frames in depth.txt");
+
+  // With ground truth the estimate starts at its first pose: T_world_est_i = T_gt_0 * T_track_i.
+  const std::optional<core::Trajectory>& ground_truth = reader.GroundTruth();
+  const bool has_gt = ground_truth && !ground_truth->empty();
+  const Eigen::Isometry3d T_world_first =
+      has_gt ? NearestPose(*ground_truth, reader.TimestampsS().front())
+             : Eigen::Isometry3d::Identity();
+
+  core::Tracker tracker(sensor_used.camera, sensor_used.noise, config);
+  core::Trajectory estimate;
+  estimate.reserve(frames);
+  core::TriangleMesh mesh;
+  int tracked = 0, failed = 0, degenerate = 0, aligned = 0, meshed = 0;
+  long long iterations = 0;
+  double track_ms = 0;
+  const int progress_every = std::max(1, frames / 10);
+  for (int i = 0; i < frames; ++i) {
+    const io::FrameLoadResult loaded = reader.LoadFrame(i);
+    if (!loaded.ok())
+      return failure(loaded.error + " (frame " + std::to_string(i) + " of " +
+                     std::to_string(frames) + "; nothing written)");
+    const auto start = std::chrono::steady_clock::now();
+    core::RangeImage image = core::CorrectRange(loaded.image, sensor_used.noise).image;
+    if (median) image = median->Push(image);
+    const core::TrackedFrame frame = tracker.Track(image);
+    track_ms += MsSince(start);
+
+    if (frame.tracked) ++tracked;
+    if (i > 0) {
+      ++aligned;
+      iterations += frame.icp.iterations;
+      if (!frame.tracked) ++failed;
+      if (frame.icp.degeneracy.degenerate) ++degenerate;
+    }
+    const Eigen::Isometry3d T_world_sensor = T_world_first * frame.T_world_sensor;
+    estimate.push_back({reader.TimestampsS()[i], T_world_sensor});
+    if (!mesh_path.empty() && frame.tracked && (tracked - 1) % mesh_every == 0) {
+      mesh.Append(core::MeshSurfaceInWorld(tracker.LastSurface(), T_world_sensor));
+      ++meshed;
+    }
+    if ((i + 1) % progress_every == 0 && i + 1 < frames)
+      std::fprintf(stderr, "track: %d/%d frames, %.1f ms/frame\n", i + 1, frames,
+                   track_ms / (i + 1));
+  }
+
+  {
+    std::ofstream out(trajectory_path);
+    if (out) core::WriteTum(out, estimate);
+    if (!out) return failure(trajectory_path + ": cannot write (nothing written)");
+  }
+  std::string mesh_note;
+  if (!mesh_path.empty()) {
+    std::ofstream out(mesh_path, std::ios::binary);
+    const bool ok = out && core::WritePly(out, mesh,
+                                          flags.Has("ascii-ply") ? core::PlyFormat::kAscii
+                                                                 : core::PlyFormat::kBinaryLittleEndian);
+    if (!ok)
+      return failure(mesh_path + ": cannot write the mesh (trajectory written to " +
+                     trajectory_path + ")");
+    mesh_note = ", mesh " + mesh_path + " (" + std::to_string(meshed) + " frames, " +
+                std::to_string(mesh.vertices.size()) + " vertices, " +
+                std::to_string(mesh.triangles.size()) + " triangles)";
+  }
+
+  std::printf("track: %d frames, %d tracked, %d failed, %d degenerate, %.1f mean iterations, "
+              "%.1f ms/frame\n",
+              frames, tracked, failed, degenerate,
+              aligned > 0 ? static_cast<double>(iterations) / aligned : 0.0, track_ms / frames);
+  if (has_gt) {
+    const core::TrajectoryEvaluation evaluation =
+        core::EvaluateTrajectory(*ground_truth, estimate);
+    if (evaluation.ok())
+      std::printf("track: ATE %.4f m, RPE %.4f m / %.3f deg per 1 s (%d poses vs ground truth)\n",
+                  evaluation.errors.ate_rmse_m, evaluation.errors.rpe_trans_rmse_m_per_delta,
+                  evaluation.errors.rpe_rot_rmse_deg_per_delta, evaluation.errors.pairs);
+    else
+      std::printf("track: no ATE/RPE: %s\n", evaluation.error.c_str());
+  }
+  std::printf("track: wrote trajectory %s%s\n", trajectory_path.c_str(), mesh_note.c_str());
+  return kExitOk;
+}
+
+}  // namespace sightline::cli
