@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# The tour: simulate the paper's robot run in the furnished room (64x64, 150 frames), track it with
+# a mesh, evaluate against ground truth; --help of every command; one-line errors on bad input.
+# Usage: bash test_tour.sh <path-to-sightline> <project-root>
+set -euo pipefail
+SL=$1
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+# Measured 0.242 m (core at 93a5e98, seed 1, default flags: inv-sigma, no median, pyramid 1);
+# the bound is ~2x that.
+ATE_BOUND_M=0.5
+
+echo "== simulate robot run (room, 64x64)"
+"$SL" simulate "$tmp/run" --scene room --trajectory robot-run --width 64 --height 64
+echo "== track with --mesh"
+"$SL" track "$tmp/run" -o "$tmp/t.tum" --mesh "$tmp/map.ply" | tee "$tmp/track.out"
+echo "== evaluate"
+"$SL" evaluate "$tmp/run/groundtruth.txt" "$tmp/t.tum" | tee "$tmp/eval.out"
+
+ate=$(awk '$1 == "ate_rmse_m:" {print $2}' "$tmp/eval.out")
+echo "check: ATE $ate m < $ATE_BOUND_M m"
+awk -v a="$ate" -v b="$ATE_BOUND_M" 'BEGIN {exit !(a == a + 0 && a < b)}' ||
+  fail "ATE $ate m not below $ATE_BOUND_M m"
+
+poses=$(grep -cv '^#' "$tmp/t.tum" || true)
+echo "check: TUM file has 150 poses (got $poses)"
+[ "$poses" -eq 150 ] || fail "expected 150 poses in the TUM file, got $poses"
+
+echo "check: PLY header (ply, element vertex N > 1000, element face)"
+[ -s "$tmp/map.ply" ] || fail "no PLY written"
+header=$(LC_ALL=C sed -n '1,/^end_header/p' "$tmp/map.ply")
+[ "$(printf '%s\n' "$header" | head -n1)" = "ply" ] || fail "PLY does not start with 'ply'"
+vertices=$(printf '%s\n' "$header" | awk '$1 == "element" && $2 == "vertex" {print $3}')
+echo "       $vertices vertices"
+[ -n "$vertices" ] && [ "$vertices" -gt 1000 ] || fail "expected > 1000 vertices, got '$vertices'"
+printf '%s\n' "$header" | grep -q '^element face ' || fail "PLY header has no 'element face'"
+
+echo "check: --help of every command exits 0"
+"$SL" --help >/dev/null || fail "sightline --help"
+for command in simulate track evaluate calibrate; do
+  "$SL" "$command" --help >/dev/null || fail "sightline $command --help exited non-zero"
+  echo "       $command --help ok"
+done
+
+# Runs the command, expecting a non-zero exit and exactly one non-empty line on stderr.
+expect_one_line_error() {
+  local what=$1
+  shift
+  local rc=0
+  "$@" >"$tmp/err.out" 2>"$tmp/err.txt" || rc=$?
+  local lines
+  lines=$(wc -l <"$tmp/err.txt")
+  echo "check: $what -> exit $rc, stderr: $(head -n1 "$tmp/err.txt")"
+  [ "$rc" -ne 0 ] || fail "$what: exit 0"
+  [ "$lines" -eq 1 ] && [ -n "$(head -n1 "$tmp/err.txt")" ] ||
+    fail "$what: expected a one-line message on stderr, got $lines lines"
+}
+expect_one_line_error "unknown command" "$SL" frobnicate
+expect_one_line_error "missing dataset dir" "$SL" track "$tmp/no-such-dir" -o "$tmp/x.tum"
+expect_one_line_error "bad --weighting" "$SL" track "$tmp/run" -o "$tmp/x.tum" --weighting huber
+expect_one_line_error "bad --median 3x2x1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --median 3x2x1
+[ ! -e "$tmp/x.tum" ] || fail "a failed track wrote $tmp/x.tum"
+
+echo "PASS: tour"
