@@ -10,3 +10,8 @@ sightline_warnings(sightline_bench_icp)
 add_executable(sightline_bench_speed speed_limits.cpp)
 target_link_libraries(sightline_bench_speed PRIVATE sightline_core sightline_sim)
 sightline_warnings(sightline_bench_speed)
+
+# Writes the 640x480 ICP pair as PLY point clouds for the Open3D comparison (peer_open3d.py).
+add_executable(sightline_bench_export export_frames.cpp)
+target_link_libraries(sightline_bench_export PRIVATE sightline_core sightline_sim)
+sightline_warnings(sightline_bench_export)

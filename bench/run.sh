@@ -31,3 +31,16 @@ echo
 echo "== sightline_bench_speed"
 "${PIN[@]}" "$SPEED"
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo
+
+echo "== peer: Open3D point-to-plane ICP on the 640x480 pair (bench/peer_open3d.py)"
+EXPORT="$BUILD/bench/sightline_bench_export"
+if [ -x "$EXPORT" ] && /usr/bin/python3 -c "import open3d" 2>/dev/null; then
+  PEER_DIR=$(mktemp -d)
+  trap 'rm -rf "$PEER_DIR"' EXIT
+  "$EXPORT" "$PEER_DIR"
+  OMP_NUM_THREADS=1 "${PIN[@]}" /usr/bin/python3 "$(dirname "$0")/peer_open3d.py" "$PEER_DIR"
+  echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
+else
+  echo "skipped: needs $EXPORT and python3-open3d (apt-get install -y python3-open3d)"
+fi
