@@ -160,6 +160,12 @@ int RunTrack(std::span<const std::string> args) {
   const int frames = max_frames > 0 ? std::min(max_frames, reader.FrameCount())
                                     : reader.FrameCount();
   if (frames == 0) return failure(dataset_dir + ": no frames in depth.txt");
+  const int smallest_px = std::min(sensor_used.camera.width, sensor_used.camera.height);
+  if ((smallest_px >> (config.pyramid_levels - 1)) < 8)
+    return usage_error("--pyramid " + std::to_string(config.pyramid_levels) +
+                       ": too many levels for " + std::to_string(sensor_used.camera.width) + "x" +
+                       std::to_string(sensor_used.camera.height) +
+                       " frames (the coarsest must keep >= 8 pixels a side)");
 
   // With ground truth the estimate starts at its first pose: T_world_est_i = T_gt_0 * T_track_i.
   const std::optional<core::Trajectory>& ground_truth = reader.GroundTruth();

@@ -19,7 +19,7 @@ echo "check: noise.json exists"
 echo "check: calibrate printed a fit"
 grep -q '^calibrate: fit error' "$tmp/cal.out" || fail "no fit error line in the output"
 
-echo "check: noise.json is JSON of kind intensity, >= 3 sigma knots, every sigma in [1 mm, 5 cm]"
+echo "check: noise.json is JSON of kind intensity, >= 3 sigma knots, every sigma in [1 mm, 5 cm], |bias| <= 5 cm"
 /usr/bin/python3 - "$tmp/noise.json" <<'PY' || fail "noise.json check failed"
 import json, sys
 model = json.load(open(sys.argv[1]))
@@ -28,6 +28,9 @@ knots, sigmas = model["sigma"]["intensity"], model["sigma"]["m"]
 assert len(knots) >= 3 and len(knots) == len(sigmas), "%d knots, %d sigmas" % (len(knots), len(sigmas))
 bad = [s for s in sigmas if not 0.001 <= s <= 0.05]
 assert not bad, "sigmas outside [1 mm, 5 cm]: %r" % bad
+biases = model["bias"]["m"]
+bad = [b for b in biases if abs(b) > 0.05]  # the simulator's bias is ~1 cm at a 1 m wall
+assert not bad, "biases beyond +-5 cm (wrong distance?): %r" % bad
 print("       %d knots, sigma %.2f..%.2f mm over I = %.0f..%.0f"
       % (len(knots), 1e3 * min(sigmas), 1e3 * max(sigmas), knots[0], knots[-1]))
 PY
