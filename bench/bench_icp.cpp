@@ -133,7 +133,8 @@ void BM_TrackFrame(benchmark::State& state, Resolution r, core::TrackerConfig co
   state.SetItemsProcessed(state.iterations());  // frames
   state.counters["icp_iterations"] = benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
   state.counters["inliers"] = benchmark::Counter(inliers, benchmark::Counter::kAvgIterations);
-  state.counters["lost_frames"] = lost;
+  // Frames whose ICP did not converge (the tracker then keeps the prediction), as a fraction.
+  state.counters["lost_ratio"] = benchmark::Counter(lost, benchmark::Counter::kAvgIterations);
 }
 
 void Register() {
