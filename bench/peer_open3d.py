@@ -5,7 +5,9 @@ Usage: peer_open3d.py DIR   (DIR holds scene.ply and model.ply from sightline_be
 Times, single-threaded (OMP_NUM_THREADS=1 is set before Open3D loads), the median of 5 runs of:
 normal estimation of the target (KD-tree hybrid search, 5 cm / 30 neighbours), one ICP iteration,
 ten iterations that never stop early (their difference is the per-iteration cost) and an ICP
-(max 30 iterations, relative 1e-6 stop) of model onto scene with and a 10 cm correspondence distance (Sightline's max_distance_m). The truth is the model 2 cm to the right: t = (0.02, 0, 0).
+(max 30 iterations, relative 1e-6 stop) of model onto scene, all with
+TransformationEstimationPointToPlane and a 10 cm correspondence distance (Sightline's
+max_distance_m). The truth is the model 2 cm to the right: t = (0.02, 0, 0).
 """
 import os
 import statistics
