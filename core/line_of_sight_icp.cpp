@@ -23,6 +23,39 @@ struct ModelSample {
 // directions the geometry leaves free (a wall's in-plane motion).
 constexpr int kBlockPx = 8;
 
+// The line-of-sight intersection (see IntersectLineOfSight), inlined into the ICP loop.
+inline std::optional<LineOfSightMatch> Intersect(const SurfaceFrame& scene,
+                                                 const Eigen::Vector3f& x_scene) {
+  if (!(x_scene.z() > 0)) return std::nullopt;
+  const CameraModel& cam = scene.camera;
+  const float inv_z = 1.0f / x_scene.z();
+  const float u = static_cast<float>(cam.fx) * x_scene.x() * inv_z + static_cast<float>(cam.cx);
+  const float v = static_cast<float>(cam.fy) * x_scene.y() * inv_z + static_cast<float>(cam.cy);
+  if (!(u >= 0 && v >= 0)) return std::nullopt;  // also rejects NaN
+  const int i = static_cast<int>(u), j = static_cast<int>(v);
+  if (i >= cam.width - 1 || j >= cam.height - 1) return std::nullopt;
+  // The grid triangle containing (u, v): A above the diagonal (frac u >= frac v), B below.
+  const bool in_a = (u - i) >= (v - j);
+  if (!(scene.triangles[scene.QuadIndex(i, j)] & (in_a ? kTriangleA : kTriangleB)))
+    return std::nullopt;
+  const int w = cam.width;
+  const int p00 = j * w + i;
+  const Eigen::Vector3f& a = scene.points[p00];
+  const Eigen::Vector3f& b = scene.points[in_a ? p00 + 1 : p00 + w + 1];
+  const Eigen::Vector3f& c = scene.points[in_a ? p00 + w + 1 : p00 + w];
+  Eigen::Vector3f m = (b - a).cross(c - a);
+  const float denom = m.dot(x_scene);
+  const float m_sq = m.squaredNorm();
+  // The triangle's vertices lie on the rays of its pixels, so the ray through (u, v) meets it
+  // inside; only a ray nearly parallel to the plane is rejected (< ~2.5 deg of grazing).
+  constexpr float kMinCosGrazing = 0.045f;
+  if (!(denom * denom > kMinCosGrazing * kMinCosGrazing * m_sq * x_scene.squaredNorm()))
+    return std::nullopt;
+  const float s = m.dot(a) / denom;
+  m *= (denom > 0 ? -1.0f : 1.0f) / std::sqrt(m_sq);  // unit, facing the sensor: n . x < 0
+  return LineOfSightMatch{x_scene * s, m};
+}
+
 std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride) {
   std::vector<ModelSample> samples;
   const int w = model.width(), h = model.height();
@@ -134,7 +167,7 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
   const float min_cos = static_cast<float>(config.min_normal_cos);
   for (const ModelSample& s : samples) {
     const Eigen::Vector3f x = R * s.x_model + t;
-    const auto match = IntersectLineOfSight(scene, x);
+    const auto match = Intersect(scene, x);
     if (!match) continue;
     const Eigen::Vector3f n = R * s.n_model;
     if (n.dot(match->normal_scene) < min_cos) continue;      // normals disagree: false match
@@ -167,24 +200,7 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
 
 std::optional<LineOfSightMatch> IntersectLineOfSight(const SurfaceFrame& scene,
                                                      const Eigen::Vector3f& x_scene) {
-  if (!(x_scene.z() > 0)) return std::nullopt;
-  const CameraModel& cam = scene.camera;
-  const double u = cam.fx * x_scene.x() / x_scene.z() + cam.cx;
-  const double v = cam.fy * x_scene.y() / x_scene.z() + cam.cy;
-  if (!(u >= 0 && v >= 0)) return std::nullopt;  // also rejects NaN
-  const int i = static_cast<int>(u), j = static_cast<int>(v);
-  if (i >= cam.width - 1 || j >= cam.height - 1) return std::nullopt;
-  const int q = scene.QuadIndex(i, j);
-  // The grid triangle containing (u, v): A above the diagonal (frac u >= frac v), B below.
-  const bool in_a = (u - i) >= (v - j);
-  if (!(scene.triangles[q] & (in_a ? kTriangleA : kTriangleB))) return std::nullopt;
-  const Eigen::Vector4f& plane = scene.triangle_planes[2 * q + (in_a ? 0 : 1)];
-  const Eigen::Vector3f normal = plane.head<3>();
-  const float denom = normal.dot(x_scene);
-  // The triangle's vertices lie on the rays of its pixels, so the ray through (u, v) meets it
-  // inside; only a ray nearly parallel to the plane is rejected (< ~2.5 deg of grazing).
-  if (!(std::abs(denom) > 0.045f * x_scene.norm())) return std::nullopt;
-  return LineOfSightMatch{x_scene * (plane.w() / denom), normal};
+  return Intersect(scene, x_scene);
 }
 
 IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,

@@ -1,14 +1,54 @@
 #include "core/surface_frame.hpp"
 
 #include <algorithm>
+#include <array>
 
 #include "core/normals.hpp"
 
 namespace sightline::core {
 
+namespace {
+
+// sigma(I) sampled on a fine grid over the calibrated window: a spline evaluation per pixel would
+// cost more than the rest of the preparation. Linear interpolation between 512 samples of a
+// smooth spline is exact to well under 1 %.
+class SigmaTable {
+ public:
+  explicit SigmaTable(const NoiseModel& noise) : noise_(noise) {
+    use_table_ = noise.kind == NoiseKind::kIntensity && noise.sigma_of_intensity.IsValid();
+    if (!use_table_) return;
+    lo_ = noise.sigma_of_intensity.xs().front();
+    hi_ = noise.sigma_of_intensity.xs().back();
+    step_ = (hi_ - lo_) / (kSamples - 1);
+    for (int k = 0; k < kSamples; ++k)
+      table_[k] = static_cast<float>(noise.Sigma(lo_ + k * step_, 1.0));
+  }
+  float operator()(float intensity, float range_m) const {
+    if (!use_table_) return static_cast<float>(noise_.Sigma(intensity, range_m));
+    const double x = (std::clamp<double>(intensity, lo_, hi_) - lo_) / step_;
+    const int k = std::min(static_cast<int>(x), kSamples - 2);
+    const float f = static_cast<float>(x - k);
+    return table_[k] + f * (table_[k + 1] - table_[k]);
+  }
+
+ private:
+  static constexpr int kSamples = 512;
+  const NoiseModel& noise_;
+  bool use_table_ = false;
+  double lo_ = 0, hi_ = 1, step_ = 1;
+  std::array<float, kSamples> table_{};
+};
+
+}  // namespace
+
 int SurfaceFrame::ValidNormalCount() const {
   return static_cast<int>(std::count_if(normals.begin(), normals.end(),
                                         [](const Eigen::Vector3f& n) { return n.allFinite(); }));
+}
+
+int NormalRadiusPx(const SurfaceConfig& config, int width_px) {
+  if (config.normal_radius_px > 0) return config.normal_radius_px;
+  return std::max(2, (width_px + 16) / 32);
 }
 
 SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
@@ -16,50 +56,34 @@ SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
   SurfaceFrame frame;
   frame.camera = camera;
   frame.range_m = image.range_m;
-  const VertexMap vertices = ComputeVertexMap(image, camera);
-  frame.points = vertices.points;
+  VertexMap vertices = ComputeVertexMap(image, camera);
   const ContinuityTest continuous(camera, config.continuity);
-  frame.normals = EstimateNormals(vertices, frame.range_m, continuous, config.normal_radius_px);
+  frame.normals = EstimateNormals(vertices, frame.range_m, continuous,
+                                  NormalRadiusPx(config, camera.width));
+  frame.points = std::move(vertices.points);
 
   const int w = camera.width, h = camera.height;
+  const SigmaTable sigma(noise);
   frame.sigma_m.assign(frame.range_m.size(), kInvalidRange);
   for (size_t k = 0; k < frame.range_m.size(); ++k) {
     const float r = frame.range_m[k];
     if (!std::isfinite(r)) continue;
-    const double intensity = image.HasIntensity() ? image.intensity[k] : 0.0;
-    frame.sigma_m[k] = static_cast<float>(noise.Sigma(intensity, r));
+    frame.sigma_m[k] = sigma(image.HasIntensity() ? image.intensity[k] : 0.0f, r);
   }
 
   const size_t quads = static_cast<size_t>(std::max(w - 1, 0)) * std::max(h - 1, 0);
   frame.triangles.assign(quads, 0);
-  frame.triangle_planes.assign(2 * quads, Eigen::Vector4f::Zero());
-  const auto& p = frame.points;
-  auto plane = [&](int a, int b, int c) -> Eigen::Vector4f {
-    Eigen::Vector3f n = (p[b] - p[a]).cross(p[c] - p[a]);
-    const float norm = n.norm();
-    if (!(norm > 0)) return Eigen::Vector4f::Zero();
-    n /= norm;
-    if (n.dot(p[a]) > 0) n = -n;
-    return {n.x(), n.y(), n.z(), n.dot(p[a])};
-  };
   const auto& range = frame.range_m;
   auto ok = [&](int a, int b) { return continuous.Continuous(range[a], range[b]); };
   for (int j = 0; j + 1 < h; ++j) {
     for (int i = 0; i + 1 < w; ++i) {
       const int p00 = j * w + i, p10 = p00 + 1, p01 = p00 + w, p11 = p01 + 1;
       // NaN compares false, so Continuous() is false for any invalid pixel.
-      const bool diag = ok(p00, p11);
+      if (!ok(p00, p11)) continue;
       uint8_t bits = 0;
-      const int q = frame.QuadIndex(i, j);
-      if (diag && ok(p00, p10) && ok(p10, p11)) {
-        frame.triangle_planes[2 * q] = plane(p00, p10, p11);
-        if (frame.triangle_planes[2 * q].head<3>().squaredNorm() > 0) bits |= kTriangleA;
-      }
-      if (diag && ok(p00, p01) && ok(p01, p11)) {
-        frame.triangle_planes[2 * q + 1] = plane(p00, p11, p01);
-        if (frame.triangle_planes[2 * q + 1].head<3>().squaredNorm() > 0) bits |= kTriangleB;
-      }
-      frame.triangles[q] = bits;
+      if (ok(p00, p10) && ok(p10, p11)) bits |= kTriangleA;
+      if (ok(p00, p01) && ok(p01, p11)) bits |= kTriangleB;
+      frame.triangles[frame.QuadIndex(i, j)] = bits;
     }
   }
   return frame;

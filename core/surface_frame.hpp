@@ -26,9 +26,6 @@ struct SurfaceFrame {
   std::vector<Eigen::Vector3f> normals; // unit, facing the sensor; NaN where not estimable
   std::vector<float> sigma_m;           // range noise sigma per pixel from the noise model
   std::vector<uint8_t> triangles;       // (width-1)*(height-1) quads, kTriangleA | kTriangleB bits
-  // Plane of every surface triangle, 2 per quad (A then B): unit normal facing the sensor (xyz)
-  // and offset w = n.p, so a ray x*s meets it at s = w / (n.x). Zero for non-surface triangles.
-  std::vector<Eigen::Vector4f> triangle_planes;
 
   int width() const { return camera.width; }
   int height() const { return camera.height; }
@@ -38,8 +35,13 @@ struct SurfaceFrame {
 
 struct SurfaceConfig {
   ContinuityConfig continuity;
-  int normal_radius_px = 2;  // tangent baseline for normals (see EstimateNormals)
+  // Tangent baseline for normals (see EstimateNormals); 0 = scale with the image: 2 px at 64 px
+  // wide, width/32 above, so the baseline spans the same field of view at any resolution.
+  int normal_radius_px = 0;
 };
+
+// The normal radius PrepareSurface uses for an image `width_px` wide.
+int NormalRadiusPx(const SurfaceConfig& config, int width_px);
 
 // Precondition: image.width/height equal camera's. Pixels with no intensity use sigma(range).
 SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
