@@ -4,7 +4,6 @@
 #include <cmath>
 #include <vector>
 
-#include "core/point_to_plane.hpp"
 
 namespace sightline::core {
 
@@ -14,7 +13,8 @@ namespace {
 struct ModelSample {
   Eigen::Vector3f x_model;
   Eigen::Vector3f n_model;
-  float inv_sigma;  // 1/sigma of the pixel, m^-1
+  float inv_sigma;    // 1/sigma of the pixel, m^-1
+  float base_weight;  // the weighting scheme's weight of the pixel
   int block;        // kBlockPx x kBlockPx image block of the pixel (degeneracy analysis)
 };
 
@@ -22,55 +22,6 @@ struct ModelSample {
 // image carry degrees of noise, whose random tangential parts would look like constraints on
 // directions the geometry leaves free (a wall's in-plane motion).
 constexpr int kBlockPx = 8;
-
-// The line-of-sight intersection (see IntersectLineOfSight), inlined into the ICP loop.
-inline std::optional<LineOfSightMatch> Intersect(const SurfaceFrame& scene,
-                                                 const Eigen::Vector3f& x_scene) {
-  if (!(x_scene.z() > 0)) return std::nullopt;
-  const CameraModel& cam = scene.camera;
-  const float inv_z = 1.0f / x_scene.z();
-  const float u = static_cast<float>(cam.fx) * x_scene.x() * inv_z + static_cast<float>(cam.cx);
-  const float v = static_cast<float>(cam.fy) * x_scene.y() * inv_z + static_cast<float>(cam.cy);
-  if (!(u >= 0 && v >= 0)) return std::nullopt;  // also rejects NaN
-  const int i = static_cast<int>(u), j = static_cast<int>(v);
-  if (i >= cam.width - 1 || j >= cam.height - 1) return std::nullopt;
-  // The grid triangle containing (u, v): A above the diagonal (frac u >= frac v), B below.
-  const bool in_a = (u - i) >= (v - j);
-  if (!(scene.triangles[scene.QuadIndex(i, j)] & (in_a ? kTriangleA : kTriangleB)))
-    return std::nullopt;
-  const int w = cam.width;
-  const int p00 = j * w + i;
-  const Eigen::Vector3f& a = scene.points[p00];
-  const Eigen::Vector3f& b = scene.points[in_a ? p00 + 1 : p00 + w + 1];
-  const Eigen::Vector3f& c = scene.points[in_a ? p00 + w + 1 : p00 + w];
-  Eigen::Vector3f m = (b - a).cross(c - a);
-  const float denom = m.dot(x_scene);
-  const float m_sq = m.squaredNorm();
-  // The triangle's vertices lie on the rays of its pixels, so the ray through (u, v) meets it
-  // inside; only a ray nearly parallel to the plane is rejected (< ~2.5 deg of grazing).
-  constexpr float kMinCosGrazing = 0.045f;
-  if (!(denom * denom > kMinCosGrazing * kMinCosGrazing * m_sq * x_scene.squaredNorm()))
-    return std::nullopt;
-  const float s = m.dot(a) / denom;
-  m *= (denom > 0 ? -1.0f : 1.0f) / std::sqrt(m_sq);  // unit, facing the sensor: n . x < 0
-  return LineOfSightMatch{x_scene * s, m};
-}
-
-std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride) {
-  std::vector<ModelSample> samples;
-  const int w = model.width(), h = model.height();
-  stride = std::max(stride, 1);
-  samples.reserve(static_cast<size_t>(w / stride + 1) * (h / stride + 1));
-  for (int v = 0; v < h; v += stride) {
-    for (int u = 0; u < w; u += stride) {
-      const int k = v * w + u;
-      if (!model.normals[k].allFinite() || !std::isfinite(model.sigma_m[k])) continue;
-      const int block = (v / kBlockPx) * ((w + kBlockPx - 1) / kBlockPx) + u / kBlockPx;
-      samples.push_back({model.points[k], model.normals[k], 1.0f / model.sigma_m[k], block});
-    }
-  }
-  return samples;
-}
 
 double BaseWeight(Weighting weighting, double inv_sigma) {
   switch (weighting) {
@@ -82,6 +33,69 @@ double BaseWeight(Weighting weighting, double inv_sigma) {
       return inv_sigma * inv_sigma;
   }
   return 1.0;
+}
+
+// Where the scene camera's ray through x meets the scene mesh, and the scene's surface normal
+// there: the hit triangle's own, or, where the frame is too noisy for that
+// (SurfaceFrame::match_pixel_normals: a 640x480 ToF triangle at 1 m is 1.6 mm wide against 5 mm
+// of noise), the estimated normal of the nearest pixel, whose baseline scales with the image.
+struct RayHit {
+  Eigen::Vector3f y;
+  Eigen::Vector3f normal;  // unit, facing the sensor
+};
+
+// The line-of-sight intersection (see IntersectLineOfSight), inlined into the ICP loop.
+inline bool IntersectRay(const SurfaceFrame& scene, const Eigen::Vector3f& x, RayHit& hit) {
+  if (!(x.z() > 0)) return false;
+  const CameraModel& cam = scene.camera;
+  const float inv_z = 1.0f / x.z();
+  const float u = static_cast<float>(cam.fx) * x.x() * inv_z + static_cast<float>(cam.cx);
+  const float v = static_cast<float>(cam.fy) * x.y() * inv_z + static_cast<float>(cam.cy);
+  if (!(u >= 0 && v >= 0)) return false;  // also rejects NaN
+  const int i = static_cast<int>(u), j = static_cast<int>(v);
+  if (i >= cam.width - 1 || j >= cam.height - 1) return false;
+  // The grid triangle containing (u, v): A above the diagonal (frac u >= frac v), B below.
+  const bool in_a = (u - i) >= (v - j);
+  if (!(scene.triangles[scene.QuadIndex(i, j)] & (in_a ? kTriangleA : kTriangleB))) return false;
+  const int w = cam.width;
+  const int p00 = j * w + i;
+  const Eigen::Vector3f& a = scene.points[p00];
+  const Eigen::Vector3f& b = scene.points[in_a ? p00 + 1 : p00 + w + 1];
+  const Eigen::Vector3f& c = scene.points[in_a ? p00 + w + 1 : p00 + w];
+  const Eigen::Vector3f m = (b - a).cross(c - a);
+  const float denom = m.dot(x);
+  // The triangle's vertices lie on the rays of its pixels, so the ray through (u, v) meets it
+  // inside; only a ray nearly parallel to the plane is rejected (< ~2.5 deg of grazing).
+  constexpr float kMinCosGrazing = 0.045f;
+  if (!(denom * denom > kMinCosGrazing * kMinCosGrazing * m.squaredNorm() * x.squaredNorm()))
+    return false;
+  if (scene.match_pixel_normals) {
+    hit.normal = scene.normals[static_cast<int>(v + 0.5f) * w + static_cast<int>(u + 0.5f)];
+    if (!hit.normal.allFinite()) return false;
+  } else {
+    hit.normal = m * ((denom > 0 ? -1.0f : 1.0f) / m.norm());  // facing the sensor
+  }
+  hit.y = x * (m.dot(a) / denom);
+  return true;
+}
+
+std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride,
+                                       Weighting weighting) {
+  std::vector<ModelSample> samples;
+  const int w = model.width(), h = model.height();
+  stride = std::max(stride, 1);
+  samples.reserve(static_cast<size_t>(w / stride + 1) * (h / stride + 1));
+  for (int v = 0; v < h; v += stride) {
+    for (int u = 0; u < w; u += stride) {
+      const int k = v * w + u;
+      if (!model.normals[k].allFinite() || !std::isfinite(model.sigma_m[k])) continue;
+      const int block = (v / kBlockPx) * ((w + kBlockPx - 1) / kBlockPx) + u / kBlockPx;
+      const float inv_sigma = 1.0f / model.sigma_m[k];
+      samples.push_back({model.points[k], model.normals[k], inv_sigma,
+                         static_cast<float>(BaseWeight(weighting, inv_sigma)), block});
+    }
+  }
+  return samples;
 }
 
 // IRLS weight of a residual measured in sigmas.
@@ -101,35 +115,45 @@ double KernelWeight(RobustKernel kernel, double residual_sigmas, double scale) {
   return 1.0;
 }
 
-// Normal equations accumulated as the upper triangle of H (21 terms) and g (6 terms).
+// Normal equations accumulated as the upper triangle of H (21 terms) and g (6 terms). Terms are
+// summed in float over chunks of kChunk pairs (fast, and exact enough for so few terms), then
+// the chunk sums in double, so precision does not degrade with image size.
 struct NormalEquations {
-  std::array<double, 21> h{};
-  std::array<double, 6> g{};
+  static constexpr int kChunk = 64;
+  std::array<double, 27> sum{};   // h[0..20], g[21..26]
+  std::array<float, 27> chunk{};
+  int in_chunk = 0;
   double sum_sq_residual = 0;
   double sum_sq_range = 0;
   int count = 0;
 
-  void Add(const Vector6d& J, double residual, double weight) {
+  void Add(const Eigen::Matrix<float, 6, 1>& J, float residual, float weight) {
+    float wj[6];
+    for (int a = 0; a < 6; ++a) wj[a] = weight * J(a);
     int k = 0;
-    for (int a = 0; a < 6; ++a) {
-      const double wa = weight * J(a);
-      g[a] += wa * residual;
-      for (int b = a; b < 6; ++b) h[k++] += wa * J(b);
-    }
+    for (int a = 0; a < 6; ++a)
+      for (int b = a; b < 6; ++b) chunk[k++] += wj[a] * J(b);
+    for (int a = 0; a < 6; ++a) chunk[21 + a] += wj[a] * residual;
+    if (++in_chunk == kChunk) Flush();
   }
   void AddMatrix(const Vector6d& J, double weight) {
     int k = 0;
     for (int a = 0; a < 6; ++a)
-      for (int b = a; b < 6; ++b) h[k++] += weight * J(a) * J(b);
+      for (int b = a; b < 6; ++b) sum[k++] += weight * J(a) * J(b);
+  }
+  void Flush() {
+    for (int k = 0; k < 27; ++k) sum[k] += chunk[k];
+    chunk.fill(0.0f);
+    in_chunk = 0;
   }
   Matrix6d H() const {
     Matrix6d m;
     int k = 0;
     for (int a = 0; a < 6; ++a)
-      for (int b = a; b < 6; ++b) m(a, b) = m(b, a) = h[k++];
+      for (int b = a; b < 6; ++b) m(a, b) = m(b, a) = sum[k++];
     return m;
   }
-  Vector6d G() const { return Eigen::Map<const Vector6d>(g.data()); }
+  Vector6d G() const { return Eigen::Map<const Vector6d>(sum.data() + 21); }
 };
 
 // Per-block sums of matched normals and points, for the block-averaged geometry matrix.
@@ -163,36 +187,48 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
   NormalEquations eq;
   const Eigen::Matrix3f R = T_scene_model.linear().cast<float>();
   const Eigen::Vector3f t = T_scene_model.translation().cast<float>();
-  const float max_distance = static_cast<float>(config.max_distance_m);
+  const float max_distance_sq = static_cast<float>(config.max_distance_m * config.max_distance_m);
   const float min_cos = static_cast<float>(config.min_normal_cos);
+  const bool robust = pass == Pass::kSolve && config.kernel != RobustKernel::kNone;
+  RayHit hit;
   for (const ModelSample& s : samples) {
     const Eigen::Vector3f x = R * s.x_model + t;
-    const auto match = Intersect(scene, x);
-    if (!match) continue;
+    if (!IntersectRay(scene, x, hit)) continue;
     const Eigen::Vector3f n = R * s.n_model;
-    if (n.dot(match->normal_scene) < min_cos) continue;      // normals disagree: false match
-    if ((match->y_scene - x).norm() > max_distance) continue;  // too far along the ray
-    const PointToPlaneTerm term =
-        LinearizePointToPlane(x.cast<double>(), n.cast<double>(), match->y_scene.cast<double>());
-    const double inv_sigma = s.inv_sigma;
+    if (!(n.dot(hit.normal) >= min_cos)) continue;  // normals disagree: a false match
+    const Eigen::Vector3f d = hit.y - x;  // along the ray
+    if (d.squaredNorm() > max_distance_sq) continue;
+    // eq. (1) and its Jacobian (core/point_to_plane.hpp): r = n.(y - x), J = [-n; n x y].
+    const float residual = n.dot(d);
+    const Eigen::Vector3f n_cross_y = n.cross(hit.y);
+    Eigen::Matrix<float, 6, 1> J;
+    J(0) = -n.x();
+    J(1) = -n.y();
+    J(2) = -n.z();
+    J(3) = n_cross_y.x();
+    J(4) = n_cross_y.y();
+    J(5) = n_cross_y.z();
+    float weight;
     if (pass == Pass::kSolve) {
-      const double weight =
-          BaseWeight(config.weighting, inv_sigma) *
-          KernelWeight(config.kernel, term.residual_m * inv_sigma, config.kernel_scale_sigmas);
+      weight = s.base_weight;
+      if (robust)
+        weight *= static_cast<float>(
+            KernelWeight(config.kernel, residual * s.inv_sigma, config.kernel_scale_sigmas));
       if (weight <= 0) continue;
-      eq.Add(term.jacobian, term.residual_m, weight);
     } else {
-      eq.Add(term.jacobian, term.residual_m, inv_sigma * inv_sigma);  // Fisher information
+      weight = s.inv_sigma * s.inv_sigma;  // Fisher information
     }
+    eq.Add(J, residual, weight);
     if (blocks) {
       blocks->normal_sum[s.block] += n.cast<double>();
-      blocks->point_sum[s.block] += match->y_scene.cast<double>();
+      blocks->point_sum[s.block] += hit.y.cast<double>();
       ++blocks->count[s.block];
     }
-    eq.sum_sq_residual += term.residual_m * term.residual_m;
-    eq.sum_sq_range += match->y_scene.squaredNorm();
+    eq.sum_sq_residual += residual * residual;
+    eq.sum_sq_range += hit.y.squaredNorm();
     ++eq.count;
   }
+  eq.Flush();
   return eq;
 }
 
@@ -200,7 +236,9 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
 
 std::optional<LineOfSightMatch> IntersectLineOfSight(const SurfaceFrame& scene,
                                                      const Eigen::Vector3f& x_scene) {
-  return Intersect(scene, x_scene);
+  RayHit hit;
+  if (!IntersectRay(scene, x_scene, hit)) return std::nullopt;
+  return LineOfSightMatch{hit.y, hit.normal};
 }
 
 IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
@@ -209,7 +247,7 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   result.T_scene_model = T_scene_model_init;
   if (model.points.empty() || scene.points.empty() || scene.width() < 2 || scene.height() < 2)
     return result;
-  const std::vector<ModelSample> samples = CollectSamples(model, config.model_stride);
+  const std::vector<ModelSample> samples = CollectSamples(model, config.model_stride, config.weighting);
   if (static_cast<int>(samples.size()) < config.min_inliers) return result;
 
   const size_t block_count = static_cast<size_t>((model.width() + kBlockPx - 1) / kBlockPx) *
@@ -247,7 +285,7 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
     // With noisy data a pixel entering and leaving the pair set can make the iterations hop
     // between two poses (delta, then about -delta). The minimum lies between: stop at the middle.
     if (iteration > 0 && small(delta + previous_delta)) {
-      T = ExpSE3(-0.5 * delta) * T;
+      T = Orthonormalized(ExpSE3(-0.5 * delta) * T);
       step_converged = true;
       break;
     }

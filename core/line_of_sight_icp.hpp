@@ -52,12 +52,12 @@ struct IcpResult {
 // A model vertex's line-of-sight match in the scene.
 struct LineOfSightMatch {
   Eigen::Vector3f y_scene;       // intersection of the viewing ray with the scene mesh, m
-  Eigen::Vector3f normal_scene;  // normal of the scene triangle hit, facing the sensor
+  Eigen::Vector3f normal_scene;  // the scene's normal there (see SurfaceFrame::match_pixel_normals)
 };
 
 // Intersects the scene camera's ray through x_scene (a point in the scene's sensor frame) with the
 // scene mesh. nullopt when x projects outside the image, behind the sensor or onto a non-surface
-// triangle, or when the ray grazes the triangle.
+// triangle, when the ray grazes the triangle, or when the nearest pixel has no normal.
 std::optional<LineOfSightMatch> IntersectLineOfSight(const SurfaceFrame& scene,
                                                      const Eigen::Vector3f& x_scene);
 

@@ -71,6 +71,18 @@ SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
     frame.sigma_m[k] = sigma(image.HasIntensity() ? image.intensity[k] : 0.0f, r);
   }
 
+  // Median noise against median pitch decides which normals the ICP matches against.
+  std::vector<float> sigma_per_pitch;
+  sigma_per_pitch.reserve(frame.range_m.size() / 16 + 1);
+  const float focal = static_cast<float>(std::min(camera.fx, camera.fy));
+  for (size_t k = 0; k < frame.range_m.size(); k += 16)
+    if (std::isfinite(frame.sigma_m[k])) sigma_per_pitch.push_back(frame.sigma_m[k] * focal / frame.range_m[k]);
+  if (!sigma_per_pitch.empty()) {
+    auto mid = sigma_per_pitch.begin() + sigma_per_pitch.size() / 2;
+    std::nth_element(sigma_per_pitch.begin(), mid, sigma_per_pitch.end());
+    frame.match_pixel_normals = *mid > config.max_sigma_per_pitch_for_triangle_normals;
+  }
+
   const size_t quads = static_cast<size_t>(std::max(w - 1, 0)) * std::max(h - 1, 0);
   frame.triangles.assign(quads, 0);
   const auto& range = frame.range_m;

@@ -26,6 +26,10 @@ struct SurfaceFrame {
   std::vector<Eigen::Vector3f> normals; // unit, facing the sensor; NaN where not estimable
   std::vector<float> sigma_m;           // range noise sigma per pixel from the noise model
   std::vector<uint8_t> triangles;       // (width-1)*(height-1) quads, kTriangleA | kTriangleB bits
+  // Which normal the ICP compares a match against: the hit triangle's own (exact for planar
+  // pieces) or the nearest pixel's estimated one. A triangle spans one pixel pitch, so when the
+  // range noise approaches the pitch its normal is mostly noise (SurfaceConfig below).
+  bool match_pixel_normals = false;
 
   int width() const { return camera.width; }
   int height() const { return camera.height; }
@@ -38,6 +42,9 @@ struct SurfaceConfig {
   // Tangent baseline for normals (see EstimateNormals); 0 = scale with the image: 2 px at 64 px
   // wide, width/32 above, so the baseline spans the same field of view at any resolution.
   int normal_radius_px = 0;
+  // Compare matches against pixel normals when the median range sigma exceeds this fraction of
+  // the median pixel pitch (range / focal length): 64x64 DP200 frames have ~0.25, 640x480 ~2.5.
+  double max_sigma_per_pitch_for_triangle_normals = 0.5;
 };
 
 // The normal radius PrepareSurface uses for an image `width_px` wide.
