@@ -41,7 +41,8 @@ double BaseWeight(Weighting weighting, double inv_sigma) {
 // of noise), the estimated normal of the nearest pixel, whose baseline scales with the image.
 struct RayHit {
   Eigen::Vector3f y;
-  Eigen::Vector3f normal;  // unit, facing the sensor
+  Eigen::Vector3f normal;  // facing the sensor; unit for pixel normals, else the raw cross product
+  float normal_sq;         // |normal|^2, so angles are tested without a square root
 };
 
 // The line-of-sight intersection (see IntersectLineOfSight), inlined into the ICP loop.
@@ -72,8 +73,10 @@ inline bool IntersectRay(const SurfaceFrame& scene, const Eigen::Vector3f& x, Ra
   if (scene.match_pixel_normals) {
     hit.normal = scene.normals[static_cast<int>(v + 0.5f) * w + static_cast<int>(u + 0.5f)];
     if (!hit.normal.allFinite()) return false;
+    hit.normal_sq = 1.0f;
   } else {
-    hit.normal = m * ((denom > 0 ? -1.0f : 1.0f) / m.norm());  // facing the sensor
+    hit.normal = denom > 0 ? -m : m;  // facing the sensor
+    hit.normal_sq = m.squaredNorm();
   }
   hit.y = x * (m.dot(a) / denom);
   return true;
@@ -121,19 +124,17 @@ double KernelWeight(RobustKernel kernel, double residual_sigmas, double scale) {
 struct NormalEquations {
   static constexpr int kChunk = 64;
   std::array<double, 27> sum{};   // h[0..20], g[21..26]
-  std::array<float, 27> chunk{};
+  Eigen::Matrix<float, 6, 6> chunk_h = Eigen::Matrix<float, 6, 6>::Zero();
+  Eigen::Matrix<float, 6, 1> chunk_g = Eigen::Matrix<float, 6, 1>::Zero();
   int in_chunk = 0;
   double sum_sq_residual = 0;
   double sum_sq_range = 0;
   int count = 0;
 
   void Add(const Eigen::Matrix<float, 6, 1>& J, float residual, float weight) {
-    float wj[6];
-    for (int a = 0; a < 6; ++a) wj[a] = weight * J(a);
-    int k = 0;
-    for (int a = 0; a < 6; ++a)
-      for (int b = a; b < 6; ++b) chunk[k++] += wj[a] * J(b);
-    for (int a = 0; a < 6; ++a) chunk[21 + a] += wj[a] * residual;
+    const Eigen::Matrix<float, 6, 1> wJ = weight * J;
+    chunk_h.noalias() += wJ * J.transpose();  // full 6x6: vectorises better than a triangle
+    chunk_g.noalias() += wJ * residual;
     if (++in_chunk == kChunk) Flush();
   }
   void AddMatrix(const Vector6d& J, double weight) {
@@ -142,8 +143,12 @@ struct NormalEquations {
       for (int b = a; b < 6; ++b) sum[k++] += weight * J(a) * J(b);
   }
   void Flush() {
-    for (int k = 0; k < 27; ++k) sum[k] += chunk[k];
-    chunk.fill(0.0f);
+    int k = 0;
+    for (int a = 0; a < 6; ++a)
+      for (int b = a; b < 6; ++b) sum[k++] += chunk_h(a, b);
+    for (int a = 0; a < 6; ++a) sum[21 + a] += chunk_g(a);
+    chunk_h.setZero();
+    chunk_g.setZero();
     in_chunk = 0;
   }
   Matrix6d H() const {
@@ -189,13 +194,16 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
   const Eigen::Vector3f t = T_scene_model.translation().cast<float>();
   const float max_distance_sq = static_cast<float>(config.max_distance_m * config.max_distance_m);
   const float min_cos = static_cast<float>(config.min_normal_cos);
+  const float min_cos_sq = min_cos * min_cos;  // valid as min_cos > 0
   const bool robust = pass == Pass::kSolve && config.kernel != RobustKernel::kNone;
   RayHit hit;
   for (const ModelSample& s : samples) {
     const Eigen::Vector3f x = R * s.x_model + t;
     if (!IntersectRay(scene, x, hit)) continue;
     const Eigen::Vector3f n = R * s.n_model;
-    if (!(n.dot(hit.normal) >= min_cos)) continue;  // normals disagree: a false match
+    // Normals disagree by more than acos(min_cos): a false match (n.m >= min_cos |m|, squared).
+    const float n_dot_m = n.dot(hit.normal);
+    if (!(n_dot_m > 0 && n_dot_m * n_dot_m >= min_cos_sq * hit.normal_sq)) continue;
     const Eigen::Vector3f d = hit.y - x;  // along the ray
     if (d.squaredNorm() > max_distance_sq) continue;
     // eq. (1) and its Jacobian (core/point_to_plane.hpp): r = n.(y - x), J = [-n; n x y].
@@ -238,7 +246,7 @@ std::optional<LineOfSightMatch> IntersectLineOfSight(const SurfaceFrame& scene,
                                                      const Eigen::Vector3f& x_scene) {
   RayHit hit;
   if (!IntersectRay(scene, x_scene, hit)) return std::nullopt;
-  return LineOfSightMatch{hit.y, hit.normal};
+  return LineOfSightMatch{hit.y, hit.normal / std::sqrt(hit.normal_sq)};
 }
 
 IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
