@@ -131,6 +131,9 @@ int RunSimulate(std::span<const std::string> args) {
   sensor.intensity_scale = kSimIntensityScale;
   sensor.invalid_raw_values = {0};
   sensor.noise = config.noise;
+  // Noise-free frames carry no bias either: a sensor file that promised one would make `track`
+  // subtract a bias that is not there.
+  if (!config.with_noise) sensor.noise.bias_of_intensity = core::CubicSpline();
 
   const std::string& out_dir = flags.positional[0];
   io::DatasetCreateResult created = io::DatasetWriter::Create(out_dir, sensor);
