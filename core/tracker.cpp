@@ -4,12 +4,18 @@
 
 namespace sightline::core {
 
+namespace {
+constexpr int kMinLevelWidthPx = 32;
+}  // namespace
+
 Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config)
     : noise_(noise), config_(config) {
   cameras_.push_back(camera);
   for (int level = 1; level < std::max(config_.pyramid_levels, 1); ++level) {
     const CameraModel coarser = cameras_.back().Halved();
-    if (coarser.width < 8 || coarser.height < 8) break;  // too small to register
+    // Below ~32 px a level holds too little structure: its ICP locks into wrong minima that the
+    // finer levels then do not leave (measured: 5-7 cm errors on forward steps at 16x16).
+    if (coarser.width < kMinLevelWidthPx || coarser.height < kMinLevelWidthPx * 3 / 4) break;
     cameras_.push_back(coarser);
   }
 }
@@ -38,7 +44,7 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
     coarse.min_inliers = std::max(6, config_.icp.min_inliers >> (2 * level));
     const IcpResult r = AlignLineOfSight(model[level], scene[level], T, coarse);
     coarse_iterations += r.iterations;
-    if (r.inliers >= coarse.min_inliers) T = r.T_scene_model;  // keep a usable coarse estimate
+    if (r.converged) T = r.T_scene_model;  // a coarse level that did not converge proves nothing
   }
   IcpResult fine = AlignLineOfSight(model[0], scene[0], T, config_.icp);
   fine.iterations += coarse_iterations;

@@ -20,7 +20,8 @@ namespace sightline::core {
 struct TrackerConfig {
   IcpConfig icp;                  // used at the finest level
   SurfaceConfig surface;
-  int pyramid_levels = 1;         // 1 = the paper (full resolution only); each level halves
+  int pyramid_levels = 1;         // 1 = the paper (full resolution only); each level halves,
+                                  // down to no less than 32x24 px
   int coarse_max_iterations = 15; // ICP iterations allowed at each coarser level
   bool constant_velocity = false; // false = the paper: start at frame i-1's pose
   bool keyframes = false;         // false = the paper: align to the previous frame
@@ -50,6 +51,8 @@ class Tracker {
   const SurfaceFrame& LastSurface() const { return levels_last_.front(); }
   const CameraModel& camera() const { return cameras_.front(); }
   int frames() const { return frame_count_; }
+  // Pyramid levels in use: pyramid_levels, or fewer where the coarsest would be under 32x24 px.
+  int levels() const { return static_cast<int>(cameras_.size()); }
 
  private:
   using Pyramid = std::vector<SurfaceFrame>;

@@ -160,13 +160,6 @@ int RunTrack(std::span<const std::string> args) {
   const int frames = max_frames > 0 ? std::min(max_frames, reader.FrameCount())
                                     : reader.FrameCount();
   if (frames == 0) return failure(dataset_dir + ": no frames in depth.txt");
-  const int smallest_px = std::min(sensor_used.camera.width, sensor_used.camera.height);
-  if ((smallest_px >> (config.pyramid_levels - 1)) < 8)
-    return usage_error("--pyramid " + std::to_string(config.pyramid_levels) +
-                       ": too many levels for " + std::to_string(sensor_used.camera.width) + "x" +
-                       std::to_string(sensor_used.camera.height) +
-                       " frames (the coarsest must keep >= 8 pixels a side)");
-
   // With ground truth the estimate starts at its first pose: T_world_est_i = T_gt_0 * T_track_i.
   const std::optional<core::Trajectory>& ground_truth = reader.GroundTruth();
   const bool has_gt = ground_truth && !ground_truth->empty();
@@ -175,6 +168,9 @@ int RunTrack(std::span<const std::string> args) {
              : Eigen::Isometry3d::Identity();
 
   core::Tracker tracker(sensor_used.camera, sensor_used.noise, config);
+  if (tracker.levels() < config.pyramid_levels)
+    std::fprintf(stderr, "track: --pyramid %d: using %d level(s), the coarsest of 32x24 px or more\n",
+                 config.pyramid_levels, tracker.levels());
   core::Trajectory estimate;
   estimate.reserve(frames);
   core::TriangleMesh mesh;
