@@ -164,6 +164,15 @@ void Register() {
                                  pyramid)
         ->Unit(benchmark::kMillisecond);
   }
+  // A cost budget instead of a fixed stride: at most ~8000 model pixels per level.
+  core::TrackerConfig budget;
+  budget.pyramid_levels = 3;
+  budget.icp.max_samples = 8000;
+  for (const Resolution& r : {Resolution{320, 240}, Resolution{640, 480}}) {
+    benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, "/pyramid3_budget8k").c_str(),
+                                 BM_TrackFrame, r, budget)
+        ->Unit(benchmark::kMillisecond);
+  }
 }
 
 }  // namespace

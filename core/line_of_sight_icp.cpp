@@ -82,11 +82,16 @@ inline bool IntersectRay(const SurfaceFrame& scene, const Eigen::Vector3f& x, Ra
   return true;
 }
 
-std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride,
+std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride, int max_samples,
                                        Weighting weighting) {
   std::vector<ModelSample> samples;
   const int w = model.width(), h = model.height();
   stride = std::max(stride, 1);
+  if (max_samples > 0) {
+    // A regular grid keeps the samples spread over the whole view, which conditions the pose.
+    const double pixels = static_cast<double>(w) * h;
+    while (pixels / (static_cast<double>(stride) * stride) > max_samples) ++stride;
+  }
   samples.reserve(static_cast<size_t>(w / stride + 1) * (h / stride + 1));
   for (int v = 0; v < h; v += stride) {
     for (int u = 0; u < w; u += stride) {
@@ -255,7 +260,7 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   result.T_scene_model = T_scene_model_init;
   if (model.points.empty() || scene.points.empty() || scene.width() < 2 || scene.height() < 2)
     return result;
-  const std::vector<ModelSample> samples = CollectSamples(model, config.model_stride, config.weighting);
+  const std::vector<ModelSample> samples = CollectSamples(model, config.model_stride, config.max_samples, config.weighting);
   if (static_cast<int>(samples.size()) < config.min_inliers) return result;
 
   const size_t block_count = static_cast<size_t>((model.width() + kBlockPx - 1) / kBlockPx) *

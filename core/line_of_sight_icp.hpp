@@ -34,6 +34,8 @@ struct IcpConfig {
   RobustKernel kernel = RobustKernel::kNone;
   double kernel_scale_sigmas = 3.0;  // robust kernel threshold in units of each pixel's sigma
   int model_stride = 1;              // use every n-th model pixel in u and v (speed)
+  int max_samples = 0;               // > 0: widen the stride until at most ~this many model
+                                     // pixels are used (a per-frame cost budget); 0 = all
   int min_inliers = 30;              // fewer pairs than this: not converged
   double degenerate_eigen_ratio = 1e-3;  // lambda_min / lambda_max below this: degenerate
   bool freeze_degenerate = false;    // beyond the paper: no update along unconstrained directions

@@ -39,7 +39,7 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
   for (size_t level = model.size() - 1; level >= 1; --level) {
     IcpConfig coarse = config_.icp;
     coarse.max_iterations = config_.coarse_max_iterations;
-    coarse.model_stride = 1;
+    coarse.model_stride = 1;  // coarse levels are small; max_samples still caps their cost
     // Fewer pixels at a coarse level: scale the minimum so the level still counts.
     coarse.min_inliers = std::max(6, config_.icp.min_inliers >> (2 * level));
     const IcpResult r = AlignLineOfSight(model[level], scene[level], T, coarse);

@@ -36,6 +36,8 @@ constexpr FlagSpec kTrackFlags[] = {
     {"motion-prior", "", "start each frame at a constant-velocity prediction"},
     {"keyframes", "", "align to the last keyframe instead of the previous frame"},
     {"stride", "N", "use every N-th model pixel in u and v (default 1)"},
+    {"max-samples", "N", "widen the stride so each ICP level uses at most ~N model pixels "
+                         "(default 0 = no cap; 8000 keeps 640x480 near 20 ms/frame)"},
     {"max-frames", "N", "track only the first N frames (default all)"},
 };
 
@@ -46,7 +48,7 @@ void PrintTrackUsage(std::FILE* out) {
                "                       [--sensor FILE|tum|7scenes] [--weighting "
                "none|inv-sigma|inv-var] [--median XxYxT]\n"
                "                       [--pyramid L] [--motion-prior] [--keyframes] "
-               "[--stride N] [--max-frames N]\n"
+               "[--stride N] [--max-samples N] [--max-frames N]\n"
                "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
                "groundtruth.txt, sensor.json)\nwith line-of-sight ICP: per frame range "
                "correction (validity window + bias, intensity noise models\nonly), the "
@@ -115,14 +117,16 @@ int RunTrack(std::span<const std::string> args) {
   const std::string mesh_path = flags.Has("mesh") ? flags.values.find("mesh")->second : "";
 
   core::TrackerConfig config;
-  int mesh_every = 5, stride = 1, max_frames = 0;
+  int mesh_every = 5, stride = 1, max_frames = 0, max_samples = 0;
   for (const std::string& error :
        {GetInt(flags, "mesh-every", 5, 1, &mesh_every),
         GetInt(flags, "pyramid", 1, 1, &config.pyramid_levels),
-        GetInt(flags, "stride", 1, 1, &stride), GetInt(flags, "max-frames", 0, 1, &max_frames)})
+        GetInt(flags, "stride", 1, 1, &stride), GetInt(flags, "max-frames", 0, 1, &max_frames),
+        GetInt(flags, "max-samples", 0, 0, &max_samples)})
     if (!error.empty()) return usage_error(error);
   if (config.pyramid_levels > 8) return usage_error("--pyramid: at most 8 levels");
   config.icp.model_stride = stride;
+  config.icp.max_samples = max_samples;
   config.constant_velocity = flags.Has("motion-prior");
   config.keyframes = flags.Has("keyframes");
   if (flags.Has("weighting")) {

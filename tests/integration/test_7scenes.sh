@@ -15,10 +15,10 @@ trap 'rm -rf "$tmp"' EXIT
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-# --pyramid 3 --stride 2: ~105 ms/frame tracking, ~35 s for the 300 frames on one core
+# --pyramid 3 --max-samples 8000: ~14 ms/frame tracking, ~10 s for the 300 frames on one core
 # (measured at 93a5e98: ATE 0.041 m, RPE 0.045 m / 1.73 deg per 1 s).
-echo "== track 7-Scenes redkitchen (300 frames) --sensor 7scenes --pyramid 3 --stride 2"
-"$SL" track "$DATA" --sensor 7scenes -o "$tmp/t.tum" --pyramid 3 --stride 2 | tee "$tmp/track.out"
+echo "== track 7-Scenes redkitchen (300 frames) --sensor 7scenes --pyramid 3 --max-samples 8000"
+"$SL" track "$DATA" --sensor 7scenes -o "$tmp/t.tum" --pyramid 3 --max-samples 8000 | tee "$tmp/track.out"
 echo "== evaluate"
 "$SL" evaluate "$DATA/groundtruth.txt" "$tmp/t.tum" | tee "$tmp/eval.out"
 
