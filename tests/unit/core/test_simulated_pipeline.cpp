@@ -135,7 +135,7 @@ TEST(RobotRun, TrackedEndToEndWithinTheStatedAteBound) {
                 1000 * r.errors.rpe_trans_rmse_m_per_delta, r.errors.rpe_rot_rmse_deg_per_delta,
                 r.errors.gt_path_length_m);
   EXPECT_EQ(paper.errors.pairs, 150);
-  // Measured (seed 2): paper 124 mm, prior 8.8 mm; over seeds 1-3 the paper's mean is 169 mm,
+  // Measured (seed 2): paper 152 mm, prior 8.7 mm; over seeds 1-3 the paper's mean is 207 mm,
   // the prior's 18 mm. The paper itself reports the estimate as unstable during rotation.
   EXPECT_LT(paper.errors.ate_rmse_m, 0.30);
   EXPECT_LE(paper.failures, 10);
