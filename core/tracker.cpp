@@ -67,6 +67,7 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
       reference_ = pyramid;
       T_world_reference_ = T_world_last_;
     }
+    reference_is_last_ = out.keyframe;
     levels_last_ = std::move(pyramid);
     return out;
   }
@@ -78,6 +79,17 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
       Orthonormalized(T_world_reference_.inverse() * T_world_predicted);
   out.icp = AlignPyramid(pyramid, reference_, T_ref_init);
   out.tracked = out.icp.converged;
+  if (!out.tracked && config_.keyframes && !reference_is_last_) {
+    // The keyframe is too far behind: fall back to the previous frame, which overlaps more.
+    const IcpResult to_last = AlignPyramid(
+        pyramid, levels_last_, Orthonormalized(T_world_last_.inverse() * T_world_predicted));
+    if (to_last.converged) {
+      reference_ = levels_last_;
+      T_world_reference_ = T_world_last_;
+      out.icp = to_last;
+      out.tracked = true;
+    }
+  }
   // Composition multiplies rounding errors: without re-orthonormalising, R^T R drifts from I by
   // a factor ~3 per frame through the inverse-as-transpose of Isometry3d.
   out.T_world_sensor = Orthonormalized(out.tracked ? T_world_reference_ * out.icp.T_scene_model
@@ -104,6 +116,7 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
       T_world_reference_ = out.T_world_sensor;
     }
   }
+  reference_is_last_ = out.keyframe;
   levels_last_ = std::move(pyramid);
   return out;
 }

@@ -24,7 +24,8 @@ struct TrackerConfig {
                                   // down to no less than 32x24 px
   int coarse_max_iterations = 15; // ICP iterations allowed at each coarser level
   bool constant_velocity = false; // false = the paper: start at frame i-1's pose
-  bool keyframes = false;         // false = the paper: align to the previous frame
+  bool keyframes = false;         // false = the paper: align to the previous frame; true: to
+                                  // the last keyframe, falling back to the previous frame
   double keyframe_translation_m = 0.15;  // new keyframe when the frame moved this far from it,
   double keyframe_rotation_rad = 0.15;   // or turned this much,
   double keyframe_min_inlier_ratio = 0.5;  // or fewer of its samples found a match
@@ -67,6 +68,7 @@ class Tracker {
   Pyramid levels_last_;               // the newest frame
   Pyramid reference_;                 // the frame new ones are aligned to
   Eigen::Isometry3d T_world_reference_ = Eigen::Isometry3d::Identity();
+  bool reference_is_last_ = false;    // the reference is the newest frame itself
   Eigen::Isometry3d T_world_last_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_last_motion_ = Eigen::Isometry3d::Identity();  // T_{i-2} -> T_{i-1}
 };

@@ -127,8 +127,12 @@ TEST(RobotRun, TrackedEndToEndWithinTheStatedAteBound) {
   TrackerConfig with_prior;
   with_prior.constant_velocity = true;
   const RunResult prior = TrackRobotRun(with_prior);
+  TrackerConfig with_keyframes = with_prior;
+  with_keyframes.keyframes = true;
+  const RunResult keyframes = TrackRobotRun(with_keyframes);
   for (const auto& [name, r] : {std::pair{"paper (zero-motion start)", paper},
-                                std::pair{"constant-velocity prior", prior}})
+                                std::pair{"constant-velocity prior", prior},
+                                std::pair{"prior + keyframes", keyframes}})
     std::printf("robot run, %-26s: %d not converged, ATE %.1f mm, RPE %.1f mm/s %.2f deg/s, "
                 "path %.2f m\n",
                 name, r.failures, 1000 * r.errors.ate_rmse_m,
@@ -141,6 +145,10 @@ TEST(RobotRun, TrackedEndToEndWithinTheStatedAteBound) {
   EXPECT_LE(paper.failures, 10);
   EXPECT_LT(prior.errors.ate_rmse_m, 0.05);
   EXPECT_LT(prior.errors.ate_rmse_m, 0.5 * paper.errors.ate_rmse_m);
+  // Frame-to-keyframe alignment caps drift: over seeds 1-3 it lowers the prior's mean ATE from
+  // 18 mm to 10 mm.
+  EXPECT_LT(keyframes.errors.ate_rmse_m, 0.05);
+  EXPECT_LE(keyframes.failures, 3);
 }
 
 }  // namespace
