@@ -4,6 +4,8 @@
 #include <cmath>
 #include <vector>
 
+#include "core/point_to_plane.hpp"
+
 
 namespace sightline::core {
 
@@ -211,16 +213,9 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
     if (!(n_dot_m > 0 && n_dot_m * n_dot_m >= min_cos_sq * hit.normal_sq)) continue;
     const Eigen::Vector3f d = hit.y - x;  // along the ray
     if (d.squaredNorm() > max_distance_sq) continue;
-    // eq. (1) and its Jacobian (core/point_to_plane.hpp): r = n.(y - x), J = [-n; n x y].
-    const float residual = n.dot(d);
-    const Eigen::Vector3f n_cross_y = n.cross(hit.y);
-    Eigen::Matrix<float, 6, 1> J;
-    J(0) = -n.x();
-    J(1) = -n.y();
-    J(2) = -n.z();
-    J(3) = n_cross_y.x();
-    J(4) = n_cross_y.y();
-    J(5) = n_cross_y.z();
+    // eq. (1) and its Jacobian: r = n.(y - x), J = [-n; n x y].
+    const PointToPlaneTerm<float> term = LinearizePointToPlane(x, n, hit.y);
+    const float residual = term.residual_m;
     float weight;
     if (pass == Pass::kSolve) {
       weight = s.base_weight;
@@ -231,7 +226,7 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
     } else {
       weight = s.inv_sigma * s.inv_sigma;  // Fisher information
     }
-    eq.Add(J, residual, weight);
+    eq.Add(term.jacobian, residual, weight);
     if (blocks) {
       blocks->normal_sum[s.block] += n.cast<double>();
       blocks->point_sum[s.block] += hit.y.cast<double>();

@@ -8,19 +8,26 @@
 
 namespace sightline::core {
 
+template <typename Scalar>
 struct PointToPlaneTerm {
-  double residual_m = 0;
-  Vector6d jacobian = Vector6d::Zero();  // d residual / d [v; w]
+  Scalar residual_m = 0;
+  Eigen::Matrix<Scalar, 6, 1> jacobian = Eigen::Matrix<Scalar, 6, 1>::Zero();  // d e / d [v; w]
 };
 
 // x_scene, n_scene: model vertex and unit normal already in the scene frame; y_scene: its match.
-inline PointToPlaneTerm LinearizePointToPlane(const Eigen::Vector3d& x_scene,
-                                              const Eigen::Vector3d& n_scene,
-                                              const Eigen::Vector3d& y_scene) {
-  PointToPlaneTerm term;
+// Float in the ICP's inner loop, double in the derivative checks.
+template <typename Scalar>
+inline PointToPlaneTerm<Scalar> LinearizePointToPlane(const Eigen::Matrix<Scalar, 3, 1>& x_scene,
+                                                      const Eigen::Matrix<Scalar, 3, 1>& n_scene,
+                                                      const Eigen::Matrix<Scalar, 3, 1>& y_scene) {
+  PointToPlaneTerm<Scalar> term;
   term.residual_m = n_scene.dot(y_scene - x_scene);
-  term.jacobian.head<3>() = -n_scene;
-  term.jacobian.tail<3>() = n_scene.cross(y_scene);
+  const Eigen::Matrix<Scalar, 3, 1> n_cross_y = n_scene.cross(y_scene);
+  // Element by element: GCC 12 warns (array-bounds) on the comma initialiser of two 3-vectors.
+  for (int k = 0; k < 3; ++k) {
+    term.jacobian(k) = -n_scene(k);
+    term.jacobian(3 + k) = n_cross_y(k);
+  }
   return term;
 }
 

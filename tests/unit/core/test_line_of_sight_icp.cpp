@@ -82,8 +82,8 @@ TEST(PointToPlane, JacobianMatchesCentralDifferences) {
     const Eigen::Vector3d x_model(g(rng), g(rng), 2 + g(rng));
     const Eigen::Vector3d n_model = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
     const Eigen::Vector3d y(g(rng), g(rng), 2 + g(rng));
-    const PointToPlaneTerm term =
-        LinearizePointToPlane(T * x_model, T.linear() * n_model, y);
+    const PointToPlaneTerm<double> term =
+        LinearizePointToPlane<double>(T * x_model, T.linear() * n_model, y);
     EXPECT_NEAR(term.residual_m, PointToPlaneResidual(T, x_model, n_model, y), 1e-12);
     const double h = 1e-6;
     for (int k = 0; k < 6; ++k) {

@@ -108,6 +108,34 @@ TEST(LineOfSightIcp, SingleFlatWallIsFlaggedDegenerate) {
   EXPECT_NEAR(result.T_scene_model.translation().z(), 0.01, 0.002);
 }
 
+TEST(LineOfSightIcp, FreezingDegenerateDirectionsKeepsThePriorThere) {
+  // A wall fixes depth and two tilts only. The true motion also slides 3 cm along the wall,
+  // which no registration can see: with the freeze that direction stays at its prior (zero),
+  // without it the noise of the normals moves it.
+  const sim::Scene wall = sim::FlatWall(/*distance_m=*/1.0);
+  const sim::Dp200Config sensor = SensorConfig(/*with_noise=*/true, /*seed=*/3);
+  sim::Dp200Simulator dp200(sensor);
+  const RangeImage scene = dp200.Capture(wall, Eigen::Isometry3d::Identity());
+  const RangeImage model = dp200.Capture(wall, MakePose({0.03, 0, 0.01}, {0, 0, 0}));
+  const SurfaceFrame model_surface = PrepareSurface(model, sensor.camera, sensor.noise);
+  const SurfaceFrame scene_surface = PrepareSurface(scene, sensor.camera, sensor.noise);
+  IcpConfig frozen;
+  frozen.freeze_degenerate = true;
+  const IcpResult with_freeze =
+      AlignLineOfSight(model_surface, scene_surface, Eigen::Isometry3d::Identity(), frozen);
+  const IcpResult without =
+      AlignLineOfSight(model_surface, scene_surface, Eigen::Isometry3d::Identity(), {});
+  const Eigen::Vector3d t_frozen = with_freeze.T_scene_model.translation();
+  std::printf("wall, in-plane translation: frozen %.2f mm, free %.2f mm\n",
+              1000 * t_frozen.head<2>().norm(),
+              1000 * without.T_scene_model.translation().head<2>().norm());
+  ASSERT_TRUE(with_freeze.converged);
+  // The frozen subspace is estimated from noisy normals, so a little leaks in: 1 mm.
+  EXPECT_LT(t_frozen.head<2>().norm(), 0.001);
+  EXPECT_NEAR(t_frozen.z(), 0.01, 0.002);  // depth is still measured
+  EXPECT_GT(without.T_scene_model.translation().head<2>().norm(), t_frozen.head<2>().norm());
+}
+
 // Table 1: a stationary sensor, 50 captures, tracked sequentially; the RMS of the estimated
 // positions (the truth is where it stands) with and without the paper's weighting. One seed's 50
 // registrations are a random walk whose RMS varies by tens of percent from seed to seed, so the
