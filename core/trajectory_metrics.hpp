@@ -1,5 +1,5 @@
 #pragma once
-// Trajectory error against ground truth, reproducing /work/shared/tools/evaluate_traj.py (the
+// Trajectory error against ground truth, reproducing ../shared/tools/evaluate_traj.py (the
 // project's reference numbers): greedy timestamp association, ATE after a rigid (no scale)
 // Horn/Umeyama alignment, and RPE over a fixed time delta on the associated poses.
 #include <string>

@@ -1,5 +1,5 @@
 // `sightline evaluate GROUNDTRUTH ESTIMATE [--max-diff S] [--delta S] [--json]`: the numbers of
-// /work/shared/tools/evaluate_traj.py, computed by core::EvaluateTrajectory.
+// ../shared/tools/evaluate_traj.py, computed by core::EvaluateTrajectory.
 #include <charconv>
 #include <cmath>
 #include <cstdio>
