@@ -64,8 +64,7 @@ const std::vector<core::RangeImage>& Sequence(const Resolution& r) {
   for (int k = 0; k < kSequenceFrames; ++k) poses.push_back(Translation(k * kSequenceStepM, 0, 0));
   for (int k = kSequenceFrames - 2; k >= 1; --k)
     poses.push_back(Translation(k * kSequenceStepM, 0, 0));
-  const core::sim::Dp200Config sensor =
-      SensorConfig(ScaledCamera(r.first, r.second), /*seed=*/2);
+  const core::sim::Dp200Config sensor = SensorConfig(ScaledCamera(r.first, r.second), /*seed=*/2);
   return cache.emplace(r, RenderRoom(sensor, poses)).first->second;
 }
 
@@ -131,7 +130,8 @@ void BM_TrackFrame(benchmark::State& state, Resolution r, core::TrackerConfig co
     lost += f.tracked ? 0 : 1;
   }
   state.SetItemsProcessed(state.iterations());  // frames
-  state.counters["icp_iterations"] = benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
+  state.counters["icp_iterations"] =
+      benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
   state.counters["inliers"] = benchmark::Counter(inliers, benchmark::Counter::kAvgIterations);
   // Frames whose ICP did not converge (the tracker then keeps the prediction), as a fraction.
   state.counters["lost_ratio"] = benchmark::Counter(lost, benchmark::Counter::kAvgIterations);
@@ -152,16 +152,16 @@ void Register() {
   }
   const core::TrackerConfig paper;  // one level, start at the previous pose, every model pixel
   for (const Resolution& r : kResolutions) {
-    benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, "/paper_1level").c_str(), BM_TrackFrame, r,
-                                 paper)
+    benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, "/paper_1level").c_str(), BM_TrackFrame,
+                                 r, paper)
         ->Unit(benchmark::kMillisecond);
   }
   core::TrackerConfig pyramid;
   pyramid.pyramid_levels = 3;
   pyramid.icp.model_stride = 2;
   for (const Resolution& r : {Resolution{320, 240}, Resolution{640, 480}}) {
-    benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, "/pyramid3_stride2").c_str(), BM_TrackFrame, r,
-                                 pyramid)
+    benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, "/pyramid3_stride2").c_str(),
+                                 BM_TrackFrame, r, pyramid)
         ->Unit(benchmark::kMillisecond);
   }
   // A cost budget instead of a fixed stride: at most ~8000 model pixels per level.

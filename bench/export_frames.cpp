@@ -33,8 +33,9 @@ int main(int argc, char** argv) {
   }
   const std::string dir = argv[1];
   const core::CameraModel camera = bench::ScaledCamera(640, 480);
-  const auto frames = bench::RenderRoom(bench::SensorConfig(camera, /*seed=*/1),
-                                        {bench::Translation(0, 0, 0), bench::Translation(0.02, 0, 0)});
+  const auto frames =
+      bench::RenderRoom(bench::SensorConfig(camera, /*seed=*/1),
+                        {bench::Translation(0, 0, 0), bench::Translation(0.02, 0, 0)});
   if (!WritePoints(dir + "/scene.ply", frames[0], camera) ||
       !WritePoints(dir + "/model.ply", frames[1], camera)) {
     std::fprintf(stderr, "sightline_bench_export: cannot write to %s\n", dir.c_str());

@@ -14,8 +14,8 @@
 namespace sightline::bench {
 namespace {
 
-constexpr double kSamplingS = 0.15;    // the paper's 150 ms between frames
-constexpr double kMaxErrorM = 0.01;    // per-frame accuracy the paper's limit is judged by
+constexpr double kSamplingS = 0.15;  // the paper's 150 ms between frames
+constexpr double kMaxErrorM = 0.01;  // per-frame accuracy the paper's limit is judged by
 constexpr int kSeeds = 5;
 
 struct StepResult {
@@ -60,8 +60,8 @@ Limit RunDirection(const char* label, const core::CameraModel& camera,
                    const core::TrackerConfig& config, const Eigen::Vector3d& direction,
                    const std::vector<double>& steps_cm) {
   std::printf("  %s\n", label);
-  std::printf("  %8s %10s %10s %9s %12s %11s\n", "step cm", "speed cm/s", "iterations",
-              "converged", "mean err cm", "max err cm");
+  std::printf("  %8s %10s %10s %9s %12s %11s\n", "step cm", "speed cm/s", "iterations", "converged",
+              "mean err cm", "max err cm");
   Limit limit;
   bool contiguous = true;
   for (double step_cm : steps_cm) {
@@ -107,9 +107,10 @@ int main() {
       {"pyramid_levels=3", 160, 120, pyramid},
   };
 
-  std::printf("Speed limits on the DP200 simulator: FurnishedRoom, exposure 3, noise on, %d seeds,"
-              " %.0f ms sampling;\n'x' = not every seed converged with error < %.0f cm\n\n",
-              kSeeds, 1000 * kSamplingS, 100 * kMaxErrorM);
+  std::printf(
+      "Speed limits on the DP200 simulator: FurnishedRoom, exposure 3, noise on, %d seeds,"
+      " %.0f ms sampling;\n'x' = not every seed converged with error < %.0f cm\n\n",
+      kSeeds, 1000 * kSamplingS, 100 * kMaxErrorM);
   struct Row {
     std::string name;
     int width, height;
@@ -120,15 +121,16 @@ int main() {
     const core::CameraModel camera = ScaledCamera(v.width, v.height);
     std::printf("== %s, %dx%d\n", v.name.c_str(), v.width, v.height);
     Row row{v.name, v.width, v.height, {}, {}};
-    row.sideways = RunDirection("sideways (x)", camera, v.config, Eigen::Vector3d::UnitX(),
-                                sideways_cm);
-    row.forward = RunDirection("forward (z)", camera, v.config, Eigen::Vector3d::UnitZ(),
-                               forward_cm);
+    row.sideways =
+        RunDirection("sideways (x)", camera, v.config, Eigen::Vector3d::UnitX(), sideways_cm);
+    row.forward =
+        RunDirection("forward (z)", camera, v.config, Eigen::Vector3d::UnitZ(), forward_cm);
     rows.push_back(row);
     std::printf("\n");
   }
-  std::printf("Summary: speed limit, cm/s (every step up to it passed; in brackets the largest"
-              " passing step if a failure came first; '>=' = no failure within the range)\n");
+  std::printf(
+      "Summary: speed limit, cm/s (every step up to it passed; in brackets the largest"
+      " passing step if a failure came first; '>=' = no failure within the range)\n");
   std::printf("%-18s %9s %14s %14s\n", "config", "res", "sideways", "forward");
   std::printf("%-18s %9s %14s %14s\n", "paper (DP200)", "64x64", "30", "140");
   const double max_sideways_cm_s = sideways_cm.back() / kSamplingS;
@@ -136,13 +138,15 @@ int main() {
   for (Row& r : rows) {
     char res[32], side[48], fwd[48];
     std::snprintf(res, sizeof res, "%dx%d", r.width, r.height);
-    std::snprintf(side, sizeof side, r.sideways.largest_pass_cm_s > r.sideways.contiguous_speed_cm_s
-                                         ? "%.1f [%.1f]"
-                  : r.sideways.contiguous_speed_cm_s >= max_sideways_cm_s - 1e-6 ? ">=%.1f" : "%.1f",
+    std::snprintf(side, sizeof side,
+                  r.sideways.largest_pass_cm_s > r.sideways.contiguous_speed_cm_s ? "%.1f [%.1f]"
+                  : r.sideways.contiguous_speed_cm_s >= max_sideways_cm_s - 1e-6  ? ">=%.1f"
+                                                                                  : "%.1f",
                   r.sideways.contiguous_speed_cm_s, r.sideways.largest_pass_cm_s);
-    std::snprintf(fwd, sizeof fwd, r.forward.largest_pass_cm_s > r.forward.contiguous_speed_cm_s
-                                       ? "%.1f [%.1f]"
-                  : r.forward.contiguous_speed_cm_s >= max_forward_cm_s - 1e-6 ? ">=%.1f" : "%.1f",
+    std::snprintf(fwd, sizeof fwd,
+                  r.forward.largest_pass_cm_s > r.forward.contiguous_speed_cm_s ? "%.1f [%.1f]"
+                  : r.forward.contiguous_speed_cm_s >= max_forward_cm_s - 1e-6  ? ">=%.1f"
+                                                                                : "%.1f",
                   r.forward.contiguous_speed_cm_s, r.forward.largest_pass_cm_s);
     std::printf("%-18s %9s %14s %14s\n", r.name.c_str(), res, side, fwd);
   }

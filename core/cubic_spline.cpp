@@ -41,12 +41,13 @@ double CubicSpline::operator()(double x) const {
     const bool low = x <= xs_.front();
     const size_t i = low ? 0 : n - 2;
     const double h = xs_[i + 1] - xs_[i];
-    const double slope = (ys_[i + 1] - ys_[i]) / h +
-                         (low ? -h * (2 * second_[0] + second_[1]) / 6
-                              : h * (second_[n - 2] + 2 * second_[n - 1]) / 6);
+    const double slope =
+        (ys_[i + 1] - ys_[i]) / h + (low ? -h * (2 * second_[0] + second_[1]) / 6
+                                         : h * (second_[n - 2] + 2 * second_[n - 1]) / 6);
     return low ? ys_[0] + slope * (x - xs_[0]) : ys_[n - 1] + slope * (x - xs_[n - 1]);
   }
-  const size_t i = static_cast<size_t>(std::upper_bound(xs_.begin(), xs_.end(), x) - xs_.begin()) - 1;
+  const size_t i =
+      static_cast<size_t>(std::upper_bound(xs_.begin(), xs_.end(), x) - xs_.begin()) - 1;
   const double h = xs_[i + 1] - xs_[i];
   const double a = (xs_[i + 1] - x) / h;
   const double b = (x - xs_[i]) / h;

@@ -29,8 +29,8 @@ Degeneracy AnalyzeDegeneracy(const Matrix6d& H, double length_scale_m, double ra
     return d;
   }
   d.min_eigen_ratio = d.eigenvalues(0) / lmax;
-  d.condition = d.eigenvalues(0) > 0 ? lmax / d.eigenvalues(0)
-                                     : std::numeric_limits<double>::infinity();
+  d.condition =
+      d.eigenvalues(0) > 0 ? lmax / d.eigenvalues(0) : std::numeric_limits<double>::infinity();
   for (int k = 0; k < 6; ++k)
     if (d.eigenvalues(k) < ratio_threshold * lmax) ++d.degenerate_directions;
   d.degenerate = d.degenerate_directions > 0;

@@ -7,13 +7,13 @@
 namespace sightline::core {
 
 struct Degeneracy {
-  Vector6d eigenvalues = Vector6d::Zero();    // of the scaled system, ascending
+  Vector6d eigenvalues = Vector6d::Zero();       // of the scaled system, ascending
   Matrix6d eigenvectors = Matrix6d::Identity();  // columns, in scaled [v; w L] coordinates
-  double min_eigen_ratio = 0;   // lambda_min / lambda_max: 1 = isotropic, 0 = unconstrained
-  double condition = 0;         // lambda_max / lambda_min (infinity when lambda_min = 0)
+  double min_eigen_ratio = 0;     // lambda_min / lambda_max: 1 = isotropic, 0 = unconstrained
+  double condition = 0;           // lambda_max / lambda_min (infinity when lambda_min = 0)
   int degenerate_directions = 0;  // eigenvalues below ratio_threshold * lambda_max
   bool degenerate = false;
-  double length_scale_m = 1;    // L used for the scaling
+  double length_scale_m = 1;  // L used for the scaling
 };
 
 // Eigen-analysis of a normal-equations matrix H (in [v; w] coordinates).

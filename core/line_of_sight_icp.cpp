@@ -6,7 +6,6 @@
 
 #include "core/point_to_plane.hpp"
 
-
 namespace sightline::core {
 
 namespace {
@@ -17,7 +16,7 @@ struct ModelSample {
   Eigen::Vector3f n_model;
   float inv_sigma;    // 1/sigma of the pixel, m^-1
   float base_weight;  // the weighting scheme's weight of the pixel
-  int block;        // kBlockPx x kBlockPx image block of the pixel (degeneracy analysis)
+  int block;          // kBlockPx x kBlockPx image block of the pixel (degeneracy analysis)
 };
 
 // Degeneracy is judged on normals averaged over image blocks: single-pixel normals of a ToF
@@ -85,7 +84,7 @@ inline bool IntersectRay(const SurfaceFrame& scene, const Eigen::Vector3f& x, Ra
 }
 
 std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride, int max_samples,
-                                       Weighting weighting) {
+                                        Weighting weighting) {
   std::vector<ModelSample> samples;
   const int w = model.width(), h = model.height();
   stride = std::max(stride, 1);
@@ -130,7 +129,7 @@ double KernelWeight(RobustKernel kernel, double residual_sigmas, double scale) {
 // the chunk sums in double, so precision does not degrade with image size.
 struct NormalEquations {
   static constexpr int kChunk = 64;
-  std::array<double, 27> sum{};   // h[0..20], g[21..26]
+  std::array<double, 27> sum{};  // h[0..20], g[21..26]
   Eigen::Matrix<float, 6, 6> chunk_h = Eigen::Matrix<float, 6, 6>::Zero();
   Eigen::Matrix<float, 6, 1> chunk_g = Eigen::Matrix<float, 6, 1>::Zero();
   int in_chunk = 0;
@@ -172,8 +171,10 @@ struct NormalEquations {
 struct BlockSums {
   std::vector<Eigen::Vector3d> normal_sum, point_sum;
   std::vector<int> count;
-  explicit BlockSums(size_t blocks) : normal_sum(blocks, Eigen::Vector3d::Zero()),
-                                      point_sum(blocks, Eigen::Vector3d::Zero()), count(blocks, 0) {}
+  explicit BlockSums(size_t blocks)
+      : normal_sum(blocks, Eigen::Vector3d::Zero()),
+        point_sum(blocks, Eigen::Vector3d::Zero()),
+        count(blocks, 0) {}
   // sum over blocks of count * J J^T for the block's mean normal and point.
   Matrix6d GeometryMatrix() const {
     NormalEquations eq;
@@ -255,7 +256,8 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   result.T_scene_model = T_scene_model_init;
   if (model.points.empty() || scene.points.empty() || scene.width() < 2 || scene.height() < 2)
     return result;
-  const std::vector<ModelSample> samples = CollectSamples(model, config.model_stride, config.max_samples, config.weighting);
+  const std::vector<ModelSample> samples =
+      CollectSamples(model, config.model_stride, config.max_samples, config.weighting);
   if (static_cast<int>(samples.size()) < config.min_inliers) return result;
 
   const size_t block_count = static_cast<size_t>((model.width() + kBlockPx - 1) / kBlockPx) *
@@ -274,9 +276,9 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
     Vector6d delta;
     if (blocks) {
       const double length_scale = std::sqrt(eq.sum_sq_range / eq.count);
-      delta = SolveConstrained(H, eq.G(),
-                               AnalyzeDegeneracy(blocks->GeometryMatrix(), length_scale,
-                                                 config.degenerate_eigen_ratio));
+      delta = SolveConstrained(
+          H, eq.G(),
+          AnalyzeDegeneracy(blocks->GeometryMatrix(), length_scale, config.degenerate_eigen_ratio));
     } else {
       delta = H.ldlt().solve(-eq.G());
     }
@@ -301,16 +303,15 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   }
 
   BlockSums blocks(block_count);
-  const NormalEquations stats =
-      Accumulate(samples, scene, T, config, Pass::kStatistics, &blocks);
+  const NormalEquations stats = Accumulate(samples, scene, T, config, Pass::kStatistics, &blocks);
   result.T_scene_model = T;
   result.inliers = stats.count;
   if (stats.count > 0) {
     result.rms_residual_m = std::sqrt(stats.sum_sq_residual / stats.count);
     result.information = stats.H();
-    result.degeneracy = AnalyzeDegeneracy(blocks.GeometryMatrix(),
-                                          std::sqrt(stats.sum_sq_range / stats.count),
-                                          config.degenerate_eigen_ratio);
+    result.degeneracy =
+        AnalyzeDegeneracy(blocks.GeometryMatrix(), std::sqrt(stats.sum_sq_range / stats.count),
+                          config.degenerate_eigen_ratio);
   } else {
     result.degeneracy = AnalyzeDegeneracy(Matrix6d::Zero(), 1.0, config.degenerate_eigen_ratio);
   }

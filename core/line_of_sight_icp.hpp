@@ -32,21 +32,21 @@ struct IcpConfig {
   double stop_rotation_rad = 1e-4;
   Weighting weighting = Weighting::kInverseSigma;
   RobustKernel kernel = RobustKernel::kNone;
-  double kernel_scale_sigmas = 3.0;  // robust kernel threshold in units of each pixel's sigma
-  int model_stride = 1;              // use every n-th model pixel in u and v (speed)
-  int max_samples = 0;               // > 0: widen the stride until at most ~this many model
-                                     // pixels are used (a per-frame cost budget); 0 = all
-  int min_inliers = 30;              // fewer pairs than this: not converged
+  double kernel_scale_sigmas = 3.0;      // robust kernel threshold in units of each pixel's sigma
+  int model_stride = 1;                  // use every n-th model pixel in u and v (speed)
+  int max_samples = 0;                   // > 0: widen the stride until at most ~this many model
+                                         // pixels are used (a per-frame cost budget); 0 = all
+  int min_inliers = 30;                  // fewer pairs than this: not converged
   double degenerate_eigen_ratio = 1e-3;  // lambda_min / lambda_max below this: degenerate
-  bool freeze_degenerate = false;    // beyond the paper: no update along unconstrained directions
+  bool freeze_degenerate = false;  // beyond the paper: no update along unconstrained directions
 };
 
 struct IcpResult {
   Eigen::Isometry3d T_scene_model = Eigen::Isometry3d::Identity();
   bool converged = false;
   int iterations = 0;
-  int inliers = 0;              // pairs used at the solution
-  double rms_residual_m = 0;    // unweighted RMS of n . (y - x) at the solution
+  int inliers = 0;                          // pairs used at the solution
+  double rms_residual_m = 0;                // unweighted RMS of n . (y - x) at the solution
   Matrix6d information = Matrix6d::Zero();  // sum J^T J / sigma^2 at the solution, [v; w]
   Degeneracy degeneracy;
 };

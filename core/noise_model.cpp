@@ -8,8 +8,8 @@ double NoiseModel::Sigma(double intensity, double range_m) const {
   double sigma;
   if (kind == NoiseKind::kIntensity && sigma_of_intensity.IsValid()) {
     // Clamp to the calibrated window: outside it the pixel is invalid anyway.
-    const double i = std::clamp(intensity, sigma_of_intensity.xs().front(),
-                                sigma_of_intensity.xs().back());
+    const double i =
+        std::clamp(intensity, sigma_of_intensity.xs().front(), sigma_of_intensity.xs().back());
     sigma = sigma_of_intensity(i);
   } else {
     const double dz = range_m - depth_sigma_z0_m;

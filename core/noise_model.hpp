@@ -15,10 +15,10 @@ enum class NoiseKind {
 
 struct NoiseModel {
   NoiseKind kind = NoiseKind::kDepth;
-  CubicSpline sigma_of_intensity;  // m, over intensity (kIntensity)
-  CubicSpline bias_of_intensity;   // m, measured minus true range, over intensity (kIntensity)
-  double min_intensity = 0;        // below: too dark, no measurement
-  double max_intensity = 1e30;     // above: saturated, no measurement
+  CubicSpline sigma_of_intensity;   // m, over intensity (kIntensity)
+  CubicSpline bias_of_intensity;    // m, measured minus true range, over intensity (kIntensity)
+  double min_intensity = 0;         // below: too dark, no measurement
+  double max_intensity = 1e30;      // above: saturated, no measurement
   double depth_sigma_a_m = 0.0012;  // sigma(z) = a + b (z - z0)^2 (kDepth)
   double depth_sigma_b_per_m = 0.0019;
   double depth_sigma_z0_m = 0.4;

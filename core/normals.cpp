@@ -7,8 +7,7 @@ namespace sightline::core {
 
 namespace {
 // Tangent along one image axis at pixel k, neighbours k - step and k + step, `pixels` away.
-std::optional<Eigen::Vector3f> Tangent(const VertexMap& vertices,
-                                       const std::vector<float>& range_m,
+std::optional<Eigen::Vector3f> Tangent(const VertexMap& vertices, const std::vector<float>& range_m,
                                        const ContinuityTest& continuous, int k, int step,
                                        int pixels, bool has_prev, bool has_next) {
   const float r = range_m[k];

@@ -58,8 +58,8 @@ SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
   frame.range_m = image.range_m;
   VertexMap vertices = ComputeVertexMap(image, camera);
   const ContinuityTest continuous(camera, config.continuity);
-  frame.normals = EstimateNormals(vertices, frame.range_m, continuous,
-                                  NormalRadiusPx(config, camera.width));
+  frame.normals =
+      EstimateNormals(vertices, frame.range_m, continuous, NormalRadiusPx(config, camera.width));
   frame.points = std::move(vertices.points);
 
   const int w = camera.width, h = camera.height;
@@ -76,7 +76,8 @@ SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
   sigma_per_pitch.reserve(frame.range_m.size() / 16 + 1);
   const float focal = static_cast<float>(std::min(camera.fx, camera.fy));
   for (size_t k = 0; k < frame.range_m.size(); k += 16)
-    if (std::isfinite(frame.sigma_m[k])) sigma_per_pitch.push_back(frame.sigma_m[k] * focal / frame.range_m[k]);
+    if (std::isfinite(frame.sigma_m[k]))
+      sigma_per_pitch.push_back(frame.sigma_m[k] * focal / frame.range_m[k]);
   if (!sigma_per_pitch.empty()) {
     auto mid = sigma_per_pitch.begin() + sigma_per_pitch.size() / 2;
     std::nth_element(sigma_per_pitch.begin(), mid, sigma_per_pitch.end());

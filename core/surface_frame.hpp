@@ -21,11 +21,11 @@ inline constexpr uint8_t kTriangleB = 2;
 
 struct SurfaceFrame {
   CameraModel camera;
-  std::vector<float> range_m;           // the (bias-corrected) range image; NaN = invalid
-  std::vector<Eigen::Vector3f> points;  // sensor frame, m; NaN where invalid
-  std::vector<Eigen::Vector3f> normals; // unit, facing the sensor; NaN where not estimable
-  std::vector<float> sigma_m;           // range noise sigma per pixel from the noise model
-  std::vector<uint8_t> triangles;       // (width-1)*(height-1) quads, kTriangleA | kTriangleB bits
+  std::vector<float> range_m;            // the (bias-corrected) range image; NaN = invalid
+  std::vector<Eigen::Vector3f> points;   // sensor frame, m; NaN where invalid
+  std::vector<Eigen::Vector3f> normals;  // unit, facing the sensor; NaN where not estimable
+  std::vector<float> sigma_m;            // range noise sigma per pixel from the noise model
+  std::vector<uint8_t> triangles;        // (width-1)*(height-1) quads, kTriangleA | kTriangleB bits
   // Which normal the ICP compares a match against: the hit triangle's own (exact for planar
   // pieces) or the nearest pixel's estimated one. A triangle spans one pixel pitch, so when the
   // range noise approaches the pitch its normal is mostly noise (SurfaceConfig below).

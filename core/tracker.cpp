@@ -92,11 +92,11 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
   }
   // Composition multiplies rounding errors: without re-orthonormalising, R^T R drifts from I by
   // a factor ~3 per frame through the inverse-as-transpose of Isometry3d.
-  out.T_world_sensor = Orthonormalized(out.tracked ? T_world_reference_ * out.icp.T_scene_model
-                                                   : T_world_predicted);
+  out.T_world_sensor =
+      Orthonormalized(out.tracked ? T_world_reference_ * out.icp.T_scene_model : T_world_predicted);
 
-  T_last_motion_ = out.tracked ? T_world_last_.inverse() * out.T_world_sensor
-                               : Eigen::Isometry3d::Identity();
+  T_last_motion_ =
+      out.tracked ? T_world_last_.inverse() * out.T_world_sensor : Eigen::Isometry3d::Identity();
   T_world_last_ = out.T_world_sensor;
 
   if (out.tracked) {

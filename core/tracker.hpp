@@ -18,14 +18,14 @@
 namespace sightline::core {
 
 struct TrackerConfig {
-  IcpConfig icp;                  // used at the finest level
+  IcpConfig icp;  // used at the finest level
   SurfaceConfig surface;
-  int pyramid_levels = 1;         // 1 = the paper (full resolution only); each level halves,
-                                  // down to no less than 32x24 px
-  int coarse_max_iterations = 15; // ICP iterations allowed at each coarser level
-  bool constant_velocity = false; // false = the paper: start at frame i-1's pose
-  bool keyframes = false;         // false = the paper: align to the previous frame; true: to
-                                  // the last keyframe, falling back to the previous frame
+  int pyramid_levels = 1;                // 1 = the paper (full resolution only); each level halves,
+                                         // down to no less than 32x24 px
+  int coarse_max_iterations = 15;        // ICP iterations allowed at each coarser level
+  bool constant_velocity = false;        // false = the paper: start at frame i-1's pose
+  bool keyframes = false;                // false = the paper: align to the previous frame; true: to
+                                         // the last keyframe, falling back to the previous frame
   double keyframe_translation_m = 0.15;  // new keyframe when the frame moved this far from it,
   double keyframe_rotation_rad = 0.15;   // or turned this much,
   double keyframe_min_inlier_ratio = 0.5;  // or fewer of its samples found a match
@@ -33,12 +33,12 @@ struct TrackerConfig {
 
 // The outcome for one frame.
 struct TrackedFrame {
-  int index = 0;                  // 0-based frame number
+  int index = 0;  // 0-based frame number
   int64_t t_capture_ns = 0;
   Eigen::Isometry3d T_world_sensor = Eigen::Isometry3d::Identity();
-  bool tracked = false;           // false: ICP failed; the pose is the prediction
-  bool keyframe = false;          // became the reference for the frames after it
-  IcpResult icp;                  // finest-level result (iterations summed over levels)
+  bool tracked = false;   // false: ICP failed; the pose is the prediction
+  bool keyframe = false;  // became the reference for the frames after it
+  IcpResult icp;          // finest-level result (iterations summed over levels)
 };
 
 class Tracker {
@@ -65,10 +65,10 @@ class Tracker {
   NoiseModel noise_;
   TrackerConfig config_;
   int frame_count_ = 0;
-  Pyramid levels_last_;               // the newest frame
-  Pyramid reference_;                 // the frame new ones are aligned to
+  Pyramid levels_last_;  // the newest frame
+  Pyramid reference_;    // the frame new ones are aligned to
   Eigen::Isometry3d T_world_reference_ = Eigen::Isometry3d::Identity();
-  bool reference_is_last_ = false;    // the reference is the newest frame itself
+  bool reference_is_last_ = false;  // the reference is the newest frame itself
   Eigen::Isometry3d T_world_last_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_last_motion_ = Eigen::Isometry3d::Identity();  // T_{i-2} -> T_{i-1}
 };

@@ -1,15 +1,14 @@
 #pragma once
 // An indexed triangle mesh with per-vertex normals, the map representation of Sightline.
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <vector>
 
 namespace sightline::core {
 
 struct TriangleMesh {
-  std::vector<Eigen::Vector3f> vertices;  // m
-  std::vector<Eigen::Vector3f> normals;   // unit, one per vertex (may be empty)
+  std::vector<Eigen::Vector3f> vertices;   // m
+  std::vector<Eigen::Vector3f> normals;    // unit, one per vertex (may be empty)
   std::vector<Eigen::Vector3i> triangles;  // vertex indices, counter-clockwise seen from outside
 
   bool HasNormals() const { return !normals.empty() && normals.size() == vertices.size(); }

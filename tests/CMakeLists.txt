@@ -4,3 +4,17 @@ add_subdirectory(unit)
 if(NOT SIGHTLINE_CORE_ONLY)
   add_subdirectory(integration)
 endif()
+
+# Formatting is part of the build's contract (STYLE §9): every C++ file as .clang-format says.
+find_program(SIGHTLINE_CLANG_FORMAT clang-format)
+if(SIGHTLINE_CLANG_FORMAT AND NOT SIGHTLINE_CORE_ONLY)
+  file(GLOB_RECURSE SIGHTLINE_FORMATTED_SOURCES CONFIGURE_DEPENDS
+       ${PROJECT_SOURCE_DIR}/core/*.cpp ${PROJECT_SOURCE_DIR}/core/*.hpp
+       ${PROJECT_SOURCE_DIR}/io/*.cpp ${PROJECT_SOURCE_DIR}/io/*.hpp
+       ${PROJECT_SOURCE_DIR}/clients/*.cpp ${PROJECT_SOURCE_DIR}/clients/*.hpp
+       ${PROJECT_SOURCE_DIR}/tests/*.cpp ${PROJECT_SOURCE_DIR}/bench/*.cpp
+       ${PROJECT_SOURCE_DIR}/bench/*.hpp)
+  add_test(NAME format.clang_format
+           COMMAND ${SIGHTLINE_CLANG_FORMAT} --dry-run --Werror ${SIGHTLINE_FORMATTED_SOURCES})
+  set_tests_properties(format.clang_format PROPERTIES LABELS format)
+endif()

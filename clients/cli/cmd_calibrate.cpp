@@ -53,8 +53,8 @@ int RunCalibrate(std::span<const std::string> args) {
   };
   if (!flags.ok()) return usage_error(flags.error);
   if (flags.positional.size() != 1)
-    return usage_error("expected one CAPTURES_DIR, got " +
-                       std::to_string(flags.positional.size()) + " arguments (see --help)");
+    return usage_error("expected one CAPTURES_DIR, got " + std::to_string(flags.positional.size()) +
+                       " arguments (see --help)");
   if (!flags.Has("distance")) return usage_error("--distance D (metres) is required");
   if (!flags.Has("o")) return usage_error("-o NOISE.json is required");
   const FlagNumber distance = GetDouble(flags, "distance", 0);
@@ -107,9 +107,10 @@ int RunCalibrate(std::span<const std::string> args) {
   for (const core::CalibrationBin& bin : result.bins)
     std::printf("%12.2f %8d %10.3f %10.3f\n", bin.intensity, bin.pixels, bin.sigma_m * 1e3,
                 bin.bias_m * 1e3);
-  std::printf("calibrate: fit error (leave-one-out): sigma %.1f%% rms, %.1f%% max; bias %.3f mm "
-              "rms\n",
-              100 * result.sigma_rel_rms, 100 * result.sigma_rel_max, result.bias_rms_m * 1e3);
+  std::printf(
+      "calibrate: fit error (leave-one-out): sigma %.1f%% rms, %.1f%% max; bias %.3f mm "
+      "rms\n",
+      100 * result.sigma_rel_rms, 100 * result.sigma_rel_max, result.bias_rms_m * 1e3);
   std::printf("calibrate: valid intensity window [%.2f, %.2f]\n", result.model.min_intensity,
               result.model.max_intensity);
 

@@ -103,16 +103,14 @@ int RunSimulate(std::span<const std::string> args) {
   const std::optional<core::sim::Scene> scene = core::sim::SceneByName(scene_name);
   if (!scene)
     return usage_error("--scene: unknown scene '" + scene_name + "' (room | corridor | wall)");
-  const std::optional<core::Trajectory> trajectory =
-      core::sim::TrajectoryByName(trajectory_name);
+  const std::optional<core::Trajectory> trajectory = core::sim::TrajectoryByName(trajectory_name);
   if (!trajectory)
     return usage_error("--trajectory: unknown trajectory '" + trajectory_name +
                        "' (stationary | lateral | forward | robot-run)");
   int width = 0, height = 0, seed = 0;
-  for (const std::string& error :
-       {GetInt(flags, "width", 64, 1, kMaxWidth, &width),
-        GetInt(flags, "height", 64, 1, kMaxHeight, &height),
-        GetInt(flags, "seed", 1, 0, 2147483647, &seed)})
+  for (const std::string& error : {GetInt(flags, "width", 64, 1, kMaxWidth, &width),
+                                   GetInt(flags, "height", 64, 1, kMaxHeight, &height),
+                                   GetInt(flags, "seed", 1, 0, 2147483647, &seed)})
     if (!error.empty()) return usage_error(error);
   const FlagNumber exposure = GetDouble(flags, "exposure", 3.0);
   if (!exposure.ok()) return usage_error(exposure.error);
@@ -160,8 +158,9 @@ int RunSimulate(std::span<const std::string> args) {
       return kExitFailure;
     }
     if ((i + 1) % progress_every == 0 && i + 1 < frames) {
-      const double ms = std::chrono::duration<double, std::milli>(
-                            std::chrono::steady_clock::now() - start).count();
+      const double ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+              .count();
       std::fprintf(stderr, "simulate: %d/%d frames, %.1f ms/frame\n", i + 1, frames, ms / (i + 1));
     }
   }

@@ -36,8 +36,9 @@ constexpr FlagSpec kTrackFlags[] = {
     {"motion-prior", "", "start each frame at a constant-velocity prediction"},
     {"keyframes", "", "align to the last keyframe instead of the previous frame"},
     {"stride", "N", "use every N-th model pixel in u and v (default 1)"},
-    {"max-samples", "N", "widen the stride so each ICP level uses at most ~N model pixels "
-                         "(default 0 = no cap; 8000 keeps 640x480 near 20 ms/frame)"},
+    {"max-samples", "N",
+     "widen the stride so each ICP level uses at most ~N model pixels "
+     "(default 0 = no cap; 8000 keeps 640x480 near 20 ms/frame)"},
     {"max-frames", "N", "track only the first N frames (default all)"},
 };
 
@@ -65,8 +66,8 @@ std::string GetInt(const ParsedFlags& flags, std::string_view name, int fallback
   const FlagNumber n = GetDouble(flags, name, fallback);
   if (!n.ok()) return n.error;
   if (n.value != std::floor(n.value) || n.value < lo || n.value > 1e9)
-    return "--" + std::string(name) + ": expected an integer >= " + std::to_string(lo) +
-           ", got '" + flags.values.find(name)->second + "'";
+    return "--" + std::string(name) + ": expected an integer >= " + std::to_string(lo) + ", got '" +
+           flags.values.find(name)->second + "'";
   *value = static_cast<int>(n.value);
   return {};
 }
@@ -109,8 +110,8 @@ int RunTrack(std::span<const std::string> args) {
   };
   if (!flags.ok()) return usage_error(flags.error);
   if (flags.positional.size() != 1)
-    return usage_error("expected one DATASET_DIR, got " +
-                       std::to_string(flags.positional.size()) + " arguments (see --help)");
+    return usage_error("expected one DATASET_DIR, got " + std::to_string(flags.positional.size()) +
+                       " arguments (see --help)");
   if (!flags.Has("o")) return usage_error("-o TRAJECTORY.tum is required");
   const std::string& dataset_dir = flags.positional[0];
   const std::string& trajectory_path = flags.values.find("o")->second;
@@ -161,8 +162,8 @@ int RunTrack(std::span<const std::string> args) {
   if (!opened.ok()) return failure(opened.error);
   const io::DatasetReader& reader = *opened.reader;
   const io::SensorDescription& sensor_used = reader.Sensor();
-  const int frames = max_frames > 0 ? std::min(max_frames, reader.FrameCount())
-                                    : reader.FrameCount();
+  const int frames =
+      max_frames > 0 ? std::min(max_frames, reader.FrameCount()) : reader.FrameCount();
   if (frames == 0) return failure(dataset_dir + ": no frames in depth.txt");
   // With ground truth the estimate starts at its first pose: T_world_est_i = T_gt_0 * T_track_i.
   const std::optional<core::Trajectory>& ground_truth = reader.GroundTruth();
@@ -173,7 +174,8 @@ int RunTrack(std::span<const std::string> args) {
 
   core::Tracker tracker(sensor_used.camera, sensor_used.noise, config);
   if (tracker.levels() < config.pyramid_levels)
-    std::fprintf(stderr, "track: --pyramid %d: using %d level(s), the coarsest of 32x24 px or more\n",
+    std::fprintf(stderr,
+                 "track: --pyramid %d: using %d level(s), the coarsest of 32x24 px or more\n",
                  config.pyramid_levels, tracker.levels());
   core::Trajectory estimate;
   estimate.reserve(frames);
@@ -219,9 +221,10 @@ int RunTrack(std::span<const std::string> args) {
   std::string mesh_note;
   if (!mesh_path.empty()) {
     std::ofstream out(mesh_path, std::ios::binary);
-    const bool ok = out && core::WritePly(out, mesh,
-                                          flags.Has("ascii-ply") ? core::PlyFormat::kAscii
-                                                                 : core::PlyFormat::kBinaryLittleEndian);
+    const bool ok =
+        out && core::WritePly(out, mesh,
+                              flags.Has("ascii-ply") ? core::PlyFormat::kAscii
+                                                     : core::PlyFormat::kBinaryLittleEndian);
     if (!ok)
       return failure(mesh_path + ": cannot write the mesh (trajectory written to " +
                      trajectory_path + ")");
@@ -230,13 +233,13 @@ int RunTrack(std::span<const std::string> args) {
                 std::to_string(mesh.triangles.size()) + " triangles)";
   }
 
-  std::printf("track: %d frames, %d tracked, %d failed, %d degenerate, %.1f mean iterations, "
-              "%.1f ms/frame\n",
-              frames, tracked, failed, degenerate,
-              aligned > 0 ? static_cast<double>(iterations) / aligned : 0.0, track_ms / frames);
+  std::printf(
+      "track: %d frames, %d tracked, %d failed, %d degenerate, %.1f mean iterations, "
+      "%.1f ms/frame\n",
+      frames, tracked, failed, degenerate,
+      aligned > 0 ? static_cast<double>(iterations) / aligned : 0.0, track_ms / frames);
   if (has_gt) {
-    const core::TrajectoryEvaluation evaluation =
-        core::EvaluateTrajectory(*ground_truth, estimate);
+    const core::TrajectoryEvaluation evaluation = core::EvaluateTrajectory(*ground_truth, estimate);
     if (evaluation.ok())
       std::printf("track: ATE %.4f m, RPE %.4f m / %.3f deg per 1 s (%d poses vs ground truth)\n",
                   evaluation.errors.ate_rmse_m, evaluation.errors.rpe_trans_rmse_m_per_delta,

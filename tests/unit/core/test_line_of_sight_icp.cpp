@@ -1,11 +1,10 @@
 // Line-of-sight ICP pieces that need no simulator: the error term's Jacobian, the association
 // against a brute-force ray-triangle oracle, meshing orientation, and bad-data behaviour.
-#include "core/line_of_sight_icp.hpp"
-
 #include <gtest/gtest.h>
 
 #include <random>
 
+#include "core/line_of_sight_icp.hpp"
 #include "core/point_to_plane.hpp"
 #include "core/range_meshing.hpp"
 
@@ -78,7 +77,8 @@ TEST(PointToPlane, JacobianMatchesCentralDifferences) {
   std::mt19937_64 rng(3);
   std::normal_distribution<double> g(0, 1);
   for (int trial = 0; trial < 20; ++trial) {
-    const Eigen::Isometry3d T = MakePose({g(rng), g(rng), g(rng)}, {0.3 * g(rng), 0.3 * g(rng), 0.3 * g(rng)});
+    const Eigen::Isometry3d T =
+        MakePose({g(rng), g(rng), g(rng)}, {0.3 * g(rng), 0.3 * g(rng), 0.3 * g(rng)});
     const Eigen::Vector3d x_model(g(rng), g(rng), 2 + g(rng));
     const Eigen::Vector3d n_model = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
     const Eigen::Vector3d y(g(rng), g(rng), 2 + g(rng));
@@ -102,8 +102,8 @@ TEST(LineOfSight, AssociationMatchesBruteForceRayTriangleOracle) {
   const CameraModel camera = SmallCamera(20, 16);
   const SurfaceFrame scene = PrepareSurface(BumpyImage(camera, 5), camera, KinectDepthNoise());
   std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> pixel_u(-2, camera.width + 1), pixel_v(-2, camera.height + 1),
-      range(0.5, 3.0);
+  std::uniform_real_distribution<double> pixel_u(-2, camera.width + 1),
+      pixel_v(-2, camera.height + 1), range(0.5, 3.0);
   int hits = 0, misses = 0;
   for (int trial = 0; trial < 2000; ++trial) {
     const Eigen::Vector3d x = camera.Backproject(pixel_u(rng), pixel_v(rng), range(rng));
@@ -158,7 +158,8 @@ TEST(RangeMeshing, TrianglesFaceTheSensorAndSkipDiscontinuities) {
     const Eigen::Vector3f a = mesh.vertices[t(0)], b = mesh.vertices[t(1)], c = mesh.vertices[t(2)];
     EXPECT_GT((b - a).cross(c - a).dot(-a), 0) << "triangle faces away from the sensor";
     // No triangle bridges the 1.5 m step.
-    const float span = std::max({a.norm(), b.norm(), c.norm()}) - std::min({a.norm(), b.norm(), c.norm()});
+    const float span =
+        std::max({a.norm(), b.norm(), c.norm()}) - std::min({a.norm(), b.norm(), c.norm()});
     EXPECT_LT(span, 0.3f);
   }
   const Eigen::Isometry3d T = MakePose({1, 2, 3}, {0, 0.5, 0});

@@ -46,10 +46,10 @@ sim::Scene PlanarRoom() {
   sim::Scene room;
   const Eigen::Vector3d x = Eigen::Vector3d::UnitX(), y = Eigen::Vector3d::UnitY(),
                         z = Eigen::Vector3d::UnitZ();
-  room.AddRectangle({0, 0.4, 1}, x, z, 2, 2.5, 0.7);     // floor
-  room.AddRectangle({0, -2.1, 1}, x, z, 2, 2.5, 0.8);    // ceiling
-  room.AddRectangle({0, -0.85, 3.5}, x, y, 2, 1.25, 0.9);  // far wall
-  room.AddRectangle({2, -0.85, 1}, z, y, 2.5, 1.25, 0.6);  // right wall
+  room.AddRectangle({0, 0.4, 1}, x, z, 2, 2.5, 0.7);        // floor
+  room.AddRectangle({0, -2.1, 1}, x, z, 2, 2.5, 0.8);       // ceiling
+  room.AddRectangle({0, -0.85, 3.5}, x, y, 2, 1.25, 0.9);   // far wall
+  room.AddRectangle({2, -0.85, 1}, z, y, 2.5, 1.25, 0.6);   // right wall
   room.AddRectangle({-2, -0.85, 1}, z, y, 2.5, 1.25, 0.5);  // left wall
   room.AddAlignedBox({-1.3, -1.5, 3.0}, {-0.1, 0.4, 3.45}, 0.6);
   room.AddAlignedBox({-1.5, -0.35, 1.8}, {-0.6, 0.4, 2.6}, 0.5);
@@ -175,8 +175,8 @@ PositionRms StationaryRms(const Eigen::Isometry3d& T_world_sensor, Weighting wei
 }
 
 void PrintRow(const char* name, const PositionRms& r) {
-  std::printf("%-24s %9.3f %7.3f %7.3f %7.3f\n", name, 100 * r.distance_m, 100 * r.x_m,
-              100 * r.y_m, 100 * r.z_m);
+  std::printf("%-24s %9.3f %7.3f %7.3f %7.3f\n", name, 100 * r.distance_m, 100 * r.x_m, 100 * r.y_m,
+              100 * r.z_m);
 }
 
 TEST(PaperTable1, WeightingReducesStationaryPositionError) {
@@ -223,7 +223,8 @@ int IterationsForStep(const Eigen::Vector3d& step_m, uint64_t seed) {
   const sim::Dp200Config sensor = SensorConfig(/*with_noise=*/false, seed, kRoomExposure);
   sim::Dp200Simulator dp200(sensor);
   const Eigen::Isometry3d T_scene_model = MakePose(step_m, Eigen::Vector3d::Zero());
-  const RangeImage scene = Corrected(dp200.Capture(room, Eigen::Isometry3d::Identity()), sensor.noise);
+  const RangeImage scene =
+      Corrected(dp200.Capture(room, Eigen::Isometry3d::Identity()), sensor.noise);
   const RangeImage model = Corrected(dp200.Capture(room, T_scene_model), sensor.noise);
   IcpConfig config;
   config.max_iterations = 100;

@@ -1,6 +1,6 @@
-#include "core/se3.hpp"
-
 #include <gtest/gtest.h>
+
+#include "core/se3.hpp"
 
 namespace sightline::core {
 namespace {

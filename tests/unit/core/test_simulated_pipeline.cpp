@@ -25,7 +25,8 @@ std::vector<RangeImage> Captures(const sim::Scene& scene, int count, uint64_t se
   config.exposure = exposure;
   sim::Dp200Simulator dp200(config);
   std::vector<RangeImage> out;
-  for (int i = 0; i < count; ++i) out.push_back(dp200.Capture(scene, Eigen::Isometry3d::Identity()));
+  for (int i = 0; i < count; ++i)
+    out.push_back(dp200.Capture(scene, Eigen::Isometry3d::Identity()));
   return out;
 }
 
@@ -130,14 +131,14 @@ TEST(RobotRun, TrackedEndToEndWithinTheStatedAteBound) {
   TrackerConfig with_keyframes = with_prior;
   with_keyframes.keyframes = true;
   const RunResult keyframes = TrackRobotRun(with_keyframes);
-  for (const auto& [name, r] : {std::pair{"paper (zero-motion start)", paper},
-                                std::pair{"constant-velocity prior", prior},
-                                std::pair{"prior + keyframes", keyframes}})
-    std::printf("robot run, %-26s: %d not converged, ATE %.1f mm, RPE %.1f mm/s %.2f deg/s, "
-                "path %.2f m\n",
-                name, r.failures, 1000 * r.errors.ate_rmse_m,
-                1000 * r.errors.rpe_trans_rmse_m_per_delta, r.errors.rpe_rot_rmse_deg_per_delta,
-                r.errors.gt_path_length_m);
+  for (const auto& [name, r] :
+       {std::pair{"paper (zero-motion start)", paper}, std::pair{"constant-velocity prior", prior},
+        std::pair{"prior + keyframes", keyframes}})
+    std::printf(
+        "robot run, %-26s: %d not converged, ATE %.1f mm, RPE %.1f mm/s %.2f deg/s, "
+        "path %.2f m\n",
+        name, r.failures, 1000 * r.errors.ate_rmse_m, 1000 * r.errors.rpe_trans_rmse_m_per_delta,
+        r.errors.rpe_rot_rmse_deg_per_delta, r.errors.gt_path_length_m);
   EXPECT_EQ(paper.errors.pairs, 150);
   // Measured (seed 2): paper 152 mm, prior 8.7 mm; over seeds 1-3 the paper's mean is 207 mm,
   // the prior's 18 mm. The paper itself reports the estimate as unstable during rotation.
