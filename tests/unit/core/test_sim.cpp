@@ -2,7 +2,6 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -425,7 +424,8 @@ TEST(SimDp200, RangeWrapsAtTheUnambiguousRange) {
   EXPECT_NEAR(near.Range(0, 0), 1.0 / config.camera.UnitRay(0, 0).z(), kFloatRangeTolM);
 }
 
-TEST(SimDp200, LargeCaptureIsFast) {
+// The largest supported size renders (its speed is measured in bench/, never asserted here).
+TEST(SimDp200, LargestCaptureRenders) {
   Dp200Config config;
   config.camera.width = 640;
   config.camera.height = 480;
@@ -434,15 +434,10 @@ TEST(SimDp200, LargeCaptureIsFast) {
   config.camera.cy = 239.5;
   Dp200Simulator simulator(config);
   const Scene room = FurnishedRoom();
-  const auto start = std::chrono::steady_clock::now();
   const RangeImage image = simulator.Capture(room, Eigen::Isometry3d::Identity());
-  const double elapsed_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_EQ(image.width, 640);
   EXPECT_EQ(image.height, 480);
   EXPECT_GT(image.ValidCount(), 0.8 * 640 * 480);
-  // ~40 ms in Release on the dev machine; 1 s leaves room for a loaded box or a Debug build.
-  EXPECT_LT(elapsed_s, 1.0);
 }
 
 // ---------------------------------------------------------------------------------------------
