@@ -8,6 +8,7 @@
 #include <fstream>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "clients/cli/commands.hpp"
 #include "clients/cli/flags.hpp"
@@ -40,6 +41,7 @@ constexpr FlagSpec kTrackFlags[] = {
      "widen the stride so each ICP level uses at most ~N model pixels "
      "(default 0 = no cap; 8000 keeps 640x480 near 20 ms/frame)"},
     {"max-frames", "N", "track only the first N frames (default all)"},
+    {"stats-json", "FILE", "also write a JSON summary: counts, ms/frame (median, p95), per frame"},
 };
 
 void PrintTrackUsage(std::FILE* out) {
@@ -49,7 +51,7 @@ void PrintTrackUsage(std::FILE* out) {
                "                       [--sensor FILE|tum|7scenes] [--weighting "
                "none|inv-sigma|inv-var] [--median XxYxT]\n"
                "                       [--pyramid L] [--motion-prior] [--keyframes] "
-               "[--stride N] [--max-samples N] [--max-frames N]\n"
+               "[--stride N] [--max-samples N] [--max-frames N] [--stats-json FILE]\n"
                "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
                "groundtruth.txt, sensor.json)\nwith line-of-sight ICP: per frame range "
                "correction (validity window + bias, intensity noise models\nonly), the "
@@ -85,6 +87,64 @@ Eigen::Isometry3d NearestPose(const core::Trajectory& trajectory, double t_s) {
   for (const core::StampedPose& p : trajectory)
     if (std::abs(p.t_s - t_s) < std::abs(best->t_s - t_s)) best = &p;
   return best->T_world_sensor;
+}
+
+// One frame's line in the --stats-json file.
+struct FrameStats {
+  double t_s;
+  bool tracked;
+  int iterations;
+  int inliers;
+  double rms_residual_m;
+  int degenerate_directions;
+  double ms;
+};
+
+// Value at fraction q of the sorted values (nearest rank); 0 for none.
+double Quantile(std::vector<double> values, double q) {
+  if (values.empty()) return 0;
+  std::sort(values.begin(), values.end());
+  const size_t k = std::min(values.size() - 1, static_cast<size_t>(q * (values.size() - 1) + 0.5));
+  return values[k];
+}
+
+// The machine-readable summary of a run; nan values are written as null.
+bool WriteStatsJson(const std::string& path, const std::vector<FrameStats>& per_frame,
+                    const std::string& counts_json,
+                    const std::optional<core::TrajectoryErrors>& errors) {
+  std::FILE* out = std::fopen(path.c_str(), "w");
+  if (!out) return false;
+  std::vector<double> ms;
+  for (const FrameStats& f : per_frame) ms.push_back(f.ms);
+  auto number = [](double v) {
+    char buffer[64];
+    if (!std::isfinite(v)) return std::string("null");
+    std::snprintf(buffer, sizeof buffer, "%.9g", v);
+    return std::string(buffer);
+  };
+  std::fprintf(out, "{\n  %s,\n", counts_json.c_str());
+  std::fprintf(out, "  \"registration_ms\": {\"median\": %s, \"p95\": %s, \"max\": %s},\n",
+               number(Quantile(ms, 0.5)).c_str(), number(Quantile(ms, 0.95)).c_str(),
+               number(Quantile(ms, 1.0)).c_str());
+  if (errors)
+    std::fprintf(out,
+                 "  \"ate_rmse_m\": %s, \"rpe_trans_rmse_m_per_s\": %s, "
+                 "\"rpe_rot_rmse_deg_per_s\": %s,\n",
+                 number(errors->ate_rmse_m).c_str(),
+                 number(errors->rpe_trans_rmse_m_per_delta).c_str(),
+                 number(errors->rpe_rot_rmse_deg_per_delta).c_str());
+  std::fprintf(out, "  \"per_frame\": [\n");
+  for (size_t i = 0; i < per_frame.size(); ++i) {
+    const FrameStats& f = per_frame[i];
+    std::fprintf(out,
+                 "    {\"t_s\": %s, \"tracked\": %s, \"iterations\": %d, \"inliers\": %d, "
+                 "\"rms_residual_m\": %s, \"degenerate_directions\": %d, \"ms\": %s}%s\n",
+                 number(f.t_s).c_str(), f.tracked ? "true" : "false", f.iterations, f.inliers,
+                 number(f.rms_residual_m).c_str(), f.degenerate_directions, number(f.ms).c_str(),
+                 i + 1 < per_frame.size() ? "," : "");
+  }
+  std::fprintf(out, "  ]\n}\n");
+  return std::fclose(out) == 0;
 }
 
 double MsSince(std::chrono::steady_clock::time_point start) {
@@ -183,6 +243,8 @@ int RunTrack(std::span<const std::string> args) {
   int tracked = 0, failed = 0, degenerate = 0, aligned = 0, meshed = 0;
   long long iterations = 0;
   double track_ms = 0;
+  std::vector<FrameStats> per_frame;
+  per_frame.reserve(frames);
   const int progress_every = std::max(1, frames / 10);
   for (int i = 0; i < frames; ++i) {
     const io::FrameLoadResult loaded = reader.LoadFrame(i);
@@ -193,7 +255,11 @@ int RunTrack(std::span<const std::string> args) {
     core::RangeImage image = core::CorrectRange(loaded.image, sensor_used.noise).image;
     if (median) image = median->Push(image);
     const core::TrackedFrame frame = tracker.Track(image);
-    track_ms += MsSince(start);
+    const double frame_ms = MsSince(start);
+    track_ms += frame_ms;
+    per_frame.push_back({reader.TimestampsS()[i], frame.tracked, frame.icp.iterations,
+                         frame.icp.inliers, frame.icp.rms_residual_m,
+                         frame.icp.degeneracy.degenerate_directions, frame_ms});
 
     if (frame.tracked) ++tracked;
     if (i > 0) {
@@ -218,7 +284,7 @@ int RunTrack(std::span<const std::string> args) {
     if (out) core::WriteTum(out, estimate);
     if (!out) return failure(trajectory_path + ": cannot write (nothing written)");
   }
-  std::string mesh_note;
+  std::string written_note;
   if (!mesh_path.empty()) {
     std::ofstream out(mesh_path, std::ios::binary);
     const bool ok =
@@ -228,9 +294,9 @@ int RunTrack(std::span<const std::string> args) {
     if (!ok)
       return failure(mesh_path + ": cannot write the mesh (trajectory written to " +
                      trajectory_path + ")");
-    mesh_note = ", mesh " + mesh_path + " (" + std::to_string(meshed) + " frames, " +
-                std::to_string(mesh.vertices.size()) + " vertices, " +
-                std::to_string(mesh.triangles.size()) + " triangles)";
+    written_note = ", mesh " + mesh_path + " (" + std::to_string(meshed) + " frames, " +
+                   std::to_string(mesh.vertices.size()) + " vertices, " +
+                   std::to_string(mesh.triangles.size()) + " triangles)";
   }
 
   std::printf(
@@ -238,8 +304,10 @@ int RunTrack(std::span<const std::string> args) {
       "%.1f ms/frame\n",
       frames, tracked, failed, degenerate,
       aligned > 0 ? static_cast<double>(iterations) / aligned : 0.0, track_ms / frames);
+  std::optional<core::TrajectoryErrors> errors;
   if (has_gt) {
     const core::TrajectoryEvaluation evaluation = core::EvaluateTrajectory(*ground_truth, estimate);
+    if (evaluation.ok()) errors = evaluation.errors;
     if (evaluation.ok())
       std::printf("track: ATE %.4f m, RPE %.4f m / %.3f deg per 1 s (%d poses vs ground truth)\n",
                   evaluation.errors.ate_rmse_m, evaluation.errors.rpe_trans_rmse_m_per_delta,
@@ -247,7 +315,18 @@ int RunTrack(std::span<const std::string> args) {
     else
       std::printf("track: no ATE/RPE: %s\n", evaluation.error.c_str());
   }
-  std::printf("track: wrote trajectory %s%s\n", trajectory_path.c_str(), mesh_note.c_str());
+  if (flags.Has("stats-json")) {
+    const std::string& stats_path = flags.values.find("stats-json")->second;
+    char counts[256];
+    std::snprintf(counts, sizeof counts,
+                  "\"frames\": %d, \"tracked\": %d, \"failed\": %d, \"degenerate\": %d", frames,
+                  tracked, failed, degenerate);
+    if (!WriteStatsJson(stats_path, per_frame, counts, errors))
+      return failure(stats_path + ": cannot write the statistics (trajectory written to " +
+                     trajectory_path + ")");
+    written_note += ", statistics " + stats_path;
+  }
+  std::printf("track: wrote trajectory %s%s\n", trajectory_path.c_str(), written_note.c_str());
   return kExitOk;
 }
 

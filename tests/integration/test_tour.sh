@@ -16,7 +16,8 @@ ATE_BOUND_M=0.5
 echo "== simulate robot run (room, 64x64)"
 "$SL" simulate "$tmp/run" --scene room --trajectory robot-run --width 64 --height 64
 echo "== track with --mesh"
-"$SL" track "$tmp/run" -o "$tmp/t.tum" --mesh "$tmp/map.ply" | tee "$tmp/track.out"
+"$SL" track "$tmp/run" -o "$tmp/t.tum" --mesh "$tmp/map.ply" --stats-json "$tmp/stats.json" |
+  tee "$tmp/track.out"
 echo "== evaluate"
 "$SL" evaluate "$tmp/run/groundtruth.txt" "$tmp/t.tum" | tee "$tmp/eval.out"
 
@@ -37,6 +38,19 @@ vertices=$(printf '%s\n' "$header" | awk '$1 == "element" && $2 == "vertex" {pri
 echo "       $vertices vertices"
 [ -n "$vertices" ] && [ "$vertices" -gt 1000 ] || fail "expected > 1000 vertices, got '$vertices'"
 printf '%s\n' "$header" | grep -q '^element face ' || fail "PLY header has no 'element face'"
+
+echo "check: --stats-json is valid JSON with 150 frames, timings and the ATE evaluate printed"
+/usr/bin/python3 - "$tmp/stats.json" "$ate" <<'PY' || fail "stats JSON check failed"
+import json, sys
+s = json.load(open(sys.argv[1]))
+assert s["frames"] == 150 and len(s["per_frame"]) == 150, (s["frames"], len(s["per_frame"]))
+assert s["failed"] <= s["frames"] - s["tracked"], (s["tracked"], s["failed"])
+ms = s["registration_ms"]
+assert 0 < ms["median"] <= ms["p95"] <= ms["max"], ms
+assert abs(s["ate_rmse_m"] - float(sys.argv[2])) < 1e-6, (s["ate_rmse_m"], sys.argv[2])
+assert all(f["ms"] > 0 and f["iterations"] >= 0 for f in s["per_frame"])
+print("       median %.2f ms, p95 %.2f ms, ATE %.4f m" % (ms["median"], ms["p95"], s["ate_rmse_m"]))
+PY
 
 echo "check: --help of every command exits 0"
 "$SL" --help >/dev/null || fail "sightline --help"
