@@ -44,3 +44,27 @@ if [ -x "$EXPORT" ] && /usr/bin/python3 -c "import open3d" 2>/dev/null; then
 else
   echo "skipped: needs $EXPORT and python3-open3d (apt-get install -y python3-open3d)"
 fi
+
+echo
+echo "== peers on a real sequence: 7-Scenes redkitchen-300, Sightline and Open3D in one run"
+DATA="$(cd "$(dirname "$0")/.." && pwd)/../shared/data/7scenes-redkitchen-300"
+SL="$BUILD/clients/cli/sightline"
+if [ ! -d "$DATA" ]; then
+  echo "skipped: $DATA absent"
+elif ! /usr/bin/python3 -c "import open3d" 2>/dev/null; then
+  echo "skipped: needs python3-open3d (apt-get install -y python3-open3d)"
+else
+  SEQ_DIR=$(mktemp -d)
+  for flags in "--pyramid 3 --max-samples 8000" "--pyramid 3 --max-samples 8000 --weighting inv-var"; do
+    echo "-- sightline track $flags"
+    # shellcheck disable=SC2086
+    "${PIN[@]}" "$SL" track "$DATA" --sensor 7scenes -o "$SEQ_DIR/sightline.tum" $flags \
+      --stats-json "$SEQ_DIR/stats.json" | grep -E "ATE|frames,"
+    /usr/bin/python3 -c "import json,sys; s=json.load(open(sys.argv[1])); m=s['registration_ms']; print('   registration %.1f ms/frame median, %.1f p95' % (m['median'], m['p95']))" "$SEQ_DIR/stats.json"
+  done
+  echo "-- open3d (bench/peer_open3d_sequence.py: voxel 2 cm, point-to-plane, frame to frame)"
+  OMP_NUM_THREADS=1 "${PIN[@]}" /usr/bin/python3 "$(dirname "$0")/peer_open3d_sequence.py" \
+    "$DATA" "$SEQ_DIR/open3d.tum"
+  "$SL" evaluate "$DATA/groundtruth.txt" "$SEQ_DIR/open3d.tum" | grep -E "ate|rpe"
+  rm -rf "$SEQ_DIR"
+fi
