@@ -13,13 +13,24 @@ VertexMap ComputeVertexMap(const RangeImage& image, const CameraModel& camera) {
   VertexMap map;
   map.width = image.width;
   map.height = image.height;
+  map.points.resize(image.range_m.size());
+  // Per column and per row ray components, so the pixel loop is branch-free arithmetic that
+  // vectorises: an invalid (NaN) range gives a NaN point by itself; r <= 0 is made NaN too.
+  std::vector<float> ray_x(image.width), ray_y(image.height);
+  for (int u = 0; u < image.width; ++u) ray_x[u] = static_cast<float>((u - camera.cx) / camera.fx);
+  for (int v = 0; v < image.height; ++v) ray_y[v] = static_cast<float>((v - camera.cy) / camera.fy);
+  const bool radial = camera.range_kind == RangeKind::kRadial;
   const float nan = kInvalidRange;
-  map.points.assign(image.range_m.size(), Eigen::Vector3f(nan, nan, nan));
   for (int v = 0; v < image.height; ++v) {
+    const float* range = image.range_m.data() + static_cast<size_t>(v) * image.width;
+    Eigen::Vector3f* out = map.points.data() + static_cast<size_t>(v) * image.width;
+    const float y = ray_y[v];
     for (int u = 0; u < image.width; ++u) {
-      const float r = image.Range(u, v);
-      if (!std::isfinite(r) || r <= 0) continue;
-      map.points[image.Index(u, v)] = camera.Backproject(u, v, r).cast<float>();
+      const float x = ray_x[u];
+      const float r = range[u] > 0 ? range[u] : nan;
+      // Radial range is along the unit ray; z-depth scales the ray with z = 1.
+      const float scale = radial ? r / std::sqrt(x * x + y * y + 1.0f) : r;
+      out[u] = Eigen::Vector3f(x * scale, y * scale, scale);
     }
   }
   return map;
