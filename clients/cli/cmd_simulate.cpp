@@ -49,20 +49,6 @@ void PrintSimulateUsage(std::FILE* out) {
                FormatFlagHelp(kSimulateFlags).c_str());
 }
 
-// Integer flag in [lo, hi], or an error message.
-std::string GetInt(const ParsedFlags& flags, std::string_view name, int fallback, int lo, int hi,
-                   int* value) {
-  *value = fallback;
-  if (!flags.Has(name)) return {};
-  const FlagNumber n = GetDouble(flags, name, fallback);
-  if (!n.ok()) return n.error;
-  if (n.value != std::floor(n.value) || n.value < lo || n.value > hi)
-    return "--" + std::string(name) + ": expected an integer in " + std::to_string(lo) + ".." +
-           std::to_string(hi) + ", got '" + flags.values.find(name)->second + "'";
-  *value = static_cast<int>(n.value);
-  return {};
-}
-
 // The default DP200 camera resized to width x height with the same field of view on each axis.
 core::CameraModel ScaledCamera(int width, int height) {
   const core::CameraModel base;  // the DP200: 64x64

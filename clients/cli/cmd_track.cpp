@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -58,20 +59,6 @@ void PrintTrackUsage(std::FILE* out) {
                "optional median filter, then frame-to-frame registration. With ground truth "
                "the output\nstarts at ground truth's first pose and ATE/RPE are printed.\n\n%s",
                FormatFlagHelp(kTrackFlags).c_str());
-}
-
-// Integer flag >= lo, or an error message.
-std::string GetInt(const ParsedFlags& flags, std::string_view name, int fallback, int lo,
-                   int* value) {
-  *value = fallback;
-  if (!flags.Has(name)) return {};
-  const FlagNumber n = GetDouble(flags, name, fallback);
-  if (!n.ok()) return n.error;
-  if (n.value != std::floor(n.value) || n.value < lo || n.value > 1e9)
-    return "--" + std::string(name) + ": expected an integer >= " + std::to_string(lo) + ", got '" +
-           flags.values.find(name)->second + "'";
-  *value = static_cast<int>(n.value);
-  return {};
 }
 
 std::optional<core::Weighting> ParseWeighting(std::string_view text) {
@@ -147,6 +134,8 @@ bool WriteStatsJson(const std::string& path, const std::vector<FrameStats>& per_
   return std::fclose(out) == 0;
 }
 
+constexpr int kNoMax = std::numeric_limits<int>::max();
+
 double MsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
       .count();
@@ -179,13 +168,12 @@ int RunTrack(std::span<const std::string> args) {
 
   core::TrackerConfig config;
   int mesh_every = 5, stride = 1, max_frames = 0, max_samples = 0;
-  for (const std::string& error :
-       {GetInt(flags, "mesh-every", 5, 1, &mesh_every),
-        GetInt(flags, "pyramid", 1, 1, &config.pyramid_levels),
-        GetInt(flags, "stride", 1, 1, &stride), GetInt(flags, "max-frames", 0, 1, &max_frames),
-        GetInt(flags, "max-samples", 0, 0, &max_samples)})
+  for (const std::string& error : {GetInt(flags, "mesh-every", 5, 1, kNoMax, &mesh_every),
+                                   GetInt(flags, "pyramid", 1, 1, 8, &config.pyramid_levels),
+                                   GetInt(flags, "stride", 1, 1, kNoMax, &stride),
+                                   GetInt(flags, "max-frames", 0, 1, kNoMax, &max_frames),
+                                   GetInt(flags, "max-samples", 0, 0, kNoMax, &max_samples)})
     if (!error.empty()) return usage_error(error);
-  if (config.pyramid_levels > 8) return usage_error("--pyramid: at most 8 levels");
   config.icp.model_stride = stride;
   config.icp.max_samples = max_samples;
   config.constant_velocity = flags.Has("motion-prior");

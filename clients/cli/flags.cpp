@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <limits>
 
 namespace sightline::cli {
 namespace {
@@ -102,6 +103,23 @@ std::string FormatFlagHelp(std::span<const FlagSpec> specs) {
     out +=
         left[i] + std::string(width + 3 - left[i].size(), ' ') + std::string(specs[i].help) + "\n";
   return out;
+}
+
+std::string GetInt(const ParsedFlags& flags, std::string_view name, int fallback, int lo, int hi,
+                   int* value) {
+  *value = fallback;
+  if (!flags.Has(name)) return {};
+  const FlagNumber n = GetDouble(flags, name, fallback);
+  if (!n.ok()) return n.error;
+  if (n.value != std::floor(n.value) || n.value < lo || n.value > hi) {
+    const std::string range = hi == std::numeric_limits<int>::max()
+                                  ? ">= " + std::to_string(lo)
+                                  : "in " + std::to_string(lo) + ".." + std::to_string(hi);
+    return "--" + std::string(name) + ": expected an integer " + range + ", got '" +
+           flags.values.find(name)->second + "'";
+  }
+  *value = static_cast<int>(n.value);
+  return {};
 }
 
 }  // namespace sightline::cli

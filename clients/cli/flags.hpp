@@ -39,6 +39,11 @@ struct FlagNumber {
 // The value of flag `name` as a finite number, or `fallback` when the flag is absent.
 FlagNumber GetDouble(const ParsedFlags& flags, std::string_view name, double fallback);
 
+// Integer flag `name` in [lo, hi] written to *value (`fallback` when absent); returns an error
+// message, empty when fine. hi = INT_MAX means no upper bound.
+std::string GetInt(const ParsedFlags& flags, std::string_view name, int fallback, int lo, int hi,
+                   int* value);
+
 // Lines "  --name VALUE   help" for a usage message, aligned.
 std::string FormatFlagHelp(std::span<const FlagSpec> specs);
 
