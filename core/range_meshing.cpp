@@ -36,4 +36,17 @@ TriangleMesh MeshSurfaceInWorld(const SurfaceFrame& frame,
   return mesh;
 }
 
+TriangleMesh MeshRangeImageInWorld(const RangeImage& image, const CameraModel& camera,
+                                   const NoiseModel& noise, const Eigen::Isometry3d& T_world_sensor,
+                                   int max_width_px, const SurfaceConfig& config) {
+  RangeImage level = image;
+  CameraModel level_camera = camera;
+  while (max_width_px > 0 && level_camera.width > max_width_px && level_camera.width >= 4 &&
+         level_camera.height >= 4) {
+    level = Downsample2x(level, static_cast<float>(config.continuity.noise_margin_m));
+    level_camera = level_camera.Halved();
+  }
+  return MeshSurfaceInWorld(PrepareSurface(level, level_camera, noise, config), T_world_sensor);
+}
+
 }  // namespace sightline::core

@@ -13,4 +13,11 @@ TriangleMesh MeshSurface(const SurfaceFrame& frame);
 // The same, placed in the world frame with T_world_sensor.
 TriangleMesh MeshSurfaceInWorld(const SurfaceFrame& frame, const Eigen::Isometry3d& T_world_sensor);
 
+// A map-sized mesh of a range image: the image halved (Downsample2x) until it is at most
+// `max_width_px` wide (0 = full resolution), meshed and placed in the world frame. A 640x480
+// frame meshed in full is ~300 k vertices; merged over a run that is gigabytes of PLY.
+TriangleMesh MeshRangeImageInWorld(const RangeImage& image, const CameraModel& camera,
+                                   const NoiseModel& noise, const Eigen::Isometry3d& T_world_sensor,
+                                   int max_width_px, const SurfaceConfig& config = {});
+
 }  // namespace sightline::core

@@ -30,6 +30,9 @@ constexpr FlagSpec kTrackFlags[] = {
     {"o", "FILE", "output TUM trajectory (required)"},
     {"mesh", "FILE", "also write a PLY mesh map of every --mesh-every'th tracked frame"},
     {"mesh-every", "N", "mesh every N-th tracked frame (default 5)"},
+    {"mesh-width", "W",
+     "mesh each frame halved until at most W pixels wide (default 160; "
+     "0 = full resolution)"},
     {"ascii-ply", "", "write the mesh as ASCII PLY (default binary little-endian)"},
     {"sensor", "FILE|NAME", "sensor.json path or preset (tum | 7scenes); default DATASET_DIR's"},
     {"weighting", "W", "none | inv-sigma | inv-var (default inv-sigma, the paper's 1/sigma(I))"},
@@ -48,7 +51,7 @@ constexpr FlagSpec kTrackFlags[] = {
 void PrintTrackUsage(std::FILE* out) {
   std::fprintf(out,
                "usage: sightline track DATASET_DIR -o TRAJECTORY.tum [--mesh MAP.ply] "
-               "[--mesh-every N] [--ascii-ply]\n"
+               "[--mesh-every N] [--mesh-width W] [--ascii-ply]\n"
                "                       [--sensor FILE|tum|7scenes] [--weighting "
                "none|inv-sigma|inv-var] [--median XxYxT]\n"
                "                       [--pyramid L] [--motion-prior] [--keyframes] "
@@ -167,8 +170,9 @@ int RunTrack(std::span<const std::string> args) {
   const std::string mesh_path = flags.Has("mesh") ? flags.values.find("mesh")->second : "";
 
   core::TrackerConfig config;
-  int mesh_every = 5, stride = 1, max_frames = 0, max_samples = 0;
+  int mesh_every = 5, mesh_width = 160, stride = 1, max_frames = 0, max_samples = 0;
   for (const std::string& error : {GetInt(flags, "mesh-every", 5, 1, kNoMax, &mesh_every),
+                                   GetInt(flags, "mesh-width", 160, 0, kNoMax, &mesh_width),
                                    GetInt(flags, "pyramid", 1, 1, 8, &config.pyramid_levels),
                                    GetInt(flags, "stride", 1, 1, kNoMax, &stride),
                                    GetInt(flags, "max-frames", 0, 1, kNoMax, &max_frames),
@@ -259,7 +263,8 @@ int RunTrack(std::span<const std::string> args) {
     const Eigen::Isometry3d T_world_sensor = T_world_first * frame.T_world_sensor;
     estimate.push_back({reader.TimestampsS()[i], T_world_sensor});
     if (!mesh_path.empty() && frame.tracked && (tracked - 1) % mesh_every == 0) {
-      mesh.Append(core::MeshSurfaceInWorld(tracker.LastSurface(), T_world_sensor));
+      mesh.Append(core::MeshRangeImageInWorld(image, sensor_used.camera, sensor_used.noise,
+                                              T_world_sensor, mesh_width, config.surface));
       ++meshed;
     }
     if ((i + 1) % progress_every == 0 && i + 1 < frames)

@@ -16,9 +16,11 @@ trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
 # --pyramid 3 --max-samples 8000: ~14 ms/frame tracking, ~10 s for the 300 frames on one core
-# (measured at 93a5e98: ATE 0.041 m, RPE 0.045 m / 1.73 deg per 1 s).
+# (measured: ATE 0.051 m, RPE 0.036 m / 1.25 deg per 1 s; the map at --mesh-width 160 is ~1 M
+# vertices, 47 MB).
 echo "== track 7-Scenes redkitchen (300 frames) --sensor 7scenes --pyramid 3 --max-samples 8000"
-"$SL" track "$DATA" --sensor 7scenes -o "$tmp/t.tum" --pyramid 3 --max-samples 8000 | tee "$tmp/track.out"
+"$SL" track "$DATA" --sensor 7scenes -o "$tmp/t.tum" --pyramid 3 --max-samples 8000 \
+  --mesh "$tmp/map.ply" | tee "$tmp/track.out"
 echo "== evaluate"
 "$SL" evaluate "$DATA/groundtruth.txt" "$tmp/t.tum" | tee "$tmp/eval.out"
 
@@ -28,6 +30,9 @@ echo "check: all 300 frames processed (got $processed)"
 poses=$(grep -cv '^#' "$tmp/t.tum" || true)
 echo "check: TUM file has 300 poses (got $poses)"
 [ "$poses" -eq 300 ] || fail "expected 300 poses, got $poses"
+vertices=$(LC_ALL=C sed -n '1,/^end_header/p' "$tmp/map.ply" | awk '$2 == "vertex" {print $3}')
+echo "check: the map is meshed at map size: 100 k < vertices < 3 M (got $vertices)"
+[ "$vertices" -gt 100000 ] && [ "$vertices" -lt 3000000 ] || fail "map has '$vertices' vertices"
 ate=$(awk '$1 == "ate_rmse_m:" {print $2}' "$tmp/eval.out")
 echo "check: ATE is a finite number (got $ate)"
 /usr/bin/python3 -c 'import math, sys; sys.exit(0 if math.isfinite(float(sys.argv[1])) else 1)' \
