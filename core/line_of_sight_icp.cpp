@@ -241,6 +241,153 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
   return eq;
 }
 
+// The solve pass four samples at a time (GCC/Clang vector extensions: SSE2 on x86-64), for the
+// common case of no robust kernel and no degeneracy freeze. The same arithmetic as Accumulate()
+// in the same order per sample, with rejections as lane masks; scene look-ups are per lane.
+// A test checks it against the scalar pass (LineOfSightIcp.BatchedPassMatchesScalarPass).
+using Float4 = float __attribute__((vector_size(16)));
+using Int4 = int __attribute__((vector_size(16)));
+
+struct SampleLanes {  // structure of arrays, padded to a multiple of 4 with weight-0 samples
+  std::vector<float> px, py, pz, nx, ny, nz, weight;
+  explicit SampleLanes(const std::vector<ModelSample>& samples) {
+    const size_t n = (samples.size() + 3) / 4 * 4;
+    for (auto* v : {&px, &py, &pz, &nx, &ny, &nz, &weight}) v->assign(n, 0.0f);
+    pz.assign(n, -1.0f);  // padding lies behind the sensor: rejected
+    for (size_t k = 0; k < samples.size(); ++k) {
+      px[k] = samples[k].x_model.x();
+      py[k] = samples[k].x_model.y();
+      pz[k] = samples[k].x_model.z();
+      nx[k] = samples[k].n_model.x();
+      ny[k] = samples[k].n_model.y();
+      nz[k] = samples[k].n_model.z();
+      weight[k] = samples[k].base_weight;
+    }
+  }
+};
+
+inline Float4 Load4(const std::vector<float>& v, size_t k) {
+  Float4 out;
+  __builtin_memcpy(&out, v.data() + k, sizeof out);
+  return out;
+}
+
+NormalEquations AccumulateBatched(const SampleLanes& lanes, const SurfaceFrame& scene,
+                                  const Eigen::Isometry3d& T_scene_model, const IcpConfig& config) {
+  NormalEquations eq;
+  const Eigen::Matrix3f R = T_scene_model.linear().cast<float>();
+  const Eigen::Vector3f t = T_scene_model.translation().cast<float>();
+  const CameraModel& cam = scene.camera;
+  const float fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
+  const float cx = static_cast<float>(cam.cx), cy = static_cast<float>(cam.cy);
+  const float u_max = static_cast<float>(cam.width - 1), v_max = static_cast<float>(cam.height - 1);
+  const float max_distance_sq = static_cast<float>(config.max_distance_m * config.max_distance_m);
+  const float min_cos = static_cast<float>(config.min_normal_cos);
+  const float min_cos_sq = min_cos * min_cos;
+  constexpr float kMinCosGrazingSq = 0.045f * 0.045f;  // as IntersectRay
+  const int w = cam.width;
+  Float4 acc[27] = {};
+  Float4 acc_res_sq = {}, acc_range_sq = {};
+  int batches_in_chunk = 0;
+  auto flush = [&] {
+    for (int k = 0; k < 27; ++k) {
+      eq.sum[k] += static_cast<double>(acc[k][0]) + acc[k][1] + acc[k][2] + acc[k][3];
+      acc[k] = Float4{};
+    }
+    batches_in_chunk = 0;
+  };
+  const size_t n = lanes.px.size();
+  for (size_t k = 0; k < n; k += 4) {
+    const Float4 px = Load4(lanes.px, k), py = Load4(lanes.py, k), pz = Load4(lanes.pz, k);
+    const Float4 mx = Load4(lanes.nx, k), my = Load4(lanes.ny, k), mz = Load4(lanes.nz, k);
+    const Float4 x0 = R(0, 0) * px + R(0, 1) * py + R(0, 2) * pz + t.x();
+    const Float4 x1 = R(1, 0) * px + R(1, 1) * py + R(1, 2) * pz + t.y();
+    const Float4 x2 = R(2, 0) * px + R(2, 1) * py + R(2, 2) * pz + t.z();
+    const Float4 n0 = R(0, 0) * mx + R(0, 1) * my + R(0, 2) * mz;
+    const Float4 n1 = R(1, 0) * mx + R(1, 1) * my + R(1, 2) * mz;
+    const Float4 n2 = R(2, 0) * mx + R(2, 1) * my + R(2, 2) * mz;
+    const Float4 inv_z = 1.0f / x2;
+    const Float4 u = fx * x0 * inv_z + cx, v = fy * x1 * inv_z + cy;
+    // Lane masks are all-ones (-1) where true; NaN compares false.
+    Int4 ok = (x2 > 0) & (u >= 0) & (v >= 0) & (u < u_max) & (v < v_max);
+    // Per-lane scene look-ups: the triangle and its three vertices.
+    Float4 ax{}, ay{}, az{}, bx{}, by{}, bz{}, qx{}, qy{}, qz{};
+    Float4 pnx{}, pny{}, pnz{};
+    for (int l = 0; l < 4; ++l) {
+      if (!ok[l]) continue;
+      const int i = static_cast<int>(u[l]), j = static_cast<int>(v[l]);
+      const bool in_a = (u[l] - i) >= (v[l] - j);
+      if (!(scene.triangles[scene.QuadIndex(i, j)] & (in_a ? kTriangleA : kTriangleB))) {
+        ok[l] = 0;
+        continue;
+      }
+      const int p00 = j * w + i;
+      const Eigen::Vector3f& a = scene.points[p00];
+      const Eigen::Vector3f& b = scene.points[in_a ? p00 + 1 : p00 + w + 1];
+      const Eigen::Vector3f& c = scene.points[in_a ? p00 + w + 1 : p00 + w];
+      ax[l] = a.x(), ay[l] = a.y(), az[l] = a.z();
+      bx[l] = b.x() - a.x(), by[l] = b.y() - a.y(), bz[l] = b.z() - a.z();
+      qx[l] = c.x() - a.x(), qy[l] = c.y() - a.y(), qz[l] = c.z() - a.z();
+      if (scene.match_pixel_normals) {
+        const Eigen::Vector3f& pn =
+            scene.normals[static_cast<int>(v[l] + 0.5f) * w + static_cast<int>(u[l] + 0.5f)];
+        if (!pn.allFinite()) {
+          ok[l] = 0;
+          continue;
+        }
+        pnx[l] = pn.x(), pny[l] = pn.y(), pnz[l] = pn.z();
+      }
+    }
+    // m = (b - a) x (c - a), the ray-plane intersection y = x (m.a / m.x), grazing rejection.
+    const Float4 m0 = by * qz - bz * qy, m1 = bz * qx - bx * qz, m2 = bx * qy - by * qx;
+    const Float4 denom = m0 * x0 + m1 * x1 + m2 * x2;
+    const Float4 m_sq = m0 * m0 + m1 * m1 + m2 * m2;
+    const Float4 x_sq = x0 * x0 + x1 * x1 + x2 * x2;
+    ok &= denom * denom > kMinCosGrazingSq * m_sq * x_sq;
+    const Float4 s = (m0 * ax + m1 * ay + m2 * az) / denom;
+    const Float4 y0 = x0 * s, y1 = x1 * s, y2 = x2 * s;
+    Float4 dot_normal, normal_sq;
+    if (scene.match_pixel_normals) {
+      dot_normal = n0 * pnx + n1 * pny + n2 * pnz;
+      normal_sq = Float4{1, 1, 1, 1};
+    } else {
+      const Float4 flip = denom > 0 ? Float4{-1, -1, -1, -1} : Float4{1, 1, 1, 1};
+      dot_normal = flip * (n0 * m0 + n1 * m1 + n2 * m2);
+      normal_sq = m_sq;
+    }
+    ok &= (dot_normal > 0) & (dot_normal * dot_normal >= min_cos_sq * normal_sq);
+    const Float4 d0 = y0 - x0, d1 = y1 - x1, d2 = y2 - x2;
+    ok &= d0 * d0 + d1 * d1 + d2 * d2 <= max_distance_sq;
+    // eq. (1), J = [-n; n x y] (core/point_to_plane.hpp), masked weight.
+    // Rejected lanes may hold NaN (0/0 for a missing triangle): zero them, 0 * NaN is NaN.
+    const Float4 zero{};
+    const Float4 r = ok ? n0 * d0 + n1 * d1 + n2 * d2 : zero;
+    const Float4 wgt = ok ? Load4(lanes.weight, k) : zero;
+    const Float4 J[6] = {ok ? -n0 : zero,
+                         ok ? -n1 : zero,
+                         ok ? -n2 : zero,
+                         ok ? n1 * y2 - n2 * y1 : zero,
+                         ok ? n2 * y0 - n0 * y2 : zero,
+                         ok ? n0 * y1 - n1 * y0 : zero};
+    int idx = 0;
+    for (int a = 0; a < 6; ++a) {
+      const Float4 wj = wgt * J[a];
+      for (int b = a; b < 6; ++b) acc[idx++] += wj * J[b];
+    }
+    for (int a = 0; a < 6; ++a) acc[21 + a] += wgt * J[a] * r;
+    acc_res_sq += r * r;
+    acc_range_sq += ok ? y0 * y0 + y1 * y1 + y2 * y2 : zero;
+    for (int l = 0; l < 4; ++l) eq.count += ok[l] ? 1 : 0;
+    if (++batches_in_chunk == NormalEquations::kChunk / 4) flush();
+  }
+  flush();
+  eq.sum_sq_residual =
+      static_cast<double>(acc_res_sq[0]) + acc_res_sq[1] + acc_res_sq[2] + acc_res_sq[3];
+  eq.sum_sq_range =
+      static_cast<double>(acc_range_sq[0]) + acc_range_sq[1] + acc_range_sq[2] + acc_range_sq[3];
+  return eq;
+}
+
 }  // namespace
 
 std::optional<LineOfSightMatch> IntersectLineOfSight(const SurfaceFrame& scene,
@@ -259,6 +406,7 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   const std::vector<ModelSample> samples =
       CollectSamples(model, config.model_stride, config.max_samples, config.weighting);
   if (static_cast<int>(samples.size()) < config.min_inliers) return result;
+  const SampleLanes lanes(samples);
 
   const size_t block_count = static_cast<size_t>((model.width() + kBlockPx - 1) / kBlockPx) *
                              ((model.height() + kBlockPx - 1) / kBlockPx);
@@ -268,8 +416,10 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   for (int iteration = 0; iteration < config.max_iterations; ++iteration) {
     std::optional<BlockSums> blocks;
     if (config.freeze_degenerate) blocks.emplace(block_count);
+    const bool batched = !blocks && config.kernel == RobustKernel::kNone;
     const NormalEquations eq =
-        Accumulate(samples, scene, T, config, Pass::kSolve, blocks ? &*blocks : nullptr);
+        batched ? AccumulateBatched(lanes, scene, T, config)
+                : Accumulate(samples, scene, T, config, Pass::kSolve, blocks ? &*blocks : nullptr);
     result.iterations = iteration + 1;
     if (eq.count < config.min_inliers) break;
     const Matrix6d H = eq.H();

@@ -136,6 +136,37 @@ TEST(LineOfSightIcp, FreezingDegenerateDirectionsKeepsThePriorThere) {
   EXPECT_GT(without.T_scene_model.translation().head<2>().norm(), t_frozen.head<2>().norm());
 }
 
+TEST(LineOfSightIcp, BatchedPassMatchesScalarPass) {
+  // The solve pass runs four samples at a time unless a robust kernel needs per-sample weights.
+  // A Huber kernel whose threshold no residual reaches weighs every pair 1, so it runs the
+  // scalar pass on the same arithmetic: both must give the same pose and statistics.
+  const sim::Dp200Config sensor = SensorConfig(/*with_noise=*/true, /*seed=*/9, kRoomExposure);
+  sim::Dp200Simulator dp200(sensor);
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  for (const bool pixel_normals : {false, true}) {
+    const SurfaceFrame scene = [&] {
+      SurfaceFrame f = PrepareSurface(dp200.Capture(room, Eigen::Isometry3d::Identity()),
+                                      sensor.camera, sensor.noise);
+      f.match_pixel_normals = pixel_normals;
+      return f;
+    }();
+    const SurfaceFrame model = PrepareSurface(
+        dp200.Capture(room, MakePose({0.03, 0, 0.02}, {0, 0.02, 0})), sensor.camera, sensor.noise);
+    IcpConfig batched;
+    IcpConfig scalar;
+    scalar.kernel = RobustKernel::kHuber;
+    scalar.kernel_scale_sigmas = 1e9;
+    const IcpResult a = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), batched);
+    const IcpResult b = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), scalar);
+    ASSERT_TRUE(a.converged && b.converged);
+    EXPECT_EQ(a.iterations, b.iterations) << "pixel normals " << pixel_normals;
+    EXPECT_EQ(a.inliers, b.inliers);
+    // Float sums in another order: ~1e-7 relative per iteration.
+    ExpectPoseNear(a.T_scene_model, b.T_scene_model, /*max_angle_rad=*/1e-5,
+                   /*max_translation_m=*/1e-5);
+  }
+}
+
 // Table 1: a stationary sensor, 50 captures, tracked sequentially; the RMS of the estimated
 // positions (the truth is where it stands) with and without the paper's weighting. One seed's 50
 // registrations are a random walk whose RMS varies by tens of percent from seed to seed, so the
