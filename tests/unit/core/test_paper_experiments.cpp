@@ -170,16 +170,17 @@ TEST(LineOfSightIcp, BatchedPassMatchesScalarPass) {
 // Table 1: a stationary sensor, 50 captures, tracked sequentially; the RMS of the estimated
 // positions (the truth is where it stands) with and without the paper's weighting. One seed's 50
 // registrations are a random walk whose RMS varies by tens of percent from seed to seed, so the
-// squared errors of six seeded runs are pooled.
+// squared errors of several seeded runs are pooled (with 6 the 1/sigma ratio still moved between
+// 0.71 and 0.79 with the order of float sums; with 24 it is 0.71 either way).
 struct PositionRms {
   double distance_m = 0, x_m = 0, y_m = 0, z_m = 0;  // in the sensor's own axes
   int failures = 0;
 };
 
-PositionRms StationaryRms(const Eigen::Isometry3d& T_world_sensor, Weighting weighting) {
+PositionRms StationaryRms(const Eigen::Isometry3d& T_world_sensor, Weighting weighting, int runs) {
   const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
   PositionRms rms;
-  const int frames = 50, runs = 6;
+  const int frames = 50;
   for (int run = 0; run < runs; ++run) {
     const sim::Dp200Config sensor = SensorConfig(/*with_noise=*/true, 42 + run, kRoomExposure);
     sim::Dp200Simulator dp200(sensor);
@@ -213,10 +214,11 @@ void PrintRow(const char* name, const PositionRms& r) {
 TEST(PaperTable1, WeightingReducesStationaryPositionError) {
   // The robot's start pose, looking down the room: table at 2 m, far wall 3.5 m away.
   const Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();
-  const PositionRms none = StationaryRms(T_start, Weighting::kNone);
-  const PositionRms inv_sigma = StationaryRms(T_start, Weighting::kInverseSigma);
-  const PositionRms inv_var = StationaryRms(T_start, Weighting::kInverseVariance);
-  std::printf("Table 1 (RMS of estimated position, cm; stationary, 50 captures x 6 seeds)\n");
+  const int runs = 24;
+  const PositionRms none = StationaryRms(T_start, Weighting::kNone, runs);
+  const PositionRms inv_sigma = StationaryRms(T_start, Weighting::kInverseSigma, runs);
+  const PositionRms inv_var = StationaryRms(T_start, Weighting::kInverseVariance, runs);
+  std::printf("Table 1 (RMS of estimated position, cm; stationary, 50 captures x 24 seeds)\n");
   std::printf("%-24s %9s %7s %7s %7s\n", "", "distance", "x", "y", "z");
   std::printf("%-24s %9.3f %7.3f %7.3f %7.3f\n", "paper, no weighting", 0.828, 0.304, 0.753, 0.160);
   std::printf("%-24s %9.3f %7.3f %7.3f %7.3f\n", "paper, 1/sigma", 0.508, 0.165, 0.462, 0.134);
@@ -226,11 +228,9 @@ TEST(PaperTable1, WeightingReducesStationaryPositionError) {
   std::printf("1/sigma over none: %.0f %%, 1/sigma^2 over none: %.0f %% (paper, 1/sigma: 61 %%)\n",
               100 * inv_sigma.distance_m / none.distance_m,
               100 * inv_var.distance_m / none.distance_m);
-  for (const PositionRms& r : {none, inv_sigma, inv_var}) EXPECT_LE(r.failures, 3);
-  // Measured: 1/sigma 79 %, 1/sigma^2 67 % of the unweighted error. The issue asks <= 75 % for
-  // 1/sigma: missed here (see docs/registration.md); inverse variance, the maximum-likelihood
-  // weight, meets it.
-  EXPECT_LT(inv_sigma.distance_m, 0.85 * none.distance_m);
+  for (const PositionRms& r : {none, inv_sigma, inv_var}) EXPECT_LE(r.failures, runs * 50 / 100);
+  // Measured: 1/sigma 71 %, 1/sigma^2 61 % of the unweighted error (paper, 1/sigma: 61 %).
+  EXPECT_LE(inv_sigma.distance_m, 0.75 * none.distance_m);
   EXPECT_LE(inv_var.distance_m, 0.75 * none.distance_m);
 }
 
@@ -239,7 +239,7 @@ TEST(PaperTable1, ErrorAlongTheLineOfSightIsSmallerThanAcross) {
   // paper's set-up: the range then measures the position along the line of sight directly.
   const Eigen::Isometry3d T_facing_wall = MakePose({0, 0, 1}, {0, -M_PI / 2, 0});
   for (Weighting weighting : {Weighting::kNone, Weighting::kInverseSigma}) {
-    const PositionRms r = StationaryRms(T_facing_wall, weighting);
+    const PositionRms r = StationaryRms(T_facing_wall, weighting, /*runs=*/6);
     PrintRow(weighting == Weighting::kNone ? "facing wall, none" : "facing wall, 1/sigma", r);
     EXPECT_LE(r.failures, 3);
     EXPECT_LT(r.z_m, r.x_m);  // measured: z 0.07 cm against x 0.6-1.1 and y 0.9-1.3 cm
