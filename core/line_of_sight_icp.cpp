@@ -310,33 +310,43 @@ NormalEquations AccumulateBatched(const SampleLanes& lanes, const SurfaceFrame& 
     const Float4 u = fx * x0 * inv_z + cx, v = fy * x1 * inv_z + cy;
     // Lane masks are all-ones (-1) where true; NaN compares false.
     Int4 ok = (x2 > 0) & (u >= 0) & (v >= 0) & (u < u_max) & (v < v_max);
-    // Per-lane scene look-ups: the triangle and its three vertices.
-    Float4 ax{}, ay{}, az{}, bx{}, by{}, bz{}, qx{}, qy{}, qz{};
-    Float4 pnx{}, pny{}, pnz{};
+    // Scene look-ups without branches: indices in vector arithmetic (rejected lanes read pixel
+    // 0, harmlessly), then one load per lane and value; the triangle bit becomes a lane mask.
+    const Float4 zero4{};
+    const Float4 u_safe = ok ? u : zero4, v_safe = ok ? v : zero4;
+    const Int4 i = __builtin_convertvector(u_safe, Int4), j = __builtin_convertvector(v_safe, Int4);
+    const Int4 in_a = (u_safe - __builtin_convertvector(i, Float4)) >=
+                      (v_safe - __builtin_convertvector(j, Float4));
+    const Int4 quad = j * (w - 1) + i;
+    const Int4 p00 = j * w + i;
+    const Int4 pb = in_a ? p00 + 1 : p00 + w + 1;
+    const Int4 pc = in_a ? p00 + w + 1 : p00 + w;
+    const Int4 wanted = in_a ? Int4{kTriangleA, kTriangleA, kTriangleA, kTriangleA}
+                             : Int4{kTriangleB, kTriangleB, kTriangleB, kTriangleB};
+    Int4 bits;
+    Float4 ax, ay, az, bx, by, bz, qx, qy, qz;
+    const Eigen::Vector3f* points = scene.points.data();
     for (int l = 0; l < 4; ++l) {
-      if (!ok[l]) continue;
-      const int i = static_cast<int>(u[l]), j = static_cast<int>(v[l]);
-      const bool in_a = (u[l] - i) >= (v[l] - j);
-      if (!(scene.triangles[scene.QuadIndex(i, j)] & (in_a ? kTriangleA : kTriangleB))) {
-        ok[l] = 0;
-        continue;
-      }
-      const int p00 = j * w + i;
-      const Eigen::Vector3f& a = scene.points[p00];
-      const Eigen::Vector3f& b = scene.points[in_a ? p00 + 1 : p00 + w + 1];
-      const Eigen::Vector3f& c = scene.points[in_a ? p00 + w + 1 : p00 + w];
+      bits[l] = scene.triangles[quad[l]];
+      const Eigen::Vector3f& a = points[p00[l]];
+      const Eigen::Vector3f& b = points[pb[l]];
+      const Eigen::Vector3f& c = points[pc[l]];
       ax[l] = a.x(), ay[l] = a.y(), az[l] = a.z();
-      bx[l] = b.x() - a.x(), by[l] = b.y() - a.y(), bz[l] = b.z() - a.z();
-      qx[l] = c.x() - a.x(), qy[l] = c.y() - a.y(), qz[l] = c.z() - a.z();
-      if (scene.match_pixel_normals) {
-        const Eigen::Vector3f& pn =
-            scene.normals[static_cast<int>(v[l] + 0.5f) * w + static_cast<int>(u[l] + 0.5f)];
-        if (!pn.allFinite()) {
-          ok[l] = 0;
-          continue;
-        }
+      bx[l] = b.x(), by[l] = b.y(), bz[l] = b.z();
+      qx[l] = c.x(), qy[l] = c.y(), qz[l] = c.z();
+    }
+    ok &= (bits & wanted) != 0;
+    bx -= ax, by -= ay, bz -= az;
+    qx -= ax, qy -= ay, qz -= az;
+    Float4 pnx{}, pny{}, pnz{};
+    if (scene.match_pixel_normals) {
+      const Int4 nearest = __builtin_convertvector(v_safe + 0.5f, Int4) * w +
+                           __builtin_convertvector(u_safe + 0.5f, Int4);
+      for (int l = 0; l < 4; ++l) {
+        const Eigen::Vector3f& pn = scene.normals[nearest[l]];
         pnx[l] = pn.x(), pny[l] = pn.y(), pnz[l] = pn.z();
       }
+      ok &= (pnx == pnx) & (pny == pny) & (pnz == pnz);  // NaN: no normal there
     }
     // m = (b - a) x (c - a), the ray-plane intersection y = x (m.a / m.x), grazing rejection.
     const Float4 m0 = by * qz - bz * qy, m1 = bz * qx - bx * qz, m2 = bx * qy - by * qx;
