@@ -20,5 +20,5 @@ endfunction()
 
 sightline_unit_tests(core sightline_core sightline_sim)
 if(NOT SIGHTLINE_CORE_ONLY)
-  sightline_unit_tests(io sightline_io sightline_core sightline_sim)
+  sightline_unit_tests(io sightline_io sightline_core)
 endif()
