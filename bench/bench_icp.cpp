@@ -156,22 +156,21 @@ void Register() {
                                  r, paper)
         ->Unit(benchmark::kMillisecond);
   }
+  // Two ways to bound the cost of high-resolution frames: a fixed model stride, or a budget of
+  // at most ~8000 model pixels per level.
   core::TrackerConfig pyramid;
   pyramid.pyramid_levels = 3;
   pyramid.icp.model_stride = 2;
-  for (const Resolution& r : {Resolution{320, 240}, Resolution{640, 480}}) {
-    benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, "/pyramid3_stride2").c_str(),
-                                 BM_TrackFrame, r, pyramid)
-        ->Unit(benchmark::kMillisecond);
-  }
-  // A cost budget instead of a fixed stride: at most ~8000 model pixels per level.
   core::TrackerConfig budget;
   budget.pyramid_levels = 3;
   budget.icp.max_samples = 8000;
-  for (const Resolution& r : {Resolution{320, 240}, Resolution{640, 480}}) {
-    benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, "/pyramid3_budget8k").c_str(),
-                                 BM_TrackFrame, r, budget)
-        ->Unit(benchmark::kMillisecond);
+  for (const auto& [suffix, config] :
+       {std::pair{"/pyramid3_stride2", pyramid}, std::pair{"/pyramid3_budget8k", budget}}) {
+    for (const Resolution& r : {Resolution{320, 240}, Resolution{640, 480}}) {
+      benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, suffix).c_str(), BM_TrackFrame, r,
+                                   config)
+          ->Unit(benchmark::kMillisecond);
+    }
   }
 }
 

@@ -43,55 +43,48 @@ int RunCalibrate(std::span<const std::string> args) {
     PrintCalibrateUsage(stdout);
     return kExitOk;
   }
-  auto usage_error = [](const std::string& message) {
-    std::fprintf(stderr, "sightline calibrate: %s\n", message.c_str());
-    return kExitUsage;
-  };
-  auto failure = [](const std::string& message) {
-    std::fprintf(stderr, "sightline calibrate: %s\n", message.c_str());
-    return kExitFailure;
-  };
-  if (!flags.ok()) return usage_error(flags.error);
+  const CommandErrors report{"calibrate"};
+  if (!flags.ok()) return report.Usage(flags.error);
   if (flags.positional.size() != 1)
-    return usage_error("expected one CAPTURES_DIR, got " + std::to_string(flags.positional.size()) +
-                       " arguments (see --help)");
-  if (!flags.Has("distance")) return usage_error("--distance D (metres) is required");
-  if (!flags.Has("o")) return usage_error("-o NOISE.json is required");
+    return report.Usage("expected one CAPTURES_DIR, got " +
+                        std::to_string(flags.positional.size()) + " arguments (see --help)");
+  if (!flags.Has("distance")) return report.Usage("--distance D (metres) is required");
+  if (!flags.Has("o")) return report.Usage("-o NOISE.json is required");
   const FlagNumber distance = GetDouble(flags, "distance", 0);
   const FlagNumber bins = GetDouble(flags, "bins", 16);
   for (const FlagNumber* n : {&distance, &bins})
-    if (!n->ok()) return usage_error(n->error);
-  if (!(distance.value > 0)) return usage_error("--distance: must be positive (metres)");
+    if (!n->ok()) return report.Usage(n->error);
+  if (!(distance.value > 0)) return report.Usage("--distance: must be positive (metres)");
   if (bins.value != std::floor(bins.value) || bins.value < 3 || bins.value > 1000)
-    return usage_error("--bins: expected an integer in 3..1000");
+    return report.Usage("--bins: expected an integer in 3..1000");
   const std::string& captures_dir = flags.positional[0];
   const std::string& output_path = flags.values.find("o")->second;
 
   std::optional<io::SensorDescription> sensor;
   if (flags.Has("sensor")) {
     io::SensorLoadResult loaded = io::LoadSensorFile(flags.values.find("sensor")->second);
-    if (!loaded.ok()) return failure("--sensor: " + loaded.error);
+    if (!loaded.ok()) return report.Failure("--sensor: " + loaded.error);
     sensor = std::move(loaded.sensor);
   }
   io::DatasetOpenResult opened = io::DatasetReader::Open(captures_dir, sensor);
-  if (!opened.ok()) return failure(opened.error);
+  if (!opened.ok()) return report.Failure(opened.error);
   const io::DatasetReader& reader = *opened.reader;
   if (!reader.HasIntensity())
-    return failure(captures_dir +
-                   ": the captures have no intensity (no intensity.txt); calibration bins "
-                   "pixels by intensity");
+    return report.Failure(captures_dir +
+                          ": the captures have no intensity (no intensity.txt); calibration bins "
+                          "pixels by intensity");
   if (reader.FrameCount() < 2)
-    return failure(captures_dir + ": need at least 2 captures, got " +
-                   std::to_string(reader.FrameCount()));
+    return report.Failure(captures_dir + ": need at least 2 captures, got " +
+                          std::to_string(reader.FrameCount()));
 
   std::vector<core::RangeImage> captures;
   captures.reserve(reader.FrameCount());
   for (int i = 0; i < reader.FrameCount(); ++i) {
     io::FrameLoadResult loaded = reader.LoadFrame(i);
-    if (!loaded.ok()) return failure(loaded.error + " (nothing written)");
+    if (!loaded.ok()) return report.Failure(loaded.error + " (nothing written)");
     if (!loaded.image.HasIntensity())
-      return failure(captures_dir + ": capture " + std::to_string(i) +
-                     " has no matching intensity frame (nothing written)");
+      return report.Failure(captures_dir + ": capture " + std::to_string(i) +
+                            " has no matching intensity frame (nothing written)");
     captures.push_back(std::move(loaded.image));
   }
 
@@ -99,7 +92,7 @@ int RunCalibrate(std::span<const std::string> args) {
   config.num_bins = static_cast<int>(bins.value);
   const core::CalibrationResult result =
       core::CalibrateNoiseModel(captures, distance.value, reader.Sensor().camera, config);
-  if (!result.error.empty()) return failure(result.error + " (nothing written)");
+  if (!result.error.empty()) return report.Failure(result.error + " (nothing written)");
 
   std::printf("calibrate: %zu captures of a plane at %.3f m, %d pixels used, %zu bins\n",
               captures.size(), distance.value, result.pixels_used, result.bins.size());
@@ -115,7 +108,7 @@ int RunCalibrate(std::span<const std::string> args) {
               result.model.max_intensity);
 
   const std::string error = io::SaveNoiseModelFile(output_path, result.model);
-  if (!error.empty()) return failure(error);
+  if (!error.empty()) return report.Failure(error);
   std::printf("calibrate: wrote noise model %s\n", output_path.c_str());
   return kExitOk;
 }

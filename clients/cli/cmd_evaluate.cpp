@@ -61,29 +61,18 @@ int RunEvaluate(std::span<const std::string> args) {
     PrintEvaluateUsage(stdout);
     return kExitOk;
   }
-  if (!flags.ok()) {
-    std::fprintf(stderr, "sightline evaluate: %s\n", flags.error.c_str());
-    return kExitUsage;
-  }
-  if (flags.positional.size() != 2) {
-    std::fprintf(stderr,
-                 "sightline evaluate: expected GROUNDTRUTH and ESTIMATE, got %zu "
-                 "arguments (see --help)\n",
-                 flags.positional.size());
-    return kExitUsage;
-  }
+  const CommandErrors report{"evaluate"};
+  if (!flags.ok()) return report.Usage(flags.error);
+  if (flags.positional.size() != 2)
+    return report.Usage("expected GROUNDTRUTH and ESTIMATE, got " +
+                        std::to_string(flags.positional.size()) + " arguments (see --help)");
   const FlagNumber max_diff = GetDouble(flags, "max-diff", 0.02);
   const FlagNumber delta = GetDouble(flags, "delta", 1.0);
   for (const FlagNumber* n : {&max_diff, &delta}) {
-    if (!n->ok()) {
-      std::fprintf(stderr, "sightline evaluate: %s\n", n->error.c_str());
-      return kExitUsage;
-    }
+    if (!n->ok()) return report.Usage(n->error);
   }
-  if (max_diff.value < 0 || delta.value <= 0) {
-    std::fprintf(stderr, "sightline evaluate: need --max-diff >= 0 and --delta > 0\n");
-    return kExitUsage;
-  }
+  if (max_diff.value < 0 || delta.value <= 0)
+    return report.Usage("need --max-diff >= 0 and --delta > 0");
 
   core::Trajectory gt, est;
   if (!ReadTrajectoryFile(flags.positional[0], &gt) ||
@@ -91,10 +80,7 @@ int RunEvaluate(std::span<const std::string> args) {
     return kExitFailure;
   const core::TrajectoryEvaluation evaluation =
       core::EvaluateTrajectory(gt, est, {.max_diff_s = max_diff.value, .delta_s = delta.value});
-  if (!evaluation.ok()) {
-    std::fprintf(stderr, "sightline evaluate: %s\n", evaluation.error.c_str());
-    return kExitFailure;
-  }
+  if (!evaluation.ok()) return report.Failure(evaluation.error);
   const core::TrajectoryErrors& e = evaluation.errors;
   const bool json = flags.Has("json");
   const std::pair<const char*, std::string> rows[] = {

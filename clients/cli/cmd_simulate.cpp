@@ -73,34 +73,31 @@ int RunSimulate(std::span<const std::string> args) {
     PrintSimulateUsage(stdout);
     return kExitOk;
   }
-  auto usage_error = [](const std::string& message) {
-    std::fprintf(stderr, "sightline simulate: %s\n", message.c_str());
-    return kExitUsage;
-  };
-  if (!flags.ok()) return usage_error(flags.error);
+  const CommandErrors report{"simulate"};
+  if (!flags.ok()) return report.Usage(flags.error);
   if (flags.positional.size() != 1)
-    return usage_error("expected one OUT_DIR, got " + std::to_string(flags.positional.size()) +
-                       " arguments (see --help)");
-  if (!flags.Has("scene")) return usage_error("--scene is required (room | corridor | wall)");
+    return report.Usage("expected one OUT_DIR, got " + std::to_string(flags.positional.size()) +
+                        " arguments (see --help)");
+  if (!flags.Has("scene")) return report.Usage("--scene is required (room | corridor | wall)");
   if (!flags.Has("trajectory"))
-    return usage_error("--trajectory is required (stationary | lateral | forward | robot-run)");
+    return report.Usage("--trajectory is required (stationary | lateral | forward | robot-run)");
   const std::string& scene_name = flags.values.find("scene")->second;
   const std::string& trajectory_name = flags.values.find("trajectory")->second;
   const std::optional<core::sim::Scene> scene = core::sim::SceneByName(scene_name);
   if (!scene)
-    return usage_error("--scene: unknown scene '" + scene_name + "' (room | corridor | wall)");
+    return report.Usage("--scene: unknown scene '" + scene_name + "' (room | corridor | wall)");
   const std::optional<core::Trajectory> trajectory = core::sim::TrajectoryByName(trajectory_name);
   if (!trajectory)
-    return usage_error("--trajectory: unknown trajectory '" + trajectory_name +
-                       "' (stationary | lateral | forward | robot-run)");
+    return report.Usage("--trajectory: unknown trajectory '" + trajectory_name +
+                        "' (stationary | lateral | forward | robot-run)");
   int width = 0, height = 0, seed = 0;
   for (const std::string& error : {GetInt(flags, "width", 64, 1, kMaxWidth, &width),
                                    GetInt(flags, "height", 64, 1, kMaxHeight, &height),
                                    GetInt(flags, "seed", 1, 0, 2147483647, &seed)})
-    if (!error.empty()) return usage_error(error);
+    if (!error.empty()) return report.Usage(error);
   const FlagNumber exposure = GetDouble(flags, "exposure", 3.0);
-  if (!exposure.ok()) return usage_error(exposure.error);
-  if (!(exposure.value > 0)) return usage_error("--exposure: must be positive");
+  if (!exposure.ok()) return report.Usage(exposure.error);
+  if (!(exposure.value > 0)) return report.Usage("--exposure: must be positive");
 
   core::sim::Dp200Config config;
   config.camera = ScaledCamera(width, height);

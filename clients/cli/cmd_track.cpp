@@ -152,19 +152,12 @@ int RunTrack(std::span<const std::string> args) {
     PrintTrackUsage(stdout);
     return kExitOk;
   }
-  auto usage_error = [](const std::string& message) {
-    std::fprintf(stderr, "sightline track: %s\n", message.c_str());
-    return kExitUsage;
-  };
-  auto failure = [](const std::string& message) {
-    std::fprintf(stderr, "sightline track: %s\n", message.c_str());
-    return kExitFailure;
-  };
-  if (!flags.ok()) return usage_error(flags.error);
+  const CommandErrors report{"track"};
+  if (!flags.ok()) return report.Usage(flags.error);
   if (flags.positional.size() != 1)
-    return usage_error("expected one DATASET_DIR, got " + std::to_string(flags.positional.size()) +
-                       " arguments (see --help)");
-  if (!flags.Has("o")) return usage_error("-o TRAJECTORY.tum is required");
+    return report.Usage("expected one DATASET_DIR, got " + std::to_string(flags.positional.size()) +
+                        " arguments (see --help)");
+  if (!flags.Has("o")) return report.Usage("-o TRAJECTORY.tum is required");
   const std::string& dataset_dir = flags.positional[0];
   const std::string& trajectory_path = flags.values.find("o")->second;
   const std::string mesh_path = flags.Has("mesh") ? flags.values.find("mesh")->second : "";
@@ -177,7 +170,7 @@ int RunTrack(std::span<const std::string> args) {
                                    GetInt(flags, "stride", 1, 1, kNoMax, &stride),
                                    GetInt(flags, "max-frames", 0, 1, kNoMax, &max_frames),
                                    GetInt(flags, "max-samples", 0, 0, kNoMax, &max_samples)})
-    if (!error.empty()) return usage_error(error);
+    if (!error.empty()) return report.Usage(error);
   config.icp.model_stride = stride;
   config.icp.max_samples = max_samples;
   config.constant_velocity = flags.Has("motion-prior");
@@ -186,7 +179,7 @@ int RunTrack(std::span<const std::string> args) {
     const std::string& text = flags.values.find("weighting")->second;
     const std::optional<core::Weighting> weighting = ParseWeighting(text);
     if (!weighting)
-      return usage_error("--weighting: expected none | inv-sigma | inv-var, got '" + text + "'");
+      return report.Usage("--weighting: expected none | inv-sigma | inv-var, got '" + text + "'");
     config.icp.weighting = *weighting;
   }
   std::optional<core::SpatioTemporalMedianFilter> median;
@@ -194,9 +187,9 @@ int RunTrack(std::span<const std::string> args) {
     const std::string& text = flags.values.find("median")->second;
     const std::optional<core::MedianConfig> median_config = core::ParseMedianConfig(text);
     if (!median_config)
-      return usage_error("--median: expected XxYxT (three positive integers), got '" + text + "'");
+      return report.Usage("--median: expected XxYxT (three positive integers), got '" + text + "'");
     const std::string invalid = median_config->Validate();
-    if (!invalid.empty()) return usage_error("--median " + text + ": " + invalid);
+    if (!invalid.empty()) return report.Usage("--median " + text + ": " + invalid);
     median.emplace(*median_config);
   }
 
@@ -206,17 +199,17 @@ int RunTrack(std::span<const std::string> args) {
     sensor = io::SensorPreset(text);
     if (!sensor) {
       io::SensorLoadResult loaded = io::LoadSensorFile(text);
-      if (!loaded.ok()) return failure("--sensor: " + loaded.error);
+      if (!loaded.ok()) return report.Failure("--sensor: " + loaded.error);
       sensor = std::move(loaded.sensor);
     }
   }
   io::DatasetOpenResult opened = io::DatasetReader::Open(dataset_dir, sensor);
-  if (!opened.ok()) return failure(opened.error);
+  if (!opened.ok()) return report.Failure(opened.error);
   const io::DatasetReader& reader = *opened.reader;
   const io::SensorDescription& sensor_used = reader.Sensor();
   const int frames =
       max_frames > 0 ? std::min(max_frames, reader.FrameCount()) : reader.FrameCount();
-  if (frames == 0) return failure(dataset_dir + ": no frames in depth.txt");
+  if (frames == 0) return report.Failure(dataset_dir + ": no frames in depth.txt");
   // With ground truth the estimate starts at its first pose: T_world_est_i = T_gt_0 * T_track_i.
   const std::optional<core::Trajectory>& ground_truth = reader.GroundTruth();
   const bool has_gt = ground_truth && !ground_truth->empty();
@@ -241,8 +234,8 @@ int RunTrack(std::span<const std::string> args) {
   for (int i = 0; i < frames; ++i) {
     const io::FrameLoadResult loaded = reader.LoadFrame(i);
     if (!loaded.ok())
-      return failure(loaded.error + " (frame " + std::to_string(i) + " of " +
-                     std::to_string(frames) + "; nothing written)");
+      return report.Failure(loaded.error + " (frame " + std::to_string(i) + " of " +
+                            std::to_string(frames) + "; nothing written)");
     const auto start = std::chrono::steady_clock::now();
     core::RangeImage image = core::CorrectRange(loaded.image, sensor_used.noise).image;
     if (median) image = median->Push(image);
@@ -275,7 +268,7 @@ int RunTrack(std::span<const std::string> args) {
   {
     std::ofstream out(trajectory_path);
     if (out) core::WriteTum(out, estimate);
-    if (!out) return failure(trajectory_path + ": cannot write (nothing written)");
+    if (!out) return report.Failure(trajectory_path + ": cannot write (nothing written)");
   }
   std::string written_note;
   if (!mesh_path.empty()) {
@@ -285,8 +278,8 @@ int RunTrack(std::span<const std::string> args) {
                               flags.Has("ascii-ply") ? core::PlyFormat::kAscii
                                                      : core::PlyFormat::kBinaryLittleEndian);
     if (!ok)
-      return failure(mesh_path + ": cannot write the mesh (trajectory written to " +
-                     trajectory_path + ")");
+      return report.Failure(mesh_path + ": cannot write the mesh (trajectory written to " +
+                            trajectory_path + ")");
     written_note = ", mesh " + mesh_path + " (" + std::to_string(meshed) + " frames, " +
                    std::to_string(mesh.vertices.size()) + " vertices, " +
                    std::to_string(mesh.triangles.size()) + " triangles)";
@@ -315,8 +308,8 @@ int RunTrack(std::span<const std::string> args) {
                   "\"frames\": %d, \"tracked\": %d, \"failed\": %d, \"degenerate\": %d", frames,
                   tracked, failed, degenerate);
     if (!WriteStatsJson(stats_path, per_frame, counts, errors))
-      return failure(stats_path + ": cannot write the statistics (trajectory written to " +
-                     trajectory_path + ")");
+      return report.Failure(stats_path + ": cannot write the statistics (trajectory written to " +
+                            trajectory_path + ")");
     written_note += ", statistics " + stats_path;
   }
   std::printf("track: wrote trajectory %s%s\n", trajectory_path.c_str(), written_note.c_str());

@@ -7,6 +7,7 @@
 //      one clear line on stderr and return kExitUsage / kExitFailure on error);
 //   2. declare it below and add {"track", "<one-line summary>", RunTrack} to kCommands.
 // The CMake glob picks up the new file; main.cpp needs no change.
+#include <cstdio>
 #include <span>
 #include <string>
 #include <string_view>
@@ -16,6 +17,18 @@ namespace sightline::cli {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;  // the command ran and failed (bad file, too few poses)
 inline constexpr int kExitUsage = 2;    // the command line itself was wrong
+
+// A subcommand's one-line errors on stderr ("sightline NAME: message"), returning the exit code.
+struct CommandErrors {
+  std::string_view command;
+  int Usage(const std::string& message) const { return Report(message, kExitUsage); }
+  int Failure(const std::string& message) const { return Report(message, kExitFailure); }
+  int Report(const std::string& message, int exit_code) const {
+    std::fprintf(stderr, "sightline %.*s: %s\n", static_cast<int>(command.size()), command.data(),
+                 message.c_str());
+    return exit_code;
+  }
+};
 
 using CommandFunction = int (*)(std::span<const std::string> args);
 
