@@ -12,6 +12,9 @@ if(SIGHTLINE_CLANG_FORMAT AND NOT SIGHTLINE_CORE_ONLY)
        ${PROJECT_SOURCE_DIR}/core/*.cpp ${PROJECT_SOURCE_DIR}/core/*.hpp
        ${PROJECT_SOURCE_DIR}/io/*.cpp ${PROJECT_SOURCE_DIR}/io/*.hpp
        ${PROJECT_SOURCE_DIR}/clients/*.cpp ${PROJECT_SOURCE_DIR}/clients/*.hpp
+       ${PROJECT_SOURCE_DIR}/proto/*.cpp ${PROJECT_SOURCE_DIR}/proto/*.hpp
+       ${PROJECT_SOURCE_DIR}/server/*.cpp ${PROJECT_SOURCE_DIR}/server/*.hpp
+       ${PROJECT_SOURCE_DIR}/robot_agent/*.cpp ${PROJECT_SOURCE_DIR}/robot_agent/*.hpp
        ${PROJECT_SOURCE_DIR}/tests/*.cpp ${PROJECT_SOURCE_DIR}/bench/*.cpp
        ${PROJECT_SOURCE_DIR}/bench/*.hpp)
   add_test(NAME format.clang_format
