@@ -121,4 +121,28 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
   return out;
 }
 
+TrackerMotionState Tracker::MotionState() const {
+  TrackerMotionState state;
+  state.frames = frame_count_;
+  state.T_world_reference = T_world_reference_;
+  state.T_world_last = T_world_last_;
+  state.T_last_motion = T_last_motion_;
+  state.has_reference = !reference_.empty();
+  state.reference_is_last = reference_is_last_;
+  return state;
+}
+
+void Tracker::Restore(const TrackerMotionState& state, const RangeImage& reference,
+                      const RangeImage& last) {
+  frame_count_ = state.frames;
+  T_world_reference_ = state.T_world_reference;
+  T_world_last_ = state.T_world_last;
+  T_last_motion_ = state.T_last_motion;
+  reference_is_last_ = state.reference_is_last;
+  levels_last_ = BuildPyramid(last);
+  reference_.clear();
+  if (state.has_reference)
+    reference_ = state.reference_is_last ? levels_last_ : BuildPyramid(reference);
+}
+
 }  // namespace sightline::core

@@ -41,6 +41,17 @@ struct TrackedFrame {
   IcpResult icp;          // finest-level result (iterations summed over levels)
 };
 
+// Everything besides the two frames that the tracker carries from one frame to the next: what a
+// service stores with each pose so that a restarted tracker continues exactly where it stopped.
+struct TrackerMotionState {
+  int frames = 0;  // frames seen
+  Eigen::Isometry3d T_world_reference = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_world_last = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_last_motion = Eigen::Isometry3d::Identity();
+  bool has_reference = false;      // false until a first frame was usable
+  bool reference_is_last = false;  // the reference is the newest frame itself
+};
+
 class Tracker {
  public:
   Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config);
@@ -51,6 +62,14 @@ class Tracker {
   // The newest frame's full-resolution surface (for meshing), valid after a Track() call.
   const SurfaceFrame& LastSurface() const { return levels_last_.front(); }
   const CameraModel& camera() const { return cameras_.front(); }
+
+  // The state after the newest Track() call (with the reference and newest frames, restorable).
+  TrackerMotionState MotionState() const;
+  // Continues from a saved state, with the frames it names: `reference` (ignored when
+  // !state.has_reference or state.reference_is_last) and `last` (the newest frame). Track() then
+  // gives bit-identical results to a tracker that never stopped.
+  void Restore(const TrackerMotionState& state, const RangeImage& reference,
+               const RangeImage& last);
   int frames() const { return frame_count_; }
   // Pyramid levels in use: pyramid_levels, or fewer where the coarsest would be under 32x24 px.
   int levels() const { return static_cast<int>(cameras_.size()); }

@@ -122,6 +122,45 @@ RunResult TrackRobotRun(const TrackerConfig& config) {
   return run;
 }
 
+// A service restarts trackers from stored state: a restored tracker must continue bit-identically.
+TEST(Tracker, RestoredFromItsStateContinuesBitIdentically) {
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  sim::Dp200Config sensor;
+  sensor.exposure = 3.0;
+  sensor.seed = 5;
+  sim::Dp200Simulator dp200(sensor);
+  TrackerConfig config;
+  config.constant_velocity = true;
+  config.keyframes = true;
+  config.pyramid_levels = 2;
+  const Trajectory truth = sim::RobotRunTrajectory();
+  std::vector<RangeImage> frames;
+  for (int i = 0; i < 24; ++i)
+    frames.push_back(
+        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image);
+
+  Tracker uninterrupted(sensor.camera, sensor.noise, config);
+  Tracker before(sensor.camera, sensor.noise, config);
+  int reference_index = -1;
+  const int stop_after = 15;
+  for (int i = 0; i < stop_after; ++i) {
+    uninterrupted.Track(frames[i]);
+    if (before.Track(frames[i]).keyframe) reference_index = i;
+  }
+  ASSERT_GE(reference_index, 0);
+  ASSERT_LT(reference_index, stop_after - 1) << "choose a stop where the keyframe is older";
+  Tracker resumed(sensor.camera, sensor.noise, config);
+  resumed.Restore(before.MotionState(), frames[reference_index], frames[stop_after - 1]);
+  for (int i = stop_after; i < 24; ++i) {
+    const TrackedFrame a = uninterrupted.Track(frames[i]);
+    const TrackedFrame b = resumed.Track(frames[i]);
+    EXPECT_EQ(a.index, b.index);
+    EXPECT_EQ(a.keyframe, b.keyframe);
+    EXPECT_EQ(a.icp.iterations, b.icp.iterations);
+    EXPECT_TRUE(a.T_world_sensor.matrix() == b.T_world_sensor.matrix()) << "frame " << i;
+  }
+}
+
 // The paper's robot run: 150 frames at 3 Hz, 2 m with two turns in place at 3 deg/frame.
 TEST(RobotRun, TrackedEndToEndWithinTheStatedAteBound) {
   const RunResult paper = TrackRobotRun(TrackerConfig{});  // previous frame, zero-motion start
