@@ -46,6 +46,17 @@ int RunSimulate(std::span<const std::string> args);
 int RunTrack(std::span<const std::string> args);
 // Noise-model calibration from captures of a plane at a known distance -> noise model JSON.
 int RunCalibrate(std::span<const std::string> args);
+// Service commands, against a running sightline-server (--server, $SIGHTLINE_SERVER).
+// Sessions: list, show NAME, close NAME.
+int RunSessions(std::span<const std::string> args);
+// Maps.GetTrajectory -> a TUM, KITTI or CSV file.
+int RunTrajectory(std::span<const std::string> args);
+// Maps.GetMesh -> one PLY file.
+int RunMesh(std::span<const std::string> args);
+// Maps.GetPoseAt: the interpolated pose at a capture time.
+int RunPose(std::span<const std::string> args);
+// Poses.Subscribe: new poses as they are committed, one line each.
+int RunWatch(std::span<const std::string> args);
 
 inline constexpr Command kCommands[] = {
     {"evaluate", "ATE/RPE of an estimated trajectory against ground truth (TUM files)",
@@ -54,6 +65,12 @@ inline constexpr Command kCommands[] = {
     {"track", "track a dataset with line-of-sight ICP -> TUM trajectory (+ PLY mesh)", RunTrack},
     {"calibrate", "noise model sigma(I), bias(I) from captures of a plane at a known distance",
      RunCalibrate},
+    {"sessions", "list, show or close the sessions of a running server", RunSessions},
+    {"trajectory", "a session's trajectory from the server -> TUM, KITTI or CSV file",
+     RunTrajectory},
+    {"mesh", "a session's map mesh from the server -> PLY file", RunMesh},
+    {"pose", "a session's pose at a capture time (interpolated)", RunPose},
+    {"watch", "follow a session's poses live, one line each", RunWatch},
 };
 
 }  // namespace sightline::cli

@@ -1,0 +1,105 @@
+// `sightline mesh NAME -o map.ply [--bbox x0,y0,z0,x1,y1,z1] [--decimate N] [--ascii-ply]`: a
+// session's map mesh (Maps.GetMesh, streamed in chunks) merged into one PLY file.
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <string>
+
+#include "clients/cli/commands.hpp"
+#include "clients/cli/flags.hpp"
+#include "clients/cli/service_flags.hpp"
+#include "clients/client/call.hpp"
+#include "clients/client/channel.hpp"
+#include "clients/client/mesh_query.hpp"
+#include "core/ply_writer.hpp"
+#include "sightline/v1/maps.grpc.pb.h"
+
+namespace sightline::cli {
+namespace {
+
+constexpr FlagSpec kMeshFlags[] = {
+    {"o", "FILE", "output PLY file (required)"},
+    {"bbox", "x0,y0,z0,x1,y1,z1", "only the mesh inside this world-frame box, m (default all)"},
+    {"decimate", "N", "about 1/N of the triangles (default 1: full resolution)"},
+    {"ascii-ply", "", "write ASCII PLY (default binary little-endian)"},
+    kServerFlag,
+    kDeadlineFlag,
+};
+
+void PrintMeshUsage(std::FILE* out) {
+  std::fprintf(out,
+               "usage: sightline mesh NAME -o MAP.ply [--bbox x0,y0,z0,x1,y1,z1] [--decimate N] "
+               "[--ascii-ply] [--server HOST:PORT] [--deadline-ms MS]\n"
+               "The map mesh of session NAME in its world frame, as one PLY file. The deadline "
+               "covers the whole\ndownload: raise --deadline-ms for large maps.\n\n%s",
+               FormatFlagHelp(kMeshFlags).c_str());
+}
+
+}  // namespace
+
+int RunMesh(std::span<const std::string> args) {
+  const ParsedFlags flags = ParseFlags(args, kMeshFlags);
+  if (flags.help) {
+    PrintMeshUsage(stdout);
+    return kExitOk;
+  }
+  const CommandErrors report{"mesh"};
+  if (!flags.ok()) return report.Usage(flags.error);
+  if (flags.positional.size() != 1)
+    return report.Usage("expected one session NAME, got " +
+                        std::to_string(flags.positional.size()) + " arguments (see --help)");
+  const std::string& name = flags.positional[0];
+  if (const std::string error = CheckSessionName(name); !error.empty()) return report.Usage(error);
+  if (!flags.Has("o")) return report.Usage("-o FILE is required");
+  const std::string& path = flags.values.find("o")->second;
+  v1::MeshRequest request;
+  request.set_session(name);
+  if (flags.Has("bbox")) {
+    const client::BoxParse box = client::ParseBox(flags.values.find("bbox")->second);
+    if (!box.ok()) return report.Usage("--bbox: " + box.error);
+    *request.mutable_box() = box.box;
+  }
+  int decimate = 1;
+  if (const std::string error =
+          GetInt(flags, "decimate", 1, 1, std::numeric_limits<int>::max(), &decimate);
+      !error.empty())
+    return report.Usage(error);
+  request.set_decimate(static_cast<uint32_t>(decimate));
+  client::CallOptions options;
+  if (const std::string error = GetCallOptions(flags, &options); !error.empty())
+    return report.Usage(error);
+
+  const auto stub = v1::Maps::NewStub(client::MakeChannel(options.server));
+  const auto context = client::MakeCallContext(options.deadline_ms);
+  const auto reader = stub->GetMesh(context.get(), request);
+  client::MeshAssembler assembler;
+  v1::MeshChunk chunk;
+  std::string bad_chunk;
+  while (bad_chunk.empty() && reader->Read(&chunk)) bad_chunk = assembler.Add(chunk);
+  if (!bad_chunk.empty()) {
+    context->TryCancel();
+    while (reader->Read(&chunk)) {
+    }
+    reader->Finish();
+    return report.Failure(bad_chunk);
+  }
+  const grpc::Status status = reader->Finish();
+  if (!status.ok()) return report.Failure(client::DescribeError(status, options));
+  if (const std::string incomplete = assembler.CheckComplete(); !incomplete.empty())
+    return report.Failure(incomplete);
+
+  const core::TriangleMesh mesh = assembler.TakeMesh();
+  std::ofstream out(path, std::ios::binary);
+  const bool ok =
+      out && core::WritePly(out, mesh,
+                            flags.Has("ascii-ply") ? core::PlyFormat::kAscii
+                                                   : core::PlyFormat::kBinaryLittleEndian);
+  if (!ok) return report.Failure(path + ": cannot write");
+  out.close();
+  if (!out) return report.Failure(path + ": cannot write");
+  std::printf("mesh: wrote %s (%zu vertices, %zu triangles, %d chunks)\n", path.c_str(),
+              mesh.vertices.size(), mesh.triangles.size(), assembler.chunks());
+  return kExitOk;
+}
+
+}  // namespace sightline::cli

@@ -1,0 +1,45 @@
+#include "clients/cli/service_flags.hpp"
+
+#include <cstdlib>
+#include <limits>
+
+#include "clients/client/time_text.hpp"
+#include "proto/wire/convert.hpp"
+
+namespace sightline::cli {
+
+std::string GetCallOptions(const ParsedFlags& flags, client::CallOptions* options) {
+  std::string text(client::kDefaultServer);
+  std::string source = "--server";
+  if (flags.Has("server")) {
+    text = flags.values.find("server")->second;
+  } else if (const char* env = std::getenv("SIGHTLINE_SERVER"); env && *env) {
+    text = env;
+    source = "$SIGHTLINE_SERVER";
+  }
+  const client::ServerAddressParse parsed = client::ParseServerAddress(text);
+  if (!parsed.ok()) return source + ": " + parsed.error;
+  options->server = parsed.address;
+  return GetInt(flags, "deadline-ms", client::kDefaultDeadlineMs, 1,
+                std::numeric_limits<int>::max(), &options->deadline_ms);
+}
+
+std::string CheckSessionName(const std::string& name) {
+  const std::string invalid = wire::ValidateSessionName(name);
+  return invalid.empty() ? "" : "'" + name + "': " + invalid;
+}
+
+std::string GetSecondsNs(const ParsedFlags& flags, std::string_view name, int64_t fallback,
+                         int64_t* t_ns) {
+  *t_ns = fallback;
+  const auto it = flags.values.find(name);
+  if (it == flags.values.end()) return {};
+  const std::optional<int64_t> parsed = client::ParseSecondsToNs(it->second);
+  if (!parsed)
+    return "--" + std::string(name) + ": expected seconds since the epoch (e.g. 1765660000.25), " +
+           "got '" + it->second + "'";
+  *t_ns = *parsed;
+  return {};
+}
+
+}  // namespace sightline::cli

@@ -1,0 +1,28 @@
+#pragma once
+// The flags every service command takes (--server, --deadline-ms) and what they resolve to.
+#include <string>
+
+#include "clients/cli/flags.hpp"
+#include "clients/client/call.hpp"
+
+namespace sightline::cli {
+
+inline constexpr FlagSpec kServerFlag = {
+    "server", "HOST:PORT", "the server (default $SIGHTLINE_SERVER, else 127.0.0.1:50051)"};
+inline constexpr FlagSpec kDeadlineFlag = {
+    "deadline-ms", "MS", "give up when the server has not answered within MS ms (default 5000)"};
+
+// --server, else $SIGHTLINE_SERVER when set and non-empty, else client::kDefaultServer; and
+// --deadline-ms (>= 1). Returns a usage error, empty when fine.
+std::string GetCallOptions(const ParsedFlags& flags, client::CallOptions* options);
+
+// A usage error for a session NAME the server would refuse (wire::ValidateSessionName), empty
+// when it is well-formed.
+std::string CheckSessionName(const std::string& name);
+
+// --NAME as seconds (client::ParseSecondsToNs) written to *t_ns; `fallback` when absent.
+// Returns a usage error, empty when fine.
+std::string GetSecondsNs(const ParsedFlags& flags, std::string_view name, int64_t fallback,
+                         int64_t* t_ns);
+
+}  // namespace sightline::cli
