@@ -1,1 +1,11 @@
-# Filled by the service issues (proto v1, server, agent).
+# sightline-agent: frame sources, the filter pipeline, the durable spool and the uplink.
+find_package(Threads REQUIRED)
+file(GLOB SIGHTLINE_AGENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER SIGHTLINE_AGENT_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+add_library(sightline_agent_lib ${SIGHTLINE_AGENT_SOURCES})
+target_link_libraries(sightline_agent_lib PUBLIC sightline_wire sightline_io sightline_sim
+                      Threads::Threads)
+sightline_warnings(sightline_agent_lib)
+add_executable(sightline-agent main.cpp)
+target_link_libraries(sightline-agent PRIVATE sightline_agent_lib)
+sightline_warnings(sightline-agent)

@@ -1,0 +1,215 @@
+#include "robot_agent/agent_flags.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <map>
+#include <vector>
+
+#include "proto/wire/convert.hpp"
+
+namespace sightline::agent {
+namespace {
+
+struct FlagSpec {
+  const char* name;
+  const char* value_name;  // nullptr for a switch
+  const char* help;
+};
+
+constexpr FlagSpec kFlags[] = {
+    {"server", "HOST:PORT", "the sightline-server to send to (required)"},
+    {"session", "NAME", "session name, [A-Za-z0-9._-]{1,64}; created or reopened (required)"},
+    {"source", "SRC", "sim | replay:DIR (required); see below"},
+    {"sensor", "FILE|PRESET",
+     "replay: sensor.json to use instead of DIR/sensor.json, or a "
+     "preset (tum, 7scenes)"},
+    {"frames", "N", "capture at most N frames in all (default: the whole source)"},
+    {"rate", "HZ|max", "capture rate; max = as fast as the source gives frames (default max)"},
+    {"spool", "DIR",
+     "spool directory (default $XDG_STATE_HOME/sightline/agent/NAME, or "
+     "~/.local/state/...)"},
+    {"spool-max-mb", "N",
+     "spool size cap in MiB, >= 1 (default 256); when full the oldest "
+     "frames are dropped and sent as a gap"},
+    {"median", "XxYxT", "spatio-temporal median filter, e.g. 3x3x1 (default: off)"},
+    {"no-window", nullptr, "keep pixels outside the noise model's valid intensity window"},
+    {"no-bias", nullptr, "do not subtract the noise model's range bias"},
+    {"method", "M", "default | paper: the session's tracker (default: the server's default)"},
+};
+
+const FlagSpec* FindFlag(const std::string& name) {
+  for (const FlagSpec& spec : kFlags)
+    if (name == spec.name) return &spec;
+  return nullptr;
+}
+
+bool ParseDouble(const std::string& text, double* value) {
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, *value);
+  return !text.empty() && ec == std::errc() && ptr == end && std::isfinite(*value);
+}
+
+bool ParseInteger(const std::string& text, long long lo, long long hi, long long* value) {
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, *value);
+  return !text.empty() && ec == std::errc() && ptr == end && *value >= lo && *value <= hi;
+}
+
+// HOST:PORT with a port in 1..65535 ([v6]:PORT allowed); empty when valid.
+std::string ValidateServer(const std::string& server) {
+  const size_t colon = server.rfind(':');
+  long long port = 0;
+  if (colon == std::string::npos || colon == 0 ||
+      !ParseInteger(server.substr(colon + 1), 1, 65535, &port))
+    return "--server: expected HOST:PORT with a port in 1..65535, got '" + server + "'";
+  return "";
+}
+
+}  // namespace
+
+std::string DefaultSpoolDir(const std::string& session, const std::string& state_home,
+                            const std::string& home) {
+  const std::string base = !state_home.empty() ? state_home
+                           : !home.empty()     ? home + "/.local/state"
+                                               : std::string(".");
+  return base + "/sightline/agent/" + session;
+}
+
+std::string AgentUsage() {
+  std::string text =
+      "usage: sightline-agent --server HOST:PORT --session NAME --source sim|replay:DIR\n"
+      "                       [--sensor FILE|PRESET] [--frames N] [--rate HZ|max] [--spool DIR]\n"
+      "                       [--spool-max-mb N] [--median XxYxT] [--no-window] [--no-bias]\n"
+      "                       [--method default|paper]\n"
+      "Captures range frames, filters them (validity window, bias correction, optional median),\n"
+      "spools them durably on disk and streams them to a sightline-server, which registers and\n"
+      "stores them. Frames are deleted from the spool only once the server has committed them;\n"
+      "a lost link or a killed agent resumes where it stopped (docs/agent.md).\n\n"
+      "Sources:\n"
+      "  sim          the simulated DP200 robot run (64x64 with intensity, 150 frames recorded\n"
+      "               at 3 Hz, exposure 3: what `sightline simulate --scene room --trajectory\n"
+      "               robot-run` writes)\n"
+      "  replay:DIR   a TUM-layout dataset folder (depth.txt, PNGs, sensor.json)\n"
+      "A restarted agent continues a finite source at the first frame it has not spooled yet.\n\n"
+      "Flags:\n";
+  size_t width = 0;
+  for (const FlagSpec& spec : kFlags)
+    width = std::max(width, std::string(spec.name).size() +
+                                (spec.value_name ? std::string(spec.value_name).size() + 1 : 0));
+  for (const FlagSpec& spec : kFlags) {
+    std::string left = std::string("  --") + spec.name;
+    if (spec.value_name) left += std::string(" ") + spec.value_name;
+    text += left + std::string(width + 8 - left.size(), ' ') + spec.help + "\n";
+  }
+  text +=
+      "\nStatus: one line on stderr about once a second (link connecting/up/down, frames\n"
+      "captured, sent, acked, spooled, rejected, gaps), and a summary at the end. When the source\n"
+      "ends the agent waits until every frame is acknowledged and exits 0. SIGINT/SIGTERM: stop\n"
+      "capturing, fsync the spool, exit 0; what is still spooled is sent by the next run.\n"
+      "Exit status: 0 done or stopped by a signal, 1 failure, 2 bad flags.\n";
+  return text;
+}
+
+AgentFlagsResult ParseAgentFlags(std::span<const std::string> args, const std::string& state_home,
+                                 const std::string& home) {
+  AgentFlagsResult result;
+  std::map<std::string, std::string> values;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (arg == "--help" || arg == "-h") {
+      result.help = true;
+      return result;
+    }
+    if (arg.rfind("--", 0) != 0) {
+      result.error = "unexpected argument '" + arg + "' (see --help)";
+      return result;
+    }
+    const size_t eq = arg.find('=');
+    const std::string name = arg.substr(2, eq == std::string::npos ? std::string::npos : eq - 2);
+    const FlagSpec* spec = FindFlag(name);
+    if (!spec) {
+      result.error = "unknown flag --" + name + " (see --help)";
+      return result;
+    }
+    if (!spec->value_name) {
+      if (eq != std::string::npos) {
+        result.error = "--" + name + " takes no value";
+        return result;
+      }
+      values[name] = "";
+    } else if (eq != std::string::npos) {
+      values[name] = arg.substr(eq + 1);
+    } else if (i + 1 < args.size()) {
+      values[name] = args[++i];
+    } else {
+      result.error = "--" + name + " needs a value (" + spec->value_name + ")";
+      return result;
+    }
+  }
+  const auto fail = [&](std::string error) {
+    result.error = std::move(error);
+    return result;
+  };
+  AgentOptions& options = result.options;
+  for (const char* required : {"server", "session", "source"})
+    if (!values.count(required)) return fail(std::string("--") + required + " is required");
+  options.server = values["server"];
+  if (std::string error = ValidateServer(options.server); !error.empty()) return fail(error);
+  options.session = values["session"];
+  if (std::string error = wire::ValidateSessionName(options.session); !error.empty())
+    return fail("--session: " + error);
+  options.source = values["source"];
+  if (options.source != "sim" &&
+      !(options.source.rfind("replay:", 0) == 0 && options.source.size() > 7))
+    return fail("--source: expected sim or replay:DIR, got '" + options.source + "'");
+  if (values.count("sensor")) {
+    if (options.source == "sim") return fail("--sensor applies to --source replay:DIR only");
+    options.sensor = values["sensor"];
+  }
+  if (values.count("frames")) {
+    long long frames = 0;
+    if (!ParseInteger(values["frames"], 1, 1'000'000'000, &frames))
+      return fail("--frames: expected an integer >= 1, got '" + values["frames"] + "'");
+    options.frames = static_cast<int>(frames);
+  }
+  if (values.count("rate") && values["rate"] != "max") {
+    double rate = 0;
+    if (!ParseDouble(values["rate"], &rate) || !(rate > 0) || rate > 1000)
+      return fail("--rate: expected a rate in Hz in (0, 1000] or max, got '" + values["rate"] +
+                  "'");
+    options.rate_hz = rate;
+  }
+  options.spool_dir =
+      values.count("spool") ? values["spool"] : DefaultSpoolDir(options.session, state_home, home);
+  if (options.spool_dir.empty()) return fail("--spool: the directory is empty");
+  if (values.count("spool-max-mb")) {
+    long long mb = 0;
+    if (!ParseInteger(values["spool-max-mb"], 1, 1 << 20, &mb))
+      return fail("--spool-max-mb: expected an integer in 1..1048576, got '" +
+                  values["spool-max-mb"] + "'");
+    options.spool_max_bytes = static_cast<uint64_t>(mb) << 20;
+  }
+  if (values.count("median")) {
+    const std::string& text = values["median"];
+    const std::optional<core::MedianConfig> median = core::ParseMedianConfig(text);
+    if (!median)
+      return fail("--median: expected XxYxT (three positive integers), got '" + text + "'");
+    if (std::string error = median->Validate(); !error.empty())
+      return fail("--median " + text + ": " + error);
+    options.filter.median = median;
+  }
+  options.filter.validity_window = !values.count("no-window");
+  options.filter.bias_correction = !values.count("no-bias");
+  if (values.count("method")) {
+    const std::string& method = values["method"];
+    if (method == "default")
+      options.method = v1::TRACKING_METHOD_UNSPECIFIED;
+    else if (method == "paper")
+      options.method = v1::TRACKING_METHOD_PAPER;
+    else
+      return fail("--method: expected default or paper, got '" + method + "'");
+  }
+  return result;
+}
+
+}  // namespace sightline::agent

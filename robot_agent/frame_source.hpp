@@ -1,0 +1,54 @@
+#pragma once
+// Where the agent's frames come from, behind one interface:
+//   sim          the core simulator's robot run (core/sim), 64x64 DP200 with intensity
+//   replay:DIR   a TUM-layout dataset folder (io/dataset.hpp)
+// Each source describes its sensor (camera + noise model) and yields frames in order: range in
+// metres (NaN invalid), intensity when the sensor has it, t_capture_ns set.
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "core/range_image.hpp"
+#include "io/sensor_file.hpp"
+
+namespace sightline::agent {
+
+// One step of a source: a frame, the end (no frame, no error), or an error.
+struct SourceFrame {
+  std::optional<core::RangeImage> image;
+  std::string error;  // names the file or the cause
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // The sensor the frames are measured with (sent with Sessions.Create).
+  virtual const io::SensorDescription& Sensor() const = 0;
+  // Frames this source gives in all, counting from its first (not from the start index).
+  virtual int FrameCount() const = 0;
+  // Index of the frame Next() returns next (0-based).
+  virtual int NextIndex() const = 0;
+  virtual SourceFrame Next() = 0;
+  // The capture rate the data was recorded at, Hz (for --help and the status line).
+  virtual double NativeRateHz() const = 0;
+  // The spec it was made from, e.g. "sim" or "replay:/data/run1".
+  virtual const std::string& Spec() const = 0;
+};
+
+struct SourceOptions {
+  std::string spec;                   // "sim" | "replay:DIR"
+  std::optional<std::string> sensor;  // --sensor FILE|PRESET (replay only)
+  int max_frames = 0;                 // > 0: at most this many frames in all
+  int start_index = 0;                // resume: frames before it were delivered already
+};
+
+struct SourceOpenResult {
+  std::unique_ptr<FrameSource> source;
+  std::string error;
+  bool usage_error = false;  // the spec or flags are wrong (exit 2), not the data (exit 1)
+  bool ok() const { return error.empty(); }
+};
+
+SourceOpenResult OpenFrameSource(const SourceOptions& options);
+
+}  // namespace sightline::agent
