@@ -1,0 +1,225 @@
+#include "server/ingest_service.hpp"
+
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <optional>
+
+#include "proto/wire/frame_codec.hpp"
+
+namespace sightline::server {
+namespace {
+
+using Reactor = grpc::ServerBidiReactor<v1::IngestRequest, v1::IngestResponse>;
+
+// The write side of one stream, shared with the session worker and the store's callbacks.
+// One write in flight at a time (gRPC's rule); Finish exactly once, after the last write.
+class StreamLink final : public IngestLink {
+ public:
+  explicit StreamLink(Reactor* reactor) : reactor_(reactor) {}
+
+  void Send(const v1::IngestResponse& response) override {
+    std::unique_lock lock(mutex_);
+    if (finished_ || !reactor_) return;
+    if (!response.has_resume() && outstanding_ > 0) --outstanding_;
+    pending_.push_back(response);
+    WriteNextLocked(lock);
+  }
+
+  void Fail(int code, const std::string& message) override {
+    std::unique_lock lock(mutex_);
+    if (finished_ || failure_) return;
+    failure_ = grpc::Status(static_cast<grpc::StatusCode>(code), message);
+    pending_.clear();
+    if (!writing_) FinishLocked(lock, *failure_);
+  }
+
+  bool failed() const override {
+    std::lock_guard lock(mutex_);
+    return failure_.has_value() || finished_;
+  }
+
+  void ItemQueued() {
+    std::lock_guard lock(mutex_);
+    ++outstanding_;
+  }
+
+  // The agent half-closed: finish once every queued item was answered.
+  void ClientDone() {
+    std::unique_lock lock(mutex_);
+    client_done_ = true;
+    MaybeFinishLocked(lock);
+  }
+
+  void WriteDone(bool ok) {
+    std::unique_lock lock(mutex_);
+    writing_ = false;
+    if (!pending_.empty()) pending_.pop_front();
+    if (!ok && !failure_) failure_ = grpc::Status(grpc::StatusCode::UNAVAILABLE, "write failed");
+    if (failure_) return FinishLocked(lock, *failure_);
+    if (!pending_.empty()) return WriteNextLocked(lock);
+    MaybeFinishLocked(lock);
+  }
+
+  void Detach() {
+    std::lock_guard lock(mutex_);
+    reactor_ = nullptr;
+  }
+
+ private:
+  void WriteNextLocked(std::unique_lock<std::mutex>& lock) {
+    if (writing_ || pending_.empty() || finished_ || !reactor_) return;
+    writing_ = true;
+    current_ = pending_.front();
+    Reactor* reactor = reactor_;
+    lock.unlock();  // StartWrite may complete inline; OnWriteDone takes the lock again
+    reactor->StartWrite(&current_);
+    lock.lock();
+  }
+
+  void MaybeFinishLocked(std::unique_lock<std::mutex>& lock) {
+    if (client_done_ && outstanding_ == 0 && pending_.empty() && !writing_)
+      FinishLocked(lock, grpc::Status::OK);
+  }
+
+  void FinishLocked(std::unique_lock<std::mutex>& lock, const grpc::Status& status) {
+    if (finished_ || !reactor_) return;
+    finished_ = true;
+    Reactor* reactor = reactor_;
+    lock.unlock();
+    reactor->Finish(status);
+    lock.lock();
+  }
+
+  mutable std::mutex mutex_;  // guards everything below
+  Reactor* reactor_;          // null after OnDone
+  std::deque<v1::IngestResponse> pending_;
+  v1::IngestResponse current_;  // the message being written; stable until OnWriteDone
+  bool writing_ = false;
+  bool finished_ = false;
+  bool client_done_ = false;
+  int outstanding_ = 0;  // items queued on the worker, not yet answered
+  std::optional<grpc::Status> failure_;
+};
+
+class IngestReactor final : public Reactor {
+ public:
+  explicit IngestReactor(ServiceContext context)
+      : context_(context), link_(std::make_shared<StreamLink>(this)) {
+    StartRead(&request_);
+  }
+
+  void OnReadDone(bool ok) override {
+    if (!ok) return link_->ClientDone();
+    if (Handle()) StartRead(&request_);
+  }
+  void OnWriteDone(bool ok) override { link_->WriteDone(ok); }
+  void OnCancel() override { link_->Fail(grpc::StatusCode::CANCELLED, "cancelled"); }
+  void OnDone() override {
+    link_->Detach();
+    delete this;
+  }
+
+ private:
+  // Handles request_; false when the stream has failed and must not read on.
+  bool Handle() {
+    switch (request_.kind_case()) {
+      case v1::IngestRequest::kHello:
+        return HandleHello(request_.hello());
+      case v1::IngestRequest::kFrame:
+        return HandleFrame(request_.frame());
+      case v1::IngestRequest::kGap:
+        return HandleGap(request_.gap());
+      default:
+        return Fail(grpc::StatusCode::INVALID_ARGUMENT,
+                    "empty message: send a hello, frame or gap");
+    }
+  }
+
+  bool Fail(grpc::StatusCode code, const std::string& message) {
+    link_->Fail(code, message);
+    return false;
+  }
+
+  bool HandleHello(const v1::Hello& hello) {
+    if (session_) return Fail(grpc::StatusCode::FAILED_PRECONDITION, "hello sent twice");
+    if (hello.boot_epoch() == 0)
+      return Fail(grpc::StatusCode::INVALID_ARGUMENT, "hello: boot_epoch must be > 0");
+    session_ = context_.registry->Find(hello.session());
+    if (!session_)
+      return Fail(grpc::StatusCode::NOT_FOUND, "no session named '" + hello.session() + "'");
+    if (!session_->open())
+      return Fail(grpc::StatusCode::FAILED_PRECONDITION,
+                  "session '" + hello.session() + "' is closed");
+    epoch_ = hello.boot_epoch();
+    v1::IngestResponse response;
+    response.mutable_resume()->set_boot_epoch(epoch_);
+    response.mutable_resume()->set_committed_through(session_->CommittedThrough(epoch_));
+    link_->Send(response);
+    return true;
+  }
+
+  bool Queue(IngestItem item) {
+    if (!session_->open())
+      return Fail(grpc::StatusCode::FAILED_PRECONDITION,
+                  "session '" + session_->name() + "' was closed");
+    item.epoch = epoch_;
+    item.link = link_;
+    link_->ItemQueued();
+    if (!session_->Enqueue(std::move(item)))
+      return Fail(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                  "session '" + session_->name() +
+                      "' has a full queue: keep fewer unacknowledged frames in flight");
+    return true;
+  }
+
+  bool HandleFrame(const v1::Frame& frame) {
+    if (!session_) return Fail(grpc::StatusCode::FAILED_PRECONDITION, "send a hello first");
+    if (frame.seq() == 0) return Fail(grpc::StatusCode::INVALID_ARGUMENT, "frame seq must be >= 1");
+    IngestItem item;
+    item.record.epoch = epoch_;
+    item.record.seq = frame.seq();
+    item.record.capture_time_ns = frame.capture_time_ns();
+    item.record.width = frame.width();
+    item.record.height = frame.height();
+    item.record.crc32c = frame.crc32c();
+    const wire::FrameError error = wire::DecodeFrame(frame, session_->camera(), &item.image);
+    if (!error.ok()) {
+      item.kind = IngestItem::Kind::kReject;
+      item.reject_code = error.code;
+      item.reject_reason = "frame " + std::to_string(frame.seq()) + ": " + error.message;
+      return Queue(std::move(item));
+    }
+    item.kind = IngestItem::Kind::kFrame;
+    item.record.encoding = frame.encoding();
+    item.record.range_data = frame.range();
+    item.record.intensity_data = frame.intensity();
+    return Queue(std::move(item));
+  }
+
+  bool HandleGap(const v1::Gap& gap) {
+    if (!session_) return Fail(grpc::StatusCode::FAILED_PRECONDITION, "send a hello first");
+    if (gap.from_seq() == 0 || gap.to_seq() < gap.from_seq())
+      return Fail(grpc::StatusCode::INVALID_ARGUMENT, "gap: need 1 <= from_seq <= to_seq");
+    IngestItem item;
+    item.kind = IngestItem::Kind::kGap;
+    item.gap_from = gap.from_seq();
+    item.gap_to = gap.to_seq();
+    return Queue(std::move(item));
+  }
+
+  ServiceContext context_;
+  std::shared_ptr<StreamLink> link_;
+  v1::IngestRequest request_;
+  std::shared_ptr<Session> session_;
+  uint64_t epoch_ = 0;
+};
+
+}  // namespace
+
+grpc::ServerBidiReactor<v1::IngestRequest, v1::IngestResponse>* IngestService::Stream(
+    grpc::CallbackServerContext*) {
+  return new IngestReactor(context_);
+}
+
+}  // namespace sightline::server

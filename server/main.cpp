@@ -1,0 +1,159 @@
+// sightline-server: the Sightline mapping service (docs/server.md).
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <string>
+
+#include "server/ingest_service.hpp"
+#include "server/maps_service.hpp"
+#include "server/poses_service.hpp"
+#include "server/server_config.hpp"
+#include "server/sessions_service.hpp"
+
+namespace {
+
+constexpr const char* kUsage =
+    R"(usage: sightline-server --db FILE [--listen HOST:PORT] [--config FILE] [options]
+
+Runs the Sightline mapping service: agents stream range frames in (Ingest), the server registers
+them with line-of-sight ICP, one worker per session, and stores frames, poses and meshes in the
+SQLite database FILE; clients query maps (Maps, Sessions) and watch live poses (Poses).
+
+  --db FILE                  SQLite database, created when missing (required)
+  --listen HOST:PORT         address to serve gRPC on (default 127.0.0.1:50051; port 0 = any
+                             free port). Prints "listening on HOST:PORT" once ready.
+  --config FILE              settings file: "key = value" lines with the option names below
+                             (flags given on the command line win)
+  --max-queued-frames N      frames waiting per session before RESOURCE_EXHAUSTED (default 8)
+  --query-threads N          threads for map queries and session writes (default 2)
+  --max-queued-queries N     queries waiting before RESOURCE_EXHAUSTED (default 256)
+  --max-receive-mb N         largest message accepted, MiB (default 4)
+  --query-budget-ms N        map queries are interrupted after this (default 2000)
+  --shutdown-grace-ms N      on SIGTERM, open calls are cancelled after this (default 5000)
+  -h, --help                 this text
+
+SIGTERM or SIGINT: stop accepting calls, finish or cancel open ones, commit, checkpoint, exit 0.
+)";
+
+int Usage(const std::string& error) {
+  std::fprintf(stderr, "sightline-server: %s\n(try sightline-server --help)\n", error.c_str());
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace sightline::server;
+  ServerConfig config;
+  std::string config_file;
+  std::vector<std::pair<std::string, std::string>> flags;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "-h" || arg == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (arg.rfind("--", 0) != 0) return Usage("unexpected argument '" + arg + "'");
+    std::string key = arg.substr(2), value;
+    const size_t eq = key.find('=');
+    if (eq != std::string::npos) {
+      value = key.substr(eq + 1);
+      key = key.substr(0, eq);
+    } else {
+      if (i + 1 >= argc) return Usage("--" + key + " needs a value");
+      value = argv[++i];
+    }
+    if (key == "config")
+      config_file = value;
+    else
+      flags.emplace_back(key, value);
+  }
+  if (!config_file.empty()) {
+    const std::string error = ApplyConfigFile(config_file, &config);
+    if (!error.empty()) return Usage(error);
+  }
+  for (const auto& [key, value] : flags) {
+    const std::string error = ApplySetting(key, value, &config);
+    if (!error.empty())
+      return Usage(error.rfind("unknown setting", 0) == 0 ? "unknown flag --" + key : error);
+  }
+  if (const std::string error = ValidateConfig(config); !error.empty()) return Usage(error);
+
+  // Signals are taken synchronously by the main thread; every other thread inherits the mask.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  StoreConfig store_config;
+  store_config.query_budget = std::chrono::milliseconds(config.query_budget_ms);
+  std::string error;
+  std::unique_ptr<Store> store = Store::Open(config.db, store_config, &error);
+  if (!store) {
+    std::fprintf(stderr, "sightline-server: %s\n", error.c_str());
+    return 1;
+  }
+  PoseHub hub;
+  auto registry = std::make_unique<SessionRegistry>(store.get(), &hub, config.max_queued_frames);
+  if (error = registry->Load(); !error.empty()) {
+    std::fprintf(stderr, "sightline-server: loading sessions from %s: %s\n", config.db.c_str(),
+                 error.c_str());
+    return 1;
+  }
+  auto pool = std::make_unique<QueryPool>(config.query_threads, config.max_queued_queries);
+  const ServiceContext context{store.get(), registry.get(), &hub, pool.get()};
+  SessionsService sessions(context);
+  IngestService ingest(context);
+  MapsService maps(context);
+  PosesService poses(context);
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::ServerBuilder builder;
+  int port = 0;
+  // Plaintext for now (TLS and tokens are the security issue's); keepalive per reliability §0.
+  builder.AddListeningPort(config.listen, grpc::InsecureServerCredentials(), &port);
+  builder.SetMaxReceiveMessageSize(config.max_receive_mb * 1024 * 1024);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 5000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 5000);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 2);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_IDLE_MS, 300000);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, 3600000);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS, 30000);
+  builder.AddChannelArgument(GRPC_ARG_MAX_METADATA_SIZE, 16 * 1024);
+  builder.AddChannelArgument(GRPC_ARG_SERVER_HANDSHAKE_TIMEOUT_MS, 10000);
+  builder.RegisterService(&sessions);
+  builder.RegisterService(&ingest);
+  builder.RegisterService(&maps);
+  builder.RegisterService(&poses);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (!server || port == 0) {
+    std::fprintf(stderr, "sightline-server: cannot listen on %s\n", config.listen.c_str());
+    return 1;
+  }
+  const std::string host = config.listen.substr(0, config.listen.rfind(':'));
+  std::printf("listening on %s:%d\n", host.c_str(), port);
+  std::fflush(stdout);
+  std::fprintf(stderr, "sightline-server: database %s, %zu sessions\n", config.db.c_str(),
+               registry->List().size());
+
+  int signal_number = 0;
+  sigwait(&signals, &signal_number);
+  std::fprintf(stderr, "sightline-server: %s, shutting down\n", strsignal(signal_number));
+  server->Shutdown(std::chrono::system_clock::now() +
+                   std::chrono::milliseconds(config.shutdown_grace_ms));
+  server->Wait();
+  pool.reset();         // finish queries in progress
+  registry->StopAll();  // workers stop; unacknowledged frames will be resent by their agents
+  store.reset();        // commit what was submitted, checkpoint (TRUNCATE), close
+  registry.reset();
+  std::fprintf(stderr, "sightline-server: stopped cleanly\n");
+  return 0;
+}

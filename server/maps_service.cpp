@@ -1,0 +1,231 @@
+#include "server/maps_service.hpp"
+
+#include <cmath>
+#include <mutex>
+#include <vector>
+
+#include "core/mesh_decimation.hpp"
+#include "proto/wire/convert.hpp"
+
+namespace sightline::server {
+namespace {
+
+grpc::Status NotFound(const std::string& name) {
+  return grpc::Status(grpc::StatusCode::NOT_FOUND, "no session named '" + name + "'");
+}
+grpc::Status Busy() {
+  return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, "the server is busy, retry later");
+}
+grpc::Status StorageError(const std::string& error) {
+  if (error.find("interrupted") != std::string::npos || error.find("budget") != std::string::npos)
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "the query took longer than the server allows");
+  return grpc::Status(grpc::StatusCode::INTERNAL, "storage: " + error);
+}
+
+v1::Pose Interpolate(const v1::Pose& a, const v1::Pose& b, int64_t t_ns) {
+  const double span = static_cast<double>(b.capture_time_ns() - a.capture_time_ns());
+  const double s = span > 0 ? static_cast<double>(t_ns - a.capture_time_ns()) / span : 0.0;
+  const Eigen::Isometry3d Ta = wire::FromPose(a), Tb = wire::FromPose(b);
+  const Eigen::Quaterniond q =
+      Eigen::Quaterniond(Ta.rotation()).slerp(s, Eigen::Quaterniond(Tb.rotation()));
+  const Eigen::Vector3d t = (1 - s) * Ta.translation() + s * Tb.translation();
+  v1::Pose out = s < 0.5 ? a : b;  // health and keys of the nearer pose
+  out.set_capture_time_ns(t_ns);
+  out.set_tx(t.x());
+  out.set_ty(t.y());
+  out.set_tz(t.z());
+  out.set_qw(q.w());
+  out.set_qx(q.x());
+  out.set_qy(q.y());
+  out.set_qz(q.z());
+  return out;
+}
+
+core::TriangleMesh ToMesh(const MeshPiece& piece) {
+  core::TriangleMesh mesh;
+  const size_t n = piece.positions.size() / 3;
+  mesh.vertices.reserve(n);
+  for (size_t i = 0; i < n; ++i)
+    mesh.vertices.emplace_back(piece.positions[3 * i], piece.positions[3 * i + 1],
+                               piece.positions[3 * i + 2]);
+  if (piece.normals.size() == piece.positions.size())
+    for (size_t i = 0; i < n; ++i)
+      mesh.normals.emplace_back(piece.normals[3 * i], piece.normals[3 * i + 1],
+                                piece.normals[3 * i + 2]);
+  for (size_t i = 0; i + 2 < piece.triangles.size(); i += 3)
+    mesh.triangles.emplace_back(static_cast<int>(piece.triangles[i]),
+                                static_cast<int>(piece.triangles[i + 1]),
+                                static_cast<int>(piece.triangles[i + 2]));
+  return mesh;
+}
+
+// Appends `mesh` to the chunk list, starting a new chunk when the current one would exceed
+// `max_triangles`.
+void AppendChunks(const core::TriangleMesh& mesh, size_t max_triangles,
+                  std::vector<v1::MeshChunk>* chunks) {
+  if (mesh.triangles.empty()) return;
+  if (chunks->empty() ||
+      static_cast<size_t>(chunks->back().triangles_size() / 3) + mesh.triangles.size() >
+          max_triangles)
+    chunks->emplace_back();
+  v1::MeshChunk* chunk = &chunks->back();
+  const uint32_t base = static_cast<uint32_t>(chunk->positions_size() / 3);
+  for (const Eigen::Vector3f& v : mesh.vertices)
+    for (int k = 0; k < 3; ++k) chunk->add_positions(v[k]);
+  if (mesh.HasNormals())
+    for (const Eigen::Vector3f& n : mesh.normals)
+      for (int k = 0; k < 3; ++k) chunk->add_normals(n[k]);
+  for (const Eigen::Vector3i& t : mesh.triangles)
+    for (int k = 0; k < 3; ++k) chunk->add_triangles(base + static_cast<uint32_t>(t[k]));
+}
+
+class MeshReactor final : public grpc::ServerWriteReactor<v1::MeshChunk> {
+ public:
+  MeshReactor(ServiceContext context, const v1::MeshRequest* request) {
+    const std::shared_ptr<Session> session = context.registry->Find(request->session());
+    if (!session) {
+      Finish(NotFound(request->session()));
+      return;
+    }
+    std::optional<Eigen::AlignedBox3f> box;
+    if (request->has_box()) {
+      const v1::Box& b = request->box();
+      const Eigen::Vector3f lo(float(b.min_x()), float(b.min_y()), float(b.min_z()));
+      const Eigen::Vector3f hi(float(b.max_x()), float(b.max_y()), float(b.max_z()));
+      if (!lo.allFinite() || !hi.allFinite() || (lo.array() > hi.array()).any()) {
+        Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                            "box: need finite bounds with min <= max on every axis"));
+        return;
+      }
+      box = Eigen::AlignedBox3f(lo, hi);
+    }
+    if (request->decimate() > 1000) {
+      Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "decimate must be 0..1000"));
+      return;
+    }
+    const int decimate = static_cast<int>(request->decimate());
+    const size_t max_triangles =
+        request->max_chunk_triangles() ? request->max_chunk_triangles() : 65536;
+    Store* store = context.store;
+    const int64_t session_id = session->id();
+    if (!context.pool->Post([this, store, session_id, box, decimate, max_triangles] {
+          std::vector<MeshPiece> pieces;
+          const std::string error = store->LoadMeshes(session_id, box, &pieces);
+          if (!error.empty()) return Finish(StorageError(error));
+          std::vector<v1::MeshChunk> chunks;
+          for (const MeshPiece& piece : pieces) {
+            core::TriangleMesh mesh = ToMesh(piece);
+            if (box) mesh = core::CropToBox(mesh, *box);
+            if (decimate > 1)
+              mesh = core::DecimateByClustering(mesh, core::ClusterCellForFactor(mesh, decimate));
+            AppendChunks(mesh, max_triangles, &chunks);
+          }
+          if (chunks.empty()) chunks.emplace_back();  // an empty map is one empty, last chunk
+          for (size_t i = 0; i < chunks.size(); ++i) {
+            chunks[i].set_chunk_index(static_cast<uint32_t>(i));
+            chunks[i].set_last(i + 1 == chunks.size());
+          }
+          {
+            std::lock_guard lock(mutex_);
+            chunks_ = std::move(chunks);
+          }
+          StartWrite(&chunks_[0]);
+        }))
+      Finish(Busy());
+  }
+
+  void OnWriteDone(bool ok) override {
+    if (!ok) return Finish(grpc::Status(grpc::StatusCode::UNAVAILABLE, "write failed"));
+    std::lock_guard lock(mutex_);
+    if (++next_ < chunks_.size()) return StartWrite(&chunks_[next_]);
+    Finish(grpc::Status::OK);
+  }
+  void OnDone() override { delete this; }
+
+ private:
+  std::mutex mutex_;  // guards chunks_, next_
+  std::vector<v1::MeshChunk> chunks_;
+  size_t next_ = 0;
+};
+
+}  // namespace
+
+grpc::ServerUnaryReactor* MapsService::GetTrajectory(grpc::CallbackServerContext* context,
+                                                     const v1::TrajectoryRequest* request,
+                                                     v1::Trajectory* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  const std::shared_ptr<Session> session = context_.registry->Find(request->session());
+  if (!session) {
+    reactor->Finish(NotFound(request->session()));
+    return reactor;
+  }
+  Store* store = context_.store;
+  const int64_t id = session->id();
+  if (!context_.pool->Post([=] {
+        std::vector<v1::Pose> poses;
+        const std::string error =
+            store->LoadTrajectory(id, request->start_time_ns(),
+                                  request->end_time_ns() ? request->end_time_ns() : INT64_MAX,
+                                  request->with_information(), &poses);
+        if (!error.empty()) return reactor->Finish(StorageError(error));
+        for (v1::Pose& p : poses) *response->add_poses() = std::move(p);
+        reactor->Finish(grpc::Status::OK);
+      }))
+    reactor->Finish(Busy());
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* MapsService::GetPoseAt(grpc::CallbackServerContext* context,
+                                                 const v1::PoseAtRequest* request,
+                                                 v1::PoseAtResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  const std::shared_ptr<Session> session = context_.registry->Find(request->session());
+  if (!session) {
+    reactor->Finish(NotFound(request->session()));
+    return reactor;
+  }
+  Store* store = context_.store;
+  const int64_t id = session->id();
+  if (!context_.pool->Post([=] {
+        std::optional<v1::Pose> before, after;
+        const std::string error = store->LoadPosesAround(id, request->time_ns(), &before, &after);
+        if (!error.empty()) return reactor->Finish(StorageError(error));
+        if (!before && !after)
+          return reactor->Finish(
+              grpc::Status(grpc::StatusCode::OUT_OF_RANGE, "the session has no poses yet"));
+        if (!before || !after)
+          return reactor->Finish(grpc::Status(
+              grpc::StatusCode::OUT_OF_RANGE,
+              std::string("t is ") + (before ? "after the newest" : "before the first") +
+                  " pose (" + std::to_string((before ? before : after)->capture_time_ns() * 1e-9) +
+                  " s)"));
+        *response->mutable_pose() = Interpolate(*before, *after, request->time_ns());
+        response->set_before_seq(before->seq());
+        response->set_after_seq(after->seq());
+        reactor->Finish(grpc::Status::OK);
+      }))
+    reactor->Finish(Busy());
+  return reactor;
+}
+
+grpc::ServerWriteReactor<v1::MeshChunk>* MapsService::GetMesh(grpc::CallbackServerContext*,
+                                                              const v1::MeshRequest* request) {
+  return new MeshReactor(context_, request);
+}
+
+grpc::ServerUnaryReactor* MapsService::GetStats(grpc::CallbackServerContext* context,
+                                                const v1::StatsRequest* request,
+                                                v1::SessionStats* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  const std::shared_ptr<Session> session = context_.registry->Find(request->session());
+  if (!session) {
+    reactor->Finish(NotFound(request->session()));
+    return reactor;
+  }
+  *response = session->Stats();
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+}  // namespace sightline::server

@@ -1,0 +1,131 @@
+#include "server/poses_service.hpp"
+
+#include <memory>
+#include <mutex>
+#include <optional>
+
+namespace sightline::server {
+namespace {
+
+using Reactor = grpc::ServerWriteReactor<v1::Pose>;
+
+// The hub's handle on one subscription. At most one write in flight and one pose waiting: a
+// reader slower than the poses sees the newest one, and ingest never waits for it.
+class Subscription final : public PoseSubscriber {
+ public:
+  explicit Subscription(Reactor* reactor) : reactor_(reactor) {}
+
+  void Offer(const v1::Pose& pose) override {
+    std::unique_lock lock(mutex_);
+    if (finished_ || !reactor_) return;
+    if (writing_) {
+      waiting_ = pose;  // replaces an older waiting pose
+      ++coalesced_;
+      return;
+    }
+    StartWriteLocked(lock, pose);
+  }
+
+  void SessionClosed() override {
+    std::unique_lock lock(mutex_);
+    closing_ = true;
+    if (!writing_ && !waiting_) FinishLocked(lock, grpc::Status::OK);
+  }
+
+  void WriteDone(bool ok) {
+    std::unique_lock lock(mutex_);
+    writing_ = false;
+    if (!ok) return FinishLocked(lock, grpc::Status(grpc::StatusCode::UNAVAILABLE, "write failed"));
+    if (waiting_) {
+      const v1::Pose next = *waiting_;
+      waiting_.reset();
+      return StartWriteLocked(lock, next);
+    }
+    if (closing_) FinishLocked(lock, grpc::Status::OK);
+  }
+
+  void Cancel() {
+    std::unique_lock lock(mutex_);
+    FinishLocked(lock, grpc::Status(grpc::StatusCode::CANCELLED, "cancelled"));
+  }
+
+  void Fail(const grpc::Status& status) {
+    std::unique_lock lock(mutex_);
+    FinishLocked(lock, status);
+  }
+
+  void Detach() {
+    std::lock_guard lock(mutex_);
+    reactor_ = nullptr;
+  }
+
+ private:
+  void StartWriteLocked(std::unique_lock<std::mutex>& lock, const v1::Pose& pose) {
+    writing_ = true;
+    current_ = pose;
+    Reactor* reactor = reactor_;
+    lock.unlock();
+    reactor->StartWrite(&current_);
+    lock.lock();
+  }
+
+  void FinishLocked(std::unique_lock<std::mutex>& lock, const grpc::Status& status) {
+    if (finished_ || !reactor_) return;
+    finished_ = true;
+    Reactor* reactor = reactor_;
+    lock.unlock();
+    reactor->Finish(status);
+    lock.lock();
+  }
+
+  std::mutex mutex_;  // guards everything below
+  Reactor* reactor_;
+  v1::Pose current_;
+  std::optional<v1::Pose> waiting_;
+  bool writing_ = false;
+  bool finished_ = false;
+  bool closing_ = false;
+  uint64_t coalesced_ = 0;
+};
+
+class SubscribeReactor final : public Reactor {
+ public:
+  SubscribeReactor(ServiceContext context, const std::string& name)
+      : context_(context), subscription_(std::make_shared<Subscription>(this)) {
+    const std::shared_ptr<Session> session = context_.registry->Find(name);
+    if (!session) {
+      subscription_->Fail(
+          grpc::Status(grpc::StatusCode::NOT_FOUND, "no session named '" + name + "'"));
+      return;
+    }
+    if (!session->open()) {
+      subscription_->Fail(grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                                       "session '" + name + "' is closed: no live poses"));
+      return;
+    }
+    session_id_ = session->id();
+    context_.hub->Subscribe(session_id_, subscription_);
+  }
+
+  void OnWriteDone(bool ok) override { subscription_->WriteDone(ok); }
+  void OnCancel() override { subscription_->Cancel(); }
+  void OnDone() override {
+    if (session_id_) context_.hub->Unsubscribe(session_id_, subscription_.get());
+    subscription_->Detach();
+    delete this;
+  }
+
+ private:
+  ServiceContext context_;
+  std::shared_ptr<Subscription> subscription_;
+  int64_t session_id_ = 0;
+};
+
+}  // namespace
+
+grpc::ServerWriteReactor<v1::Pose>* PosesService::Subscribe(grpc::CallbackServerContext*,
+                                                            const v1::SubscribeRequest* request) {
+  return new SubscribeReactor(context_, request->session());
+}
+
+}  // namespace sightline::server

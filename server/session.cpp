@@ -1,0 +1,449 @@
+#include "server/session.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+
+#include "core/range_meshing.hpp"
+#include "proto/wire/convert.hpp"
+#include "proto/wire/frame_codec.hpp"
+
+namespace sightline::server {
+namespace {
+
+constexpr int kAlreadyExists = 6;
+constexpr size_t kRecentFrames = 64;
+constexpr size_t kIcpTimesKept = 1000;
+
+// core::TrackerMotionState as stored in sessions.tracker_state: int64 frames, three 4x4
+// column-major double matrices, two flag bytes (host little-endian, like the frame payloads).
+std::string SaveMotionState(const core::TrackerMotionState& s) {
+  std::string out(sizeof(int64_t) + 3 * 16 * sizeof(double) + 2, '\0');
+  char* p = out.data();
+  const int64_t frames = s.frames;
+  std::memcpy(p, &frames, sizeof frames);
+  p += sizeof frames;
+  for (const Eigen::Isometry3d* T : {&s.T_world_reference, &s.T_world_last, &s.T_last_motion}) {
+    std::memcpy(p, T->matrix().data(), 16 * sizeof(double));
+    p += 16 * sizeof(double);
+  }
+  p[0] = s.has_reference ? 1 : 0;
+  p[1] = s.reference_is_last ? 1 : 0;
+  return out;
+}
+
+bool LoadMotionState(const std::string& in, core::TrackerMotionState* s) {
+  if (in.size() != sizeof(int64_t) + 3 * 16 * sizeof(double) + 2) return false;
+  const char* p = in.data();
+  int64_t frames = 0;
+  std::memcpy(&frames, p, sizeof frames);
+  p += sizeof frames;
+  s->frames = static_cast<int>(frames);
+  for (Eigen::Isometry3d* T : {&s->T_world_reference, &s->T_world_last, &s->T_last_motion}) {
+    std::memcpy(T->matrix().data(), p, 16 * sizeof(double));
+    p += 16 * sizeof(double);
+  }
+  s->has_reference = p[0] != 0;
+  s->reference_is_last = p[1] != 0;
+  return true;
+}
+
+bool SameContent(const FrameRecord& a, const FrameRecord& b) {
+  return a.crc32c == b.crc32c && a.capture_time_ns == b.capture_time_ns && a.width == b.width &&
+         a.height == b.height;
+}
+
+MeshPiece ToPiece(const core::TriangleMesh& mesh) {
+  MeshPiece piece;
+  piece.positions.reserve(mesh.vertices.size() * 3);
+  for (const Eigen::Vector3f& v : mesh.vertices) {
+    piece.positions.insert(piece.positions.end(), {v.x(), v.y(), v.z()});
+    piece.bounds.extend(v);
+  }
+  if (mesh.HasNormals())
+    for (const Eigen::Vector3f& n : mesh.normals)
+      piece.normals.insert(piece.normals.end(), {n.x(), n.y(), n.z()});
+  for (const Eigen::Vector3i& t : mesh.triangles)
+    piece.triangles.insert(
+        piece.triangles.end(),
+        {static_cast<uint32_t>(t.x()), static_cast<uint32_t>(t.y()), static_cast<uint32_t>(t.z())});
+  return piece;
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+v1::IngestResponse AckOf(uint64_t committed_through, const v1::Pose* pose) {
+  v1::IngestResponse r;
+  r.mutable_ack()->set_committed_through(committed_through);
+  if (pose) {
+    *r.mutable_ack()->mutable_pose() = *pose;
+    r.mutable_ack()->mutable_pose()->clear_information();
+  }
+  return r;
+}
+
+v1::IngestResponse RejectedOf(uint64_t seq, int code, const std::string& message,
+                              uint64_t committed_through) {
+  v1::IngestResponse r;
+  v1::Rejected* x = r.mutable_rejected();
+  x->set_seq(seq);
+  x->set_code(code);
+  x->set_message(message);
+  x->set_committed_through(committed_through);
+  return r;
+}
+
+}  // namespace
+
+Session::Session(SessionRow row, const SessionCounts& counts, Store* store, PoseHub* hub,
+                 int max_queued_frames)
+    : row_(std::move(row)),
+      store_(store),
+      hub_(hub),
+      max_queued_(max_queued_frames),
+      open_(row_.open) {
+  // The row was validated when the session was created; a stored row that no longer converts
+  // is reported by Restore() on the first frame.
+  wire::FromProto(row_.sensor.camera(), &camera_);
+  wire::FromProto(row_.sensor.noise(), &noise_);
+  wire::FromProto(row_.tracker, &tracker_config_);
+  stats_.set_frames_registered(counts.frames_registered);
+  stats_.set_frames_failed(counts.frames_failed);
+  stats_.set_frames_received(counts.frames_registered + counts.frames_failed);
+  stats_.set_frames_rejected(counts.frames_rejected);
+  stats_.set_frames_gapped(counts.frames_gapped);
+  stats_.set_keyframes(counts.keyframes);
+  stats_.set_mesh_pieces(counts.mesh_pieces);
+  stats_.set_mesh_triangles(counts.mesh_triangles);
+  stats_.set_first_capture_time_ns(counts.first_capture_time_ns);
+  stats_.set_last_capture_time_ns(counts.last_capture_time_ns);
+  committed_ = counts.committed_through;
+  next_frame_index_ = counts.next_frame_index;
+  std::vector<double> icp_times;
+  if (store_->LoadIcpTimes(row_.id, static_cast<int>(kIcpTimesKept), &icp_times).empty())
+    icp_ms_.assign(icp_times.begin(), icp_times.end());
+  std::vector<v1::Pose> poses;
+  if (store_->LoadTrajectory(row_.id, 0, INT64_MAX, false, &poses).empty()) {
+    double path = 0;
+    for (size_t i = 1; i < poses.size(); ++i)
+      path += (Eigen::Vector3d(poses[i].tx(), poses[i].ty(), poses[i].tz()) -
+               Eigen::Vector3d(poses[i - 1].tx(), poses[i - 1].ty(), poses[i - 1].tz()))
+                  .norm();
+    stats_.set_path_length_m(path);
+    if (!poses.empty())
+      last_position_ = Eigen::Vector3d(poses.back().tx(), poses.back().ty(), poses.back().tz());
+  }
+  worker_ = std::thread([this] { WorkerLoop(); });
+}
+
+Session::~Session() { Stop(); }
+
+void Session::Stop() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  wake_.notify_all();
+  if (worker_.joinable()) worker_.join();
+}
+
+uint64_t Session::CommittedThrough(uint64_t epoch) const {
+  std::lock_guard lock(mutex_);
+  auto it = committed_.find(epoch);
+  return it == committed_.end() ? 0 : it->second;
+}
+
+bool Session::Enqueue(IngestItem item) {
+  {
+    std::lock_guard lock(mutex_);
+    if (static_cast<int>(queue_.size()) >= max_queued_) return false;
+    queue_.push_back(std::move(item));
+  }
+  wake_.notify_one();
+  return true;
+}
+
+void Session::Close(int64_t now_unix_ns) {
+  open_ = false;
+  row_.updated_unix_ns = now_unix_ns;
+  hub_->CloseSession(row_.id);
+}
+
+v1::SessionStats Session::Stats() const {
+  std::lock_guard lock(mutex_);
+  v1::SessionStats s = stats_;
+  s.set_queue_depth(static_cast<uint32_t>(queue_.size()));
+  const std::vector<double> times(icp_ms_.begin(), icp_ms_.end());
+  s.set_icp_ms_median(Percentile(times, 0.5));
+  s.set_icp_ms_p95(Percentile(times, 0.95));
+  return s;
+}
+
+v1::Session Session::Describe() const {
+  v1::Session s;
+  s.set_id(row_.uuid);
+  s.set_name(row_.name);
+  s.set_state(open_ ? v1::SESSION_STATE_OPEN : v1::SESSION_STATE_CLOSED);
+  *s.mutable_sensor() = row_.sensor;
+  *s.mutable_tracker() = row_.tracker;
+  s.set_retention(row_.retention);
+  s.set_created_unix_ns(row_.created_unix_ns);
+  s.set_updated_unix_ns(row_.updated_unix_ns);
+  *s.mutable_stats() = Stats();
+  return s;
+}
+
+void Session::WorkerLoop() {
+  for (;;) {
+    IngestItem item;
+    {
+      std::unique_lock lock(mutex_);
+      wake_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      if (stopping_) return;
+      item = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    if (item.link && item.link->failed()) continue;  // its stream ended; the agent resends
+    if (needs_restore_.exchange(false)) Restore();
+    Process(item);
+  }
+}
+
+void Session::Restore() {
+  // From what is committed: after a restart, or after a failed commit left the tracker ahead.
+  tracker_ = std::make_unique<core::Tracker>(camera_, noise_, tracker_config_);
+  std::vector<SessionRow> rows;
+  SessionCounts counts;
+  if (store_->LoadSessions(&rows).empty() && store_->LoadCounts(row_.id, &counts).empty()) {
+    for (const SessionRow& r : rows)
+      if (r.id == row_.id) {
+        row_.tracker_state = r.tracker_state;
+        row_.reference_frame_index = r.reference_frame_index;
+        row_.last_frame_index = r.last_frame_index;
+      }
+    next_frame_index_ = counts.next_frame_index;
+    std::lock_guard lock(mutex_);
+    committed_ = counts.committed_through;
+  }
+  {
+    std::lock_guard lock(mutex_);
+    accepted_through_ = committed_;
+  }
+  recent_.clear();
+  reference_frame_index_ = row_.reference_frame_index;
+  core::TrackerMotionState state;
+  if (row_.tracker_state.empty() || !LoadMotionState(row_.tracker_state, &state)) return;
+  FrameRecord last, reference;
+  core::RangeImage last_image, reference_image;
+  const auto decode = [&](int64_t index, FrameRecord* record, core::RangeImage* image) {
+    if (!store_->LoadFrame(row_.id, index, record).empty()) return false;
+    v1::Frame frame;
+    frame.set_seq(record->seq);
+    frame.set_capture_time_ns(record->capture_time_ns);
+    frame.set_width(record->width);
+    frame.set_height(record->height);
+    frame.set_encoding(static_cast<v1::FrameEncoding>(record->encoding));
+    frame.set_range(record->range_data);
+    frame.set_intensity(record->intensity_data);
+    frame.set_crc32c(record->crc32c);
+    return wire::DecodeFrame(frame, camera_, image).ok();
+  };
+  if (!decode(row_.last_frame_index, &last, &last_image)) return;
+  if (state.has_reference && !state.reference_is_last &&
+      !decode(row_.reference_frame_index, &reference, &reference_image))
+    return;
+  tracker_->Restore(state, reference_image, last_image);
+}
+
+void Session::Process(IngestItem& item) {
+  uint64_t& accepted = accepted_through_[item.epoch];
+  if (item.kind == IngestItem::Kind::kGap) {
+    const uint64_t from = std::max(item.gap_from, accepted + 1);
+    if (item.gap_to < from) {  // already covered: just confirm
+      item.link->Send(AckOf(CommittedThrough(item.epoch), nullptr));
+      return;
+    }
+    accepted = item.gap_to;
+    auto link = item.link;
+    const uint64_t epoch = item.epoch, to = item.gap_to, count = item.gap_to - from + 1;
+    store_->Submit(GapRecord{row_.id, epoch, from, to, /*declared_by_agent=*/true},
+                   [this, link, epoch, to, count](const std::string& error) {
+                     if (!error.empty()) return OnCommitFailed(link, error);
+                     {
+                       std::lock_guard lock(mutex_);
+                       committed_[epoch] = std::max(committed_[epoch], to);
+                       stats_.set_frames_gapped(stats_.frames_gapped() + count);
+                     }
+                     link->Send(AckOf(to, nullptr));
+                   });
+    return;
+  }
+
+  const uint64_t seq = item.record.seq;
+  if (seq <= accepted) {
+    for (const Recent& r : recent_)
+      if (r.record.epoch == item.epoch && r.record.seq == seq)
+        return ProcessDuplicate(item, r.record);
+    std::optional<FrameRecord> stored;
+    const std::string error = store_->FindFrame(row_.id, item.epoch, seq, &stored);
+    if (!error.empty()) return item.link->Fail(13, "storage: " + error);
+    if (!stored) {
+      item.link->Send(RejectedOf(seq, kAlreadyExists,
+                                 "seq " + std::to_string(seq) + " was declared lost in a gap",
+                                 CommittedThrough(item.epoch)));
+      return;
+    }
+    return ProcessDuplicate(item, *stored);
+  }
+  if (seq > accepted + 1) {
+    // A hole the agent did not declare: record it, so the sequence has no silent gaps.
+    const uint64_t from = accepted + 1, to = seq - 1, epoch = item.epoch;
+    auto link = item.link;
+    store_->Submit(GapRecord{row_.id, epoch, from, to, /*declared_by_agent=*/false},
+                   [this, link, epoch, from, to](const std::string& error) {
+                     if (!error.empty()) return OnCommitFailed(link, error);
+                     std::lock_guard lock(mutex_);
+                     committed_[epoch] = std::max(committed_[epoch], to);
+                     stats_.set_frames_gapped(stats_.frames_gapped() + (to - from + 1));
+                   });
+  }
+  accepted = seq;
+
+  if (item.kind == IngestItem::Kind::kReject) {
+    auto link = item.link;
+    const uint64_t epoch = item.epoch;
+    const int code = item.reject_code;
+    const std::string reason = item.reject_reason;
+    recent_.push_back({item.record, {}});
+    if (recent_.size() > kRecentFrames) recent_.pop_front();
+    store_->Submit(RejectedFrame{row_.id, item.record, reason},
+                   [this, link, epoch, seq, code, reason](const std::string& error) {
+                     if (!error.empty()) return OnCommitFailed(link, error);
+                     {
+                       std::lock_guard lock(mutex_);
+                       committed_[epoch] = std::max(committed_[epoch], seq);
+                       stats_.set_frames_rejected(stats_.frames_rejected() + 1);
+                     }
+                     link->Send(RejectedOf(seq, code, reason, seq));
+                   });
+    return;
+  }
+  ProcessFrame(item);
+}
+
+void Session::ProcessDuplicate(IngestItem& item, const FrameRecord& stored) {
+  const uint64_t seq = item.record.seq, epoch = item.epoch;
+  if (!SameContent(stored, item.record)) {
+    item.link->Send(
+        RejectedOf(seq, kAlreadyExists,
+                   "seq " + std::to_string(seq) + " was already received with other content",
+                   CommittedThrough(epoch)));
+    return;
+  }
+  {
+    std::lock_guard lock(mutex_);
+    stats_.set_duplicates(stats_.duplicates() + 1);
+  }
+  // Acknowledge only once the first copy is committed (it may still be in the store's queue).
+  auto link = item.link;
+  store_->AfterCommitted([this, link, epoch, seq](const std::string& error) {
+    if (!error.empty()) return OnCommitFailed(link, error);
+    std::optional<v1::Pose> pose;
+    if (!store_->LoadPose(row_.id, epoch, seq, &pose).empty() || !pose) {
+      // A duplicate of a rejected frame: confirm the position without a pose.
+      link->Send(AckOf(CommittedThrough(epoch), nullptr));
+      return;
+    }
+    link->Send(AckOf(CommittedThrough(epoch), &*pose));
+  });
+}
+
+void Session::ProcessFrame(IngestItem& item) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const core::TrackedFrame tracked = tracker_->Track(item.image);
+  const double icp_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const int64_t frame_index = next_frame_index_++;
+
+  RegisteredFrame commit;
+  commit.session_id = row_.id;
+  commit.frame = std::move(item.record);
+  commit.frame_index = frame_index;
+  commit.pose = wire::ToPose(tracked, item.epoch, commit.frame.seq, icp_ms, true);
+  const v1::TrackerParameters& p = row_.tracker;
+  const bool meshable = tracked.tracked && (!tracker_config_.keyframes || tracked.keyframe);
+  if (meshable && keyframes_since_mesh_++ % std::max<uint32_t>(1, p.mesh_every()) == 0) {
+    const core::TriangleMesh mesh =
+        core::MeshRangeImageInWorld(item.image, camera_, noise_, tracked.T_world_sensor,
+                                    static_cast<int>(p.mesh_width()), tracker_config_.surface);
+    if (!mesh.triangles.empty()) commit.mesh = ToPiece(mesh);
+  }
+  const core::TrackerMotionState state = tracker_->MotionState();
+  commit.tracker_state = SaveMotionState(state);
+  const int64_t previous_reference = reference_frame_index_;
+  if (tracked.keyframe) reference_frame_index_ = frame_index;
+  commit.reference_frame_index = reference_frame_index_;
+  // Retention: the newest frame and the current reference are always kept (resuming needs them).
+  if (row_.retention != v1::FRAME_RETENTION_ALL && frame_index > 0) {
+    const bool keep_keyframes = row_.retention == v1::FRAME_RETENTION_KEYFRAMES;
+    const int64_t previous_last = frame_index - 1;
+    if (previous_last != reference_frame_index_ && !(keep_keyframes && last_was_keyframe_))
+      commit.strip_payload_frame_indexes.push_back(previous_last);
+    if (previous_reference >= 0 && previous_reference != reference_frame_index_ &&
+        previous_reference != previous_last && !keep_keyframes)
+      commit.strip_payload_frame_indexes.push_back(previous_reference);
+  }
+  last_was_keyframe_ = tracked.keyframe;
+  recent_.push_back({commit.frame, commit.pose});
+  if (recent_.size() > kRecentFrames) recent_.pop_front();
+
+  auto link = item.link;
+  const uint64_t epoch = item.epoch, seq = commit.frame.seq;
+  const bool has_mesh = commit.mesh.has_value();
+  const uint64_t triangles = has_mesh ? commit.mesh->triangles.size() / 3 : 0;
+  v1::Pose pose = commit.pose;
+  pose.clear_information();
+  store_->Submit(std::move(commit), [this, link, epoch, seq, pose, has_mesh,
+                                     triangles](const std::string& error) {
+    if (!error.empty()) return OnCommitFailed(link, error);
+    {
+      std::lock_guard lock(mutex_);
+      committed_[epoch] = std::max(committed_[epoch], seq);
+      stats_.set_frames_received(stats_.frames_received() + 1);
+      if (pose.health().tracked())
+        stats_.set_frames_registered(stats_.frames_registered() + 1);
+      else
+        stats_.set_frames_failed(stats_.frames_failed() + 1);
+      if (pose.health().keyframe()) stats_.set_keyframes(stats_.keyframes() + 1);
+      if (has_mesh) {
+        stats_.set_mesh_pieces(stats_.mesh_pieces() + 1);
+        stats_.set_mesh_triangles(stats_.mesh_triangles() + triangles);
+      }
+      const Eigen::Vector3d position(pose.tx(), pose.ty(), pose.tz());
+      if (last_position_)
+        stats_.set_path_length_m(stats_.path_length_m() + (position - *last_position_).norm());
+      last_position_ = position;
+      if (stats_.first_capture_time_ns() == 0)
+        stats_.set_first_capture_time_ns(pose.capture_time_ns());
+      stats_.set_last_capture_time_ns(pose.capture_time_ns());
+      icp_ms_.push_back(pose.health().icp_ms());
+      if (icp_ms_.size() > kIcpTimesKept) icp_ms_.pop_front();
+    }
+    link->Send(AckOf(seq, &pose));
+    hub_->Publish(row_.id, pose);
+  });
+}
+
+void Session::OnCommitFailed(const std::shared_ptr<IngestLink>& link, const std::string& error) {
+  // The tracker ran ahead of what is stored: rebuild it from the database before the next frame,
+  // and end the stream so that the agent resends from the committed position.
+  needs_restore_ = true;
+  link->Fail(14, "storage failure, retry later: " + error);
+}
+
+}  // namespace sightline::server

@@ -1,0 +1,127 @@
+#include "server/session_registry.hpp"
+
+#include <chrono>
+#include <random>
+
+#include "proto/wire/convert.hpp"
+
+namespace sightline::server {
+namespace {
+
+constexpr int kInvalidArgument = 3;
+constexpr int kNotFound = 5;
+constexpr int kAlreadyExists = 6;
+constexpr int kInternal = 13;
+
+int64_t NowUnixNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string NewUuid() {
+  std::random_device device;
+  std::mt19937_64 rng((static_cast<uint64_t>(device()) << 32) ^ device() ^
+                      static_cast<uint64_t>(NowUnixNs()));
+  const uint64_t hi = (rng() & ~0xF000ull) | 0x4000ull;                         // version 4
+  const uint64_t lo = (rng() & 0x3FFFFFFFFFFFFFFFull) | 0x8000000000000000ull;  // variant 1
+  char text[37];
+  std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", static_cast<unsigned>(hi >> 32),
+                static_cast<unsigned>((hi >> 16) & 0xFFFF), static_cast<unsigned>(hi & 0xFFFF),
+                static_cast<unsigned>(lo >> 48),
+                static_cast<unsigned long long>(lo & 0xFFFFFFFFFFFFull));
+  return text;
+}
+
+}  // namespace
+
+SessionRegistry::SessionRegistry(Store* store, PoseHub* hub, int max_queued_frames)
+    : store_(store), hub_(hub), max_queued_(max_queued_frames) {}
+
+std::string SessionRegistry::Load() {
+  std::vector<SessionRow> rows;
+  std::string error = store_->LoadSessions(&rows);
+  if (!error.empty()) return error;
+  std::lock_guard lock(mutex_);
+  for (SessionRow& row : rows) {
+    SessionCounts counts;
+    error = store_->LoadCounts(row.id, &counts);
+    if (!error.empty()) return "session '" + row.name + "': " + error;
+    const std::string name = row.name;
+    sessions_[name] = std::make_shared<Session>(std::move(row), counts, store_, hub_, max_queued_);
+  }
+  return "";
+}
+
+RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request) {
+  std::string error = wire::ValidateSessionName(request.name());
+  if (error.empty()) error = wire::ValidateSensor(request.sensor());
+  core::TrackerConfig config;
+  if (error.empty()) error = wire::FromProto(request.tracker(), &config);
+  if (error.empty() && !v1::FrameRetention_IsValid(request.retention()))
+    error = "unknown frame retention " + std::to_string(request.retention());
+  if (!error.empty()) return {kInvalidArgument, error, nullptr};
+
+  std::lock_guard lock(mutex_);
+  auto it = sessions_.find(request.name());
+  if (it != sessions_.end()) {
+    const std::shared_ptr<Session>& existing = it->second;
+    if (!request.open_existing())
+      return {kAlreadyExists, "a session named '" + request.name() + "' exists", nullptr};
+    if (!existing->open())
+      return {kAlreadyExists, "session '" + request.name() + "' exists and is closed", nullptr};
+    if (existing->row().sensor.camera().SerializeAsString() !=
+        request.sensor().camera().SerializeAsString())
+      return {kAlreadyExists, "session '" + request.name() + "' exists with a different camera",
+              nullptr};
+    return {0, "", existing};
+  }
+  SessionRow row;
+  row.uuid = NewUuid();
+  row.name = request.name();
+  row.open = true;
+  row.created_unix_ns = row.updated_unix_ns = NowUnixNs();
+  row.retention = request.retention() == v1::FRAME_RETENTION_UNSPECIFIED ? v1::FRAME_RETENTION_ALL
+                                                                         : request.retention();
+  row.sensor = request.sensor();
+  row.tracker = wire::Resolved(request.tracker());
+  error = store_->CreateSession(&row);
+  if (!error.empty()) return {kInternal, "storage: " + error, nullptr};
+  auto session =
+      std::make_shared<Session>(std::move(row), SessionCounts{}, store_, hub_, max_queued_);
+  sessions_[request.name()] = session;
+  return {0, "", session};
+}
+
+std::shared_ptr<Session> SessionRegistry::Find(const std::string& name) const {
+  std::lock_guard lock(mutex_);
+  auto it = sessions_.find(name);
+  return it == sessions_.end() ? nullptr : it->second;
+}
+
+std::vector<std::shared_ptr<Session>> SessionRegistry::List() const {
+  std::lock_guard lock(mutex_);
+  std::vector<std::shared_ptr<Session>> out;
+  for (const auto& [name, s] : sessions_) out.push_back(s);
+  return out;
+}
+
+RegistryResult SessionRegistry::Close(const std::string& name) {
+  std::lock_guard lock(mutex_);
+  auto it = sessions_.find(name);
+  if (it == sessions_.end()) return {kNotFound, "no session named '" + name + "'", nullptr};
+  if (it->second->open()) {
+    const int64_t now = NowUnixNs();
+    const std::string error = store_->CloseSession(it->second->id(), now);
+    if (!error.empty()) return {kInternal, "storage: " + error, nullptr};
+    it->second->Close(now);
+  }
+  return {0, "", it->second};
+}
+
+void SessionRegistry::StopAll() {
+  std::lock_guard lock(mutex_);
+  for (auto& [name, session] : sessions_) session->Stop();
+}
+
+}  // namespace sightline::server

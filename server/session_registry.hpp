@@ -1,0 +1,46 @@
+#pragma once
+// The server's sessions by name: created, found, listed and closed here; each is a Session with
+// its own worker. Loaded from the store at start, so sessions resume after a restart.
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "server/pose_hub.hpp"
+#include "server/session.hpp"
+#include "server/store.hpp"
+#include "sightline/v1/sessions.pb.h"
+
+namespace sightline::server {
+
+struct RegistryResult {
+  int code = 0;  // grpc::StatusCode
+  std::string message;
+  std::shared_ptr<Session> session;
+  bool ok() const { return code == 0; }
+};
+
+class SessionRegistry {
+ public:
+  SessionRegistry(Store* store, PoseHub* hub, int max_queued_frames);
+  // Loads every stored session. "" on success.
+  std::string Load();
+
+  RegistryResult Create(const v1::CreateSessionRequest& request);
+  std::shared_ptr<Session> Find(const std::string& name) const;
+  std::vector<std::shared_ptr<Session>> List() const;
+  RegistryResult Close(const std::string& name);
+  // Stops every worker (queued, unacknowledged frames are dropped: agents resend them). The
+  // sessions stay alive until the registry is destroyed, after the store has drained.
+  void StopAll();
+
+ private:
+  Store* store_;
+  PoseHub* hub_;
+  const int max_queued_;
+  mutable std::mutex mutex_;  // guards sessions_ and serialises Create/Close
+  std::map<std::string, std::shared_ptr<Session>> sessions_;
+};
+
+}  // namespace sightline::server

@@ -1,0 +1,174 @@
+#pragma once
+// Sightline's SQLite store: one writer thread that owns the write connection and commits in
+// groups (acks wait for the commit), and reads on connections of their own with a deadline.
+// The schema is server/schema.cpp; docs/storage.md describes it.
+#include <Eigen/Geometry>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "server/sqlite_db.hpp"
+#include "sightline/v1/types.pb.h"
+
+namespace sightline::server {
+
+struct SessionRow {
+  int64_t id = 0;
+  std::string uuid;
+  std::string name;
+  bool open = true;
+  int64_t created_unix_ns = 0;
+  int64_t updated_unix_ns = 0;
+  v1::FrameRetention retention = v1::FRAME_RETENTION_ALL;
+  v1::SensorDescription sensor;
+  v1::TrackerParameters tracker;  // resolved: every default explicit
+  std::string tracker_state;      // serialized core::TrackerMotionState; empty before frame 1
+  int64_t reference_frame_index = -1;
+  int64_t last_frame_index = -1;
+};
+
+// What the tables say of a session, read when the server starts.
+struct SessionCounts {
+  uint64_t frames_registered = 0;
+  uint64_t frames_failed = 0;
+  uint64_t frames_rejected = 0;
+  uint64_t frames_gapped = 0;
+  uint64_t keyframes = 0;
+  uint64_t mesh_pieces = 0;
+  uint64_t mesh_triangles = 0;
+  int64_t first_capture_time_ns = 0;
+  int64_t last_capture_time_ns = 0;
+  int64_t next_frame_index = 0;
+  std::map<uint64_t, uint64_t> committed_through;  // per boot epoch
+};
+
+// A frame as received: the wire payloads are stored as they came (compressed).
+struct FrameRecord {
+  uint64_t epoch = 0;
+  uint64_t seq = 0;
+  int64_t capture_time_ns = 0;
+  uint32_t width = 0;
+  uint32_t height = 0;
+  uint32_t crc32c = 0;
+  int encoding = 0;
+  std::string range_data;
+  std::string intensity_data;
+};
+
+struct MeshPiece {
+  std::vector<float> positions;  // xyz per vertex, world, m
+  std::vector<float> normals;    // per vertex
+  std::vector<uint32_t> triangles;
+  Eigen::AlignedBox3f bounds;
+};
+
+// One registered frame and everything committed with it, in one transaction.
+struct RegisteredFrame {
+  int64_t session_id = 0;
+  FrameRecord frame;
+  int64_t frame_index = 0;
+  v1::Pose pose;  // with its information matrix
+  std::optional<MeshPiece> mesh;
+  std::string tracker_state;  // after this frame
+  int64_t reference_frame_index = 0;
+  std::vector<int64_t> strip_payload_frame_indexes;  // frames retention no longer keeps
+};
+
+struct RejectedFrame {
+  int64_t session_id = 0;
+  FrameRecord frame;  // payloads not stored
+  std::string reason;
+};
+
+struct GapRecord {
+  int64_t session_id = 0;
+  uint64_t epoch = 0;
+  uint64_t from_seq = 0;
+  uint64_t to_seq = 0;
+  bool declared_by_agent = true;
+};
+
+struct StoreConfig {
+  int max_group = 32;  // items per transaction
+  std::chrono::milliseconds checkpoint_interval{1000};
+  std::chrono::milliseconds query_budget{2000};  // a read stops with "interrupted" after this
+};
+
+class Store {
+ public:
+  static std::unique_ptr<Store> Open(const std::string& path, const StoreConfig& config,
+                                     std::string* error);
+  // Commits what was submitted, checkpoints (TRUNCATE) and closes.
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  // Called on the writer thread after the item's transaction ended: "" = durably committed.
+  using Done = std::function<void(const std::string& error)>;
+  // Asynchronous writes, committed in submission order.
+  void Submit(RegisteredFrame item, Done done);
+  void Submit(RejectedFrame item, Done done);
+  void Submit(GapRecord item, Done done);
+  // Runs `done` once everything submitted before it has been committed (or failed).
+  void AfterCommitted(Done done);
+
+  // Synchronous writes through the writer thread. "" on success.
+  std::string CreateSession(SessionRow* row);  // sets row->id
+  std::string CloseSession(int64_t session_id, int64_t now_unix_ns);
+
+  // Reads, each on its own connection. "" on success.
+  std::string LoadSessions(std::vector<SessionRow>* out) const;
+  std::string LoadCounts(int64_t session_id, SessionCounts* out) const;
+  std::string LoadFrame(int64_t session_id, int64_t frame_index, FrameRecord* out) const;
+  // The stored frame with this key, if any (for dedupe of re-sent frames).
+  std::string FindFrame(int64_t session_id, uint64_t epoch, uint64_t seq,
+                        std::optional<FrameRecord>* out) const;
+  std::string LoadPose(int64_t session_id, uint64_t epoch, uint64_t seq,
+                       std::optional<v1::Pose>* out) const;
+  std::string LoadTrajectory(int64_t session_id, int64_t start_ns, int64_t end_ns,
+                             bool with_information, std::vector<v1::Pose>* out) const;
+  // The poses at or before t and at or after t (either may be absent).
+  std::string LoadPosesAround(int64_t session_id, int64_t t_ns, std::optional<v1::Pose>* before,
+                              std::optional<v1::Pose>* after) const;
+  std::string LoadMeshes(int64_t session_id, const std::optional<Eigen::AlignedBox3f>& box,
+                         std::vector<MeshPiece>* out) const;
+  // A recent sample of registration times for the statistics (newest last).
+  std::string LoadIcpTimes(int64_t session_id, int limit, std::vector<double>* out) const;
+
+  const std::string& path() const { return path_; }
+  // Write transactions committed and their mean latency (for the logs and metrics).
+  uint64_t commits() const;
+
+ private:
+  struct Job {
+    std::function<std::string(Db&)> apply;
+    Done done;
+  };
+  Store(std::string path, StoreConfig config, std::unique_ptr<Db> writer);
+  void Enqueue(Job job);
+  void WriterLoop();
+  std::string RunSync(std::function<std::string(Db&)> apply);
+  std::unique_ptr<Db> Reader(std::string* error) const;
+
+  const std::string path_;
+  const StoreConfig config_;
+  std::unique_ptr<Db> writer_;  // used only on writer_thread_
+
+  mutable std::mutex mutex_;  // guards queue_, stopping_, commits_
+  std::condition_variable wake_;
+  std::deque<Job> queue_;
+  bool stopping_ = false;
+  uint64_t commits_ = 0;
+  std::thread writer_thread_;
+};
+
+}  // namespace sightline::server
