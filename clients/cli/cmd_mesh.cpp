@@ -97,8 +97,9 @@ int RunMesh(std::span<const std::string> args) {
   if (!ok) return report.Failure(path + ": cannot write");
   out.close();
   if (!out) return report.Failure(path + ": cannot write");
-  std::printf("mesh: wrote %s (%zu vertices, %zu triangles, %d chunks)\n", path.c_str(),
-              mesh.vertices.size(), mesh.triangles.size(), assembler.chunks());
+  std::printf("mesh: wrote %s (%zu vertices, %zu triangles, %d chunk%s)\n", path.c_str(),
+              mesh.vertices.size(), mesh.triangles.size(), assembler.chunks(),
+              assembler.chunks() == 1 ? "" : "s");
   return kExitOk;
 }
 
