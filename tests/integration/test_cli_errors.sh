@@ -308,6 +308,21 @@ cat "$tmp/watch.txt"
 awk 'NR > 1 && !($1 > 20 && NF == 11) {exit 1}' "$tmp/watch.txt" ||
   fail "expected 3 lines of 11 columns with seqs past 20"
 
+for signal in INT TERM; do
+  echo "check: SIG$signal (INT: Ctrl-C) stops watch cleanly: exit 0, nothing on stderr"
+  "$SL" watch s1 --server "$server" >"$tmp/watch.txt" 2>"$tmp/watch.err" &
+  watch_pid=$!
+  pids+=("$watch_pid")
+  sleep 1
+  kill "-$signal" "$watch_pid"
+  timeout 10 tail --pid="$watch_pid" -f /dev/null || fail "watch did not stop on SIG$signal"
+  rc=0
+  wait "$watch_pid" || rc=$?
+  [ "$rc" -eq 0 ] && [ ! -s "$tmp/watch.err" ] ||
+    fail "SIG$signal: exit $rc, stderr: $(cat "$tmp/watch.err")"
+  [ "$(head -n1 "$tmp/watch.txt" | awk '{print $1}')" = "seq" ] || fail "watch printed no header"
+done
+
 echo "check: a server killed under watch ends it with one line and exit 1"
 "$SL" watch s1 --server "$server" >/dev/null 2>"$tmp/watch.err" &
 watch_pid=$!
