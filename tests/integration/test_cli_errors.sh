@@ -293,12 +293,12 @@ awk -v x="$x5" -v X="$x6" -v y="$y5" -v Y="$y6" -v z="$z5" -v Z="$z6" '$1 == "po
   exit !(d < 1e-10)  # printed with 6 decimals: |error| <= 5e-7 m per axis
 }' "$tmp/pose.txt" || fail "the pose at the midpoint time is not the midpoint"
 
-echo "check: watch --count 3 prints the next 3 poses as the agent sends 5 more frames"
+echo "check: watch --count 3 prints the next 3 poses as the agent sends 10 more frames"
 timeout 60 "$SL" watch s1 --count 3 --server "$server" >"$tmp/watch.txt" 2>"$tmp/watch.err" &
 watch_pid=$!
 pids+=("$watch_pid")
-sleep 1  # let the subscription start before the frames arrive
-timeout 120 "$AGENT" --server "$server" --session s1 --source sim --frames 25 --rate 5 \
+sleep 1  # let the subscription start; a late one still sees 3 of the 10 frames (2 s at 5 Hz)
+timeout 120 "$AGENT" --server "$server" --session s1 --source sim --frames 30 --rate 5 \
   --spool "$tmp/spool" 2>"$tmp/agent2.err" || fail "second agent run: $(tail -n3 "$tmp/agent2.err")"
 rc=0
 wait "$watch_pid" || rc=$?
