@@ -358,9 +358,11 @@ SpoolAppendResult Spool::Append(v1::Frame frame) {
     const int fd = open(segment.path.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd < 0) return fail(segment.path + ": " + Errno());
     segment.file = std::make_shared<File>(fd);
+    const bool retire_full = back_is_active_ && segments_.back().records.empty();
     segments_.push_back(std::move(segment));
     back_is_active_ = true;
     dir_dirty_ = true;
+    if (retire_full) DeleteEmptySegmentsLocked(/*include_active=*/false);  // acked while active
   }
   Segment& active = segments_.back();
   if (!WriteAll(active.file->fd, record.data(), record.size(), active.bytes)) {
@@ -478,7 +480,7 @@ void Spool::Ack(uint64_t committed_through) {
   for (Segment& segment : segments_)
     while (!segment.records.empty() && segment.records.front().seq <= acked_through_)
       segment.records.pop_front();
-  DeleteEmptySegmentsLocked();
+  DeleteEmptySegmentsLocked(/*include_active=*/false);
 }
 
 void Spool::Forget(uint64_t seq) {
@@ -487,15 +489,18 @@ void Spool::Forget(uint64_t seq) {
     for (auto it = segment.records.begin(); it != segment.records.end(); ++it)
       if (it->seq == seq) {
         segment.records.erase(it);
-        DeleteEmptySegmentsLocked();
+        DeleteEmptySegmentsLocked(/*include_active=*/false);
         return;
       }
 }
 
-void Spool::DeleteEmptySegmentsLocked() {
+void Spool::DeleteEmptySegmentsLocked(bool include_active) {
   std::vector<std::string> doomed;
   for (size_t i = 0; i < segments_.size();) {
-    if (!segments_[i].records.empty()) {
+    // The active segment stays while it takes appends: deleting and recreating it after every
+    // ack of a live stream would cost a file and two fsyncs per frame.
+    const bool active = back_is_active_ && i + 1 == segments_.size();
+    if (!segments_[i].records.empty() || (active && !include_active)) {
       ++i;
       continue;
     }
@@ -559,6 +564,7 @@ std::string Spool::Close() {
   std::lock_guard lock(mutex_);
   if (closed_) return error;
   closed_ = true;
+  DeleteEmptySegmentsLocked(/*include_active=*/true);  // a fully acked spool leaves no segment
   const std::string state_error = WriteStateLocked();
   if (error.empty()) error = state_error;
   segments_.clear();

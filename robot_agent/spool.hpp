@@ -100,7 +100,7 @@ class Spool {
   std::optional<SpoolItem> NextAfter(uint64_t seq);
 
   // The server's cumulative ack: frames and gaps <= committed_through are dropped, and segments
-  // with nothing unacked left are deleted.
+  // with nothing unacked left are deleted (the one taking appends when it is full or at Close).
   void Ack(uint64_t committed_through);
   // Drops one frame the server will never take (rejected without moving committed_through).
   void Forget(uint64_t seq);
@@ -135,7 +135,7 @@ class Spool {
   std::string Recover();
   std::string WriteStateLocked();
   void AddGapLocked(uint64_t from_seq, uint64_t to_seq);
-  void DeleteEmptySegmentsLocked();
+  void DeleteEmptySegmentsLocked(bool include_active);
   void Log(const std::string& message) const;
 
   const SpoolConfig config_;

@@ -147,9 +147,10 @@ TEST_F(SpoolTest, AckDeletesFullyAckedSegmentsOnly) {
 
   spool->Ack(12);
   EXPECT_TRUE(spool->AllAcked());
-  EXPECT_TRUE(Segments(config.dir).empty()) << "everything acked: no segment left";
-  EXPECT_EQ(spool->Stats().bytes, 0u);
+  EXPECT_EQ(Segments(config.dir).size(), 1u) << "everything acked: only the active segment";
+  EXPECT_EQ(spool->Stats().frames, 0u);
   spool.reset();
+  EXPECT_TRUE(Segments(config.dir).empty()) << "closed fully acked: no segment left";
   spool = OpenOk(config);
   EXPECT_EQ(spool->FirstUnackedSeq(), 13u);
   EXPECT_EQ(spool->Append(TestFrame(99)).seq, 13u);
