@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Agent and server as real processes on loopback: sightline-agent streams the simulated robot run
 # into sightline-server, and every frame is stored exactly once even when the agent is killed -9
-# mid-run, stopped by SIGTERM, or the server is killed -9 under it and restarted.
+# mid-run, stopped by SIGTERM, or the server is killed -9 under it and restarted; a spool that
+# overflows while the server is down reaches the server as one explicit gap.
 # Usage: bash test_agent_server.sh <path-to-sightline> <project-root>
 set -euo pipefail
 SL=$1
@@ -105,8 +106,7 @@ for _ in $(seq 100); do  # until the server has stored some of it
   [ "$(poses run2 | cut -d' ' -f1)" -ge 8 ] && break
   sleep 0.05
 done
-kill -9 "$agent_pid"
-wait "$agent_pid" 2>/dev/null || true
+{ kill -9 "$agent_pid" && wait "$agent_pid"; } 2>/dev/null || true
 agent_pid=""
 before=$(poses run2 | cut -d' ' -f1)
 echo "       killed with $before of 40 stored"
@@ -132,8 +132,7 @@ expect_exactly_once run3 40
 echo "== server killed -9 under a running agent, restarted on the same port"
 agent_bg run4 --frames 60 --rate 20
 sleep 1
-kill -9 "$server_pid"
-wait "$server_pid" 2>/dev/null || true
+{ kill -9 "$server_pid" && wait "$server_pid"; } 2>/dev/null || true
 sleep 1
 start_server
 rc=0
@@ -143,6 +142,35 @@ echo "check: the agent rode out the server restart (exit $rc)"
 [ "$rc" -eq 0 ] || fail "agent exited $rc across the server restart"
 grep -q 'retrying' "$tmp/run4.err" || fail "the agent never saw the link go down"
 expect_exactly_once run4 60
+
+echo "== spool full while the server is down: the oldest frames arrive as one explicit gap"
+{ kill -9 "$server_pid" && wait "$server_pid"; } 2>/dev/null || true
+agent_bg run5 --spool-max-mb 1  # 150 frames of ~25 KB each: three times the cap
+for _ in $(seq 200); do
+  grep -q 'link connecting | captured 150' "$tmp/run5.err" 2>/dev/null && break
+  sleep 0.05
+done
+grep -q 'link connecting | captured 150' "$tmp/run5.err" ||
+  fail "no status line 'link connecting | captured 150' while the server was down"
+bytes=$(find "$tmp/spool-run5" -name 'seg-*' -printf '%s\n' | awk '{s += $1} END {print s + 0}')
+echo "check: spool within its 1 MiB cap while offline ($bytes bytes)"
+[ "$bytes" -le 1048576 ] || fail "spool holds $bytes bytes, above the cap"
+start_server
+rc=0
+wait "$agent_pid" || rc=$?
+agent_pid=""
+[ "$rc" -eq 0 ] || fail "run5 exited $rc"
+gap=$(sqlite3 "$DB" "select g.from_seq, g.to_seq, g.declared_by from gaps g
+                     join sessions s on g.session_id = s.id where s.name = 'run5'" | tr '|' ' ')
+stored=$(poses run5)
+echo "check: one agent-declared gap 1..K and poses K+1..150 (gap: $gap; poses: $stored)"
+read -r gap_from gap_to gap_by <<<"$gap"
+[ "$gap_from" = 1 ] && [ "$gap_by" = agent ] && [ "$gap_to" -gt 1 ] && [ "$gap_to" -lt 150 ] ||
+  fail "expected one gap 1..K declared by the agent, got '$gap'"
+kept=$((150 - gap_to))
+[ "$stored" = "$kept $kept $((gap_to + 1)) 150 1" ] ||
+  fail "expected poses $((gap_to + 1))..150 once each, got '$stored'"
+grep -q "dropped $gap_to" "$tmp/run5.err" || fail "the summary does not report $gap_to dropped"
 
 # Runs the command, expecting exit 2 and exactly one non-empty line on stderr.
 expect_usage_error() {
