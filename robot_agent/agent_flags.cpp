@@ -18,23 +18,17 @@ struct FlagSpec {
 
 constexpr FlagSpec kFlags[] = {
     {"server", "HOST:PORT", "the sightline-server to send to (required)"},
-    {"session", "NAME", "session name, [A-Za-z0-9._-]{1,64}; created or reopened (required)"},
-    {"source", "SRC", "sim | replay:DIR (required); see below"},
-    {"sensor", "FILE|PRESET",
-     "replay: sensor.json to use instead of DIR/sensor.json, or a "
-     "preset (tum, 7scenes)"},
-    {"frames", "N", "capture at most N frames in all (default: the whole source)"},
-    {"rate", "HZ|max", "capture rate; max = as fast as the source gives frames (default max)"},
-    {"spool", "DIR",
-     "spool directory (default $XDG_STATE_HOME/sightline/agent/NAME, or "
-     "~/.local/state/...)"},
-    {"spool-max-mb", "N",
-     "spool size cap in MiB, >= 1 (default 256); when full the oldest "
-     "frames are dropped and sent as a gap"},
-    {"median", "XxYxT", "spatio-temporal median filter, e.g. 3x3x1 (default: off)"},
+    {"session", "NAME", "session name [A-Za-z0-9._-]{1,64}, created or reopened (required)"},
+    {"source", "SRC", "sim | replay:DIR (required); see above"},
+    {"sensor", "FILE|PRESET", "replay: sensor JSON or preset (tum, 7scenes) over DIR/sensor.json"},
+    {"frames", "N", "at most N frames in all (default: the whole source)"},
+    {"rate", "HZ|max", "capture rate; max: as fast as the source goes (default max)"},
+    {"spool", "DIR", "spool directory (default $XDG_STATE_HOME/sightline/agent/NAME)"},
+    {"spool-max-mb", "N", "spool cap in MiB (default 256); when full the oldest go as a gap"},
+    {"median", "XxYxT", "spatio-temporal median filter, e.g. 3x3x1 (default off)"},
     {"no-window", nullptr, "keep pixels outside the noise model's valid intensity window"},
     {"no-bias", nullptr, "do not subtract the noise model's range bias"},
-    {"method", "M", "default | paper: the session's tracker (default: the server's default)"},
+    {"method", "M", "default | paper: the session's tracker (default: the server's)"},
 };
 
 const FlagSpec* FindFlag(const std::string& name) {
@@ -99,7 +93,7 @@ std::string AgentUsage() {
   for (const FlagSpec& spec : kFlags) {
     std::string left = std::string("  --") + spec.name;
     if (spec.value_name) left += std::string(" ") + spec.value_name;
-    text += left + std::string(width + 8 - left.size(), ' ') + spec.help + "\n";
+    text += left + std::string(width + 7 - left.size(), ' ') + spec.help + "\n";
   }
   text +=
       "\nStatus: one line on stderr about once a second (link connecting/up/down, frames\n"
