@@ -34,6 +34,13 @@ FilterResult FilterPipeline::Apply(const core::RangeImage& raw) {
     result.too_dark = corrected.too_dark;
     result.saturated = corrected.saturated;
     result.corrected = config_.bias_correction ? corrected.corrected : 0;
+    // A bias larger than the measured range leaves no return, not a negative distance (which
+    // the server would refuse, losing the whole frame for one pixel).
+    for (float& r : result.image.range_m)
+      if (r <= 0.0f) {
+        r = core::kInvalidRange;
+        ++result.non_positive;
+      }
   } else {
     result.image = raw;
   }

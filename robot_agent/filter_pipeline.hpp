@@ -1,7 +1,7 @@
 #pragma once
 // What the agent does to every frame before spooling it (paper §2.2-2.3), in this order:
 //   1. validity window: pixels whose intensity lies outside the noise model's window -> NaN
-//   2. bias correction: r <- r - bias(I) (core/range_correction.hpp)
+//   2. bias correction: r <- r - bias(I) (core/range_correction.hpp); a range left <= 0 -> NaN
 //   3. spatio-temporal median X x Y x T (core/median_filter.hpp), when configured
 // Steps 1-2 need an intensity noise model and frames with intensity; otherwise they pass the
 // frame through (depth-only sensors have neither a window nor a bias).
@@ -26,9 +26,10 @@ struct FilterConfig {
 // Per-frame counts, for the status line and tests.
 struct FilterResult {
   core::RangeImage image;
-  int too_dark = 0;   // valid pixels invalidated below the window
-  int saturated = 0;  // valid pixels invalidated above it
-  int corrected = 0;  // pixels whose range was bias-corrected
+  int too_dark = 0;      // valid pixels invalidated below the window
+  int saturated = 0;     // valid pixels invalidated above it
+  int corrected = 0;     // pixels whose range was bias-corrected
+  int non_positive = 0;  // of those, invalidated because the correction left a range <= 0
 };
 
 class FilterPipeline {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "core/sim/dp200_noise_model.hpp"
 #include "core/sim/dp200_simulator.hpp"
 #include "core/sim/scenes.hpp"
 #include "robot_agent/filter_pipeline.hpp"
@@ -120,6 +121,22 @@ TEST(FilterPipeline, MedianRemovesAnIsolatedSpike) {
   median.median.reset();
   FilterPipeline without(median, config.noise);
   EXPECT_NEAR(without.Apply(raw).image.range_m[spike], truth.range_m[spike] + 0.5, 1e-6);
+}
+
+TEST(FilterPipeline, BiasBeyondTheRangeLeavesNoReturn) {
+  const core::NoiseModel noise = core::sim::Dp200NoiseModel();
+  core::RangeImage raw(3, 1, /*with_intensity=*/true);
+  const float intensity = 20;  // in the window, where the bias is several centimetres
+  const float bias_m = static_cast<float>(noise.Bias(intensity));
+  ASSERT_GT(bias_m, 0.01f);
+  raw.range_m = {bias_m / 2, bias_m * 0.99f, 1.0f};
+  raw.intensity = {intensity, intensity, intensity};
+  FilterPipeline filter({}, noise);
+  const FilterResult result = filter.Apply(raw);
+  EXPECT_TRUE(std::isnan(result.image.range_m[0])) << "r - bias < 0";
+  EXPECT_TRUE(std::isnan(result.image.range_m[1])) << "r just below the bias";
+  EXPECT_NEAR(result.image.range_m[2], 1.0f - bias_m, 1e-6);
+  EXPECT_EQ(result.non_positive, 2);
 }
 
 TEST(FilterPipeline, DepthOnlyModelPassesFramesThrough) {
