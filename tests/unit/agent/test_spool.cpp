@@ -4,10 +4,13 @@
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
+#include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "robot_agent/spool.hpp"
@@ -375,6 +378,52 @@ TEST_F(SpoolTest, RejectedFrameIsForgotten) {
   ASSERT_EQ(items.size(), 2u);
   EXPECT_EQ(items[0].first_seq, 1u);
   EXPECT_EQ(items[1].first_seq, 3u);
+}
+
+// The agent's three users at once: a capture thread appends, a flusher syncs, an uplink-like
+// reader sends what is durable and acks it. Every frame comes out once, in order, intact.
+TEST_F(SpoolTest, ConcurrentAppendSyncReadAck) {
+  SpoolConfig config = Config();
+  config.segment_max_bytes = 16 << 10;  // many segment rotations and deletions
+  std::unique_ptr<Spool> spool = OpenOk(config);
+  constexpr int kFrames = 400;
+  std::atomic<bool> appending{true};
+  std::atomic<int> callbacks{0};
+  spool->SetDurableCallback([&] { ++callbacks; });
+  std::thread capture([&] {
+    for (int i = 0; i < kFrames; ++i) spool->Append(TestFrame(i % 97));
+    appending = false;
+  });
+  std::thread flusher([&] {
+    while (appending) {
+      EXPECT_EQ(spool->Sync(), "");
+      std::this_thread::sleep_for(std::chrono::microseconds(300));
+    }
+    EXPECT_EQ(spool->Sync(), "");
+  });
+  uint64_t sent_through = 0;
+  std::vector<uint64_t> seen;
+  while (sent_through < kFrames) {
+    std::optional<SpoolItem> item = spool->NextAfter(sent_through);
+    if (!item) {
+      std::this_thread::yield();
+      continue;
+    }
+    ASSERT_FALSE(item->is_gap);
+    EXPECT_EQ(item->frame.range(), TestFrame(static_cast<int>(item->first_seq - 1) % 97).range());
+    seen.push_back(item->first_seq);
+    sent_through = item->last_seq;
+    if (sent_through % 5 == 0) spool->Ack(sent_through);  // acks lag behind, as on the wire
+  }
+  capture.join();
+  flusher.join();
+  spool->Ack(sent_through);
+  ASSERT_EQ(seen.size(), static_cast<size_t>(kFrames));
+  for (int i = 0; i < kFrames; ++i) EXPECT_EQ(seen[i], uint64_t(i + 1));
+  EXPECT_TRUE(spool->AllAcked());
+  EXPECT_GT(callbacks.load(), 0);
+  EXPECT_LE(Segments(config.dir).size(), 1u);
+  EXPECT_TRUE(log_.empty()) << log_.front();
 }
 
 TEST_F(SpoolTest, GuardsLockAndSession) {
