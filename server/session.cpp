@@ -428,8 +428,7 @@ void Session::ProcessFrame(IngestItem& item) {
       if (last_position_)
         stats_.set_path_length_m(stats_.path_length_m() + (position - *last_position_).norm());
       last_position_ = position;
-      if (stats_.first_capture_time_ns() == 0)
-        stats_.set_first_capture_time_ns(pose.capture_time_ns());
+      if (stats_.frames_received() == 1) stats_.set_first_capture_time_ns(pose.capture_time_ns());
       stats_.set_last_capture_time_ns(pose.capture_time_ns());
       icp_ms_.push_back(pose.health().icp_ms());
       if (icp_ms_.size() > kIcpTimesKept) icp_ms_.pop_front();

@@ -70,9 +70,9 @@ RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request) 
       return {kAlreadyExists, "a session named '" + request.name() + "' exists", nullptr};
     if (!existing->open())
       return {kAlreadyExists, "session '" + request.name() + "' exists and is closed", nullptr};
-    if (existing->row().sensor.camera().SerializeAsString() !=
-        request.sensor().camera().SerializeAsString())
-      return {kAlreadyExists, "session '" + request.name() + "' exists with a different camera",
+    if (existing->row().sensor.SerializeAsString() != request.sensor().SerializeAsString())
+      return {kAlreadyExists,
+              "session '" + request.name() + "' exists with a different sensor description",
               nullptr};
     return {0, "", existing};
   }

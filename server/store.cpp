@@ -117,8 +117,29 @@ std::string InsertFrame(Db& db, int64_t session_id, const FrameRecord& f,
   return e;
 }
 
+// The highest seq stored (frame or gap) for a session's boot epoch; 0 when none.
+int64_t StoredThrough(Db& db, int64_t session_id, uint64_t epoch) {
+  Statement q = db.Prepare(
+      "SELECT MAX(s) FROM (SELECT MAX(seq) AS s FROM frames WHERE session_id = ?1 AND epoch = ?2 "
+      "UNION ALL SELECT MAX(to_seq) AS s FROM gaps WHERE session_id = ?1 AND epoch = ?2)");
+  q.Bind(1, session_id).Bind(2, static_cast<int64_t>(epoch));
+  return q.Step() == SQLITE_ROW && !q.IsNull(0) ? q.Int(0) : 0;
+}
+
+// Acknowledgements are cumulative, so a seq may only be committed right after its predecessor:
+// when an earlier item's transaction failed, the later ones fail too instead of leaving a hole
+// that the next ack would paper over.
+std::string CheckContiguous(Db& db, int64_t session_id, uint64_t epoch, uint64_t from_seq) {
+  const int64_t through = StoredThrough(db, session_id, epoch);
+  if (through + 1 == static_cast<int64_t>(from_seq)) return "";
+  return "seq " + std::to_string(from_seq) + " does not follow the stored " +
+         std::to_string(through) + " (an earlier commit failed)";
+}
+
 std::string ApplyRegistered(Db& db, const RegisteredFrame& r) {
   int64_t frame_id = 0;
+  if (std::string e = CheckContiguous(db, r.session_id, r.frame.epoch, r.frame.seq); !e.empty())
+    return e;
   std::string e = InsertFrame(db, r.session_id, r.frame, r.frame_index, "registered", "",
                               /*with_payload=*/true, &frame_id);
   if (e.empty()) e = InsertPose(db, frame_id, r.session_id, r.frame_index, r.pose);
@@ -167,7 +188,9 @@ std::string ApplyRegistered(Db& db, const RegisteredFrame& r) {
             .BindBlob(1, r.tracker_state)
             .Bind(2, r.reference_frame_index)
             .Bind(3, r.frame_index)
-            .Bind(4, r.frame.capture_time_ns)
+            .Bind(4, static_cast<int64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                              std::chrono::system_clock::now().time_since_epoch())
+                                              .count()))
             .Bind(5, r.session_id)
             .Run();
   return e;
@@ -278,6 +301,10 @@ void Store::Submit(RegisteredFrame item, Done done) {
 void Store::Submit(RejectedFrame item, Done done) {
   Enqueue({[item = std::move(item)](Db& db) {
              int64_t id = 0;
+             if (std::string e =
+                     CheckContiguous(db, item.session_id, item.frame.epoch, item.frame.seq);
+                 !e.empty())
+               return e;
              return InsertFrame(db, item.session_id, item.frame, std::nullopt, "rejected",
                                 item.reason, /*with_payload=*/false, &id);
            },
@@ -286,6 +313,9 @@ void Store::Submit(RejectedFrame item, Done done) {
 
 void Store::Submit(GapRecord item, Done done) {
   Enqueue({[item](Db& db) {
+             if (std::string e = CheckContiguous(db, item.session_id, item.epoch, item.from_seq);
+                 !e.empty())
+               return e;
              return db
                  .Prepare(
                      "INSERT INTO gaps (session_id, epoch, from_seq, to_seq, declared_by, "
@@ -517,9 +547,14 @@ std::string Store::LoadMeshes(int64_t session_id, const std::optional<Eigen::Ali
   std::string error;
   std::unique_ptr<Db> db = Reader(&error);
   if (!db) return error;
+  // With a box, mesh_bounds goes first (CROSS JOIN fixes the order) so the R*Tree does the
+  // search; without one, the session's index on meshes does.
   std::string sql =
       "SELECT m.positions, m.normals, m.triangles, b.min_x, b.max_x, b.min_y, b.max_y, b.min_z, "
-      "b.max_z FROM meshes m JOIN mesh_bounds b ON b.id = m.id WHERE m.session_id = ?";
+      "b.max_z FROM ";
+  sql += box ? "mesh_bounds b CROSS JOIN meshes m ON m.id = b.id"
+             : "meshes m JOIN mesh_bounds b ON b.id = m.id";
+  sql += " WHERE m.session_id = ?";
   if (box)
     sql +=
         " AND b.max_x >= ? AND b.min_x <= ? AND b.max_y >= ? AND b.min_y <= ? AND "

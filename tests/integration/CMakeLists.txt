@@ -6,3 +6,19 @@ foreach(src ${tests})
            COMMAND bash ${src} $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})
   set_tests_properties(integration.${name} PROPERTIES LABELS integration TIMEOUT 600)
 endforeach()
+
+# Service tests in C++: a real sightline-server process on loopback, driven over gRPC.
+find_package(SQLite3 REQUIRED)
+file(GLOB service_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src ${service_tests})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(integration_${name} ${src})
+  target_link_libraries(integration_${name} PRIVATE sightline_wire sightline_sim SQLite::SQLite3
+                        GTest::gtest_main)
+  target_compile_definitions(integration_${name} PRIVATE
+                             SIGHTLINE_SERVER_BINARY="$<TARGET_FILE:sightline-server>")
+  add_dependencies(integration_${name} sightline-server)
+  sightline_warnings(integration_${name})
+  gtest_discover_tests(integration_${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS integration TIMEOUT 300)
+endforeach()

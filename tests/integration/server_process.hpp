@@ -1,0 +1,100 @@
+#pragma once
+// A real sightline-server process for integration tests: started on 127.0.0.1 port 0 with a
+// database in a temporary folder, its address read from its "listening on" line; killed
+// (SIGKILL) or stopped (SIGTERM) on request, and always reaped.
+#include <grpcpp/grpcpp.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace sightline::testing {
+
+class ServerProcess {
+ public:
+  // Starts the server on `db` (a fresh temporary one when empty) and port `port` (0 = any).
+  explicit ServerProcess(std::string db = "", int port = 0) : db_(std::move(db)) {
+    if (db_.empty()) {
+      char folder[] = "/tmp/sightline-test-XXXXXX";
+      dir_ = mkdtemp(folder);
+      db_ = dir_ + "/server.db";
+    }
+    Start(port);
+  }
+  ~ServerProcess() {
+    Stop(SIGKILL);
+    if (!dir_.empty()) std::filesystem::remove_all(dir_);
+  }
+  ServerProcess(const ServerProcess&) = delete;
+  ServerProcess& operator=(const ServerProcess&) = delete;
+
+  const std::string& address() const { return address_; }
+  const std::string& db() const { return db_; }
+  int port() const { return port_; }
+  bool running() const { return pid_ > 0; }
+
+  // Sends `signal` and waits; returns the exit status (128 + signal when killed).
+  int Stop(int signal = SIGTERM) {
+    if (pid_ <= 0) return -1;
+    kill(pid_, signal);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = 0;
+    if (stdout_) fclose(stdout_);
+    stdout_ = nullptr;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+  // Starts again on the same database and port (after Stop).
+  void Restart() { Start(port_); }
+
+  std::shared_ptr<grpc::Channel> Channel() const {
+    return grpc::CreateChannel(address_, grpc::InsecureChannelCredentials());
+  }
+
+ private:
+  void Start(int port) {
+    int out[2];
+    if (pipe(out) != 0) std::abort();
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], STDOUT_FILENO);
+      close(out[0]);
+      close(out[1]);
+      const std::string listen = "127.0.0.1:" + std::to_string(port);
+      // A short shutdown grace: gRPC 1.51 waits the whole grace while a client connection is
+      // open, even an idle one, and the tests keep theirs open across a SIGTERM.
+      execl(SIGHTLINE_SERVER_BINARY, SIGHTLINE_SERVER_BINARY, "--listen", listen.c_str(), "--db",
+            db_.c_str(), "--shutdown-grace-ms", "1000", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    close(out[1]);
+    FILE* in = fdopen(out[0], "r");
+    char line[256] = {0};
+    const bool got = std::fgets(line, sizeof line, in) != nullptr;
+    stdout_ = in;  // kept open: a closed pipe would turn a later write into SIGPIPE
+    const std::string text = got ? line : "";
+    const std::string prefix = "listening on ";
+    if (text.rfind(prefix, 0) != 0) {
+      std::fprintf(stderr, "server did not start: '%s'\n", text.c_str());
+      std::abort();
+    }
+    address_ = text.substr(prefix.size());
+    while (!address_.empty() && (address_.back() == '\n' || address_.back() == '\r'))
+      address_.pop_back();
+    port_ = std::stoi(address_.substr(address_.rfind(':') + 1));
+  }
+
+  std::string dir_;
+  std::string db_;
+  std::string address_;
+  int port_ = 0;
+  pid_t pid_ = 0;
+  FILE* stdout_ = nullptr;
+};
+
+}  // namespace sightline::testing

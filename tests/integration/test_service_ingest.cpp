@@ -1,0 +1,416 @@
+// The service over real gRPC on loopback, against a real sightline-server process with a
+// temporary database: one session end to end, bad frames, four concurrent sessions, live
+// subscribers, and a restart.
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+#include <vector>
+
+#include "core/range_correction.hpp"
+#include "core/sim/dp200_simulator.hpp"
+#include "core/sim/scenes.hpp"
+#include "core/sim/sim_trajectories.hpp"
+#include "core/trajectory_metrics.hpp"
+#include "proto/wire/convert.hpp"
+#include "proto/wire/frame_codec.hpp"
+#include "server_process.hpp"
+#include "sightline/v1/ingest.grpc.pb.h"
+#include "sightline/v1/maps.grpc.pb.h"
+#include "sightline/v1/poses.grpc.pb.h"
+#include "sightline/v1/sessions.grpc.pb.h"
+
+namespace sightline::testing {
+namespace {
+
+using Stream = grpc::ClientReaderWriter<v1::IngestRequest, v1::IngestResponse>;
+
+// The simulated robot run as the agent would send it (bias-corrected DP200 frames).
+struct SimRun {
+  core::sim::Dp200Config sensor;
+  core::Trajectory truth;
+  std::vector<core::RangeImage> frames;
+};
+
+const SimRun& RobotRun() {
+  static const SimRun run = [] {
+    SimRun r;
+    r.sensor.exposure = 3.0;
+    r.sensor.seed = 2;
+    core::sim::Dp200Simulator dp200(r.sensor);
+    const core::sim::Scene room = core::sim::FurnishedRoom(/*seed=*/7);
+    r.truth = core::sim::RobotRunTrajectory();
+    for (const core::StampedPose& pose : r.truth) {
+      core::RangeImage frame =
+          core::CorrectRange(dp200.Capture(room, pose.T_world_sensor), r.sensor.noise).image;
+      frame.t_capture_ns = static_cast<int64_t>(std::llround(pose.t_s * 1e9));
+      r.frames.push_back(std::move(frame));
+    }
+    return r;
+  }();
+  return run;
+}
+
+std::unique_ptr<grpc::ClientContext> Context(int deadline_ms = 10000) {
+  auto context = std::make_unique<grpc::ClientContext>();
+  context->set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(deadline_ms));
+  return context;
+}
+
+v1::Session CreateSession(grpc::Channel* channel, const std::string& name,
+                          grpc::Status* status_out = nullptr) {
+  auto stub = v1::Sessions::NewStub(std::shared_ptr<grpc::Channel>(channel, [](auto*) {}));
+  v1::CreateSessionRequest request;
+  request.set_name(name);
+  request.mutable_sensor()->set_name("dp200-sim");
+  *request.mutable_sensor()->mutable_camera() = wire::ToProto(RobotRun().sensor.camera);
+  *request.mutable_sensor()->mutable_noise() = wire::ToProto(RobotRun().sensor.noise);
+  v1::Session session;
+  const grpc::Status status = stub->Create(Context().get(), request, &session);
+  if (status_out)
+    *status_out = status;
+  else
+    EXPECT_TRUE(status.ok()) << status.error_message();
+  return session;
+}
+
+// One ingest stream with its context.
+struct Ingest {
+  std::unique_ptr<grpc::ClientContext> context = std::make_unique<grpc::ClientContext>();
+  std::unique_ptr<v1::Ingest::Stub> stub;
+  std::unique_ptr<Stream> stream;
+
+  Ingest(const std::shared_ptr<grpc::Channel>& channel, const std::string& session, uint64_t epoch,
+         uint64_t* committed = nullptr) {
+    stub = v1::Ingest::NewStub(channel);
+    stream = stub->Stream(context.get());
+    v1::IngestRequest hello;
+    hello.mutable_hello()->set_session(session);
+    hello.mutable_hello()->set_boot_epoch(epoch);
+    hello.mutable_hello()->set_first_unacked_seq(1);
+    stream->Write(hello);
+    v1::IngestResponse resume;
+    if (stream->Read(&resume) && committed) *committed = resume.resume().committed_through();
+  }
+  v1::IngestResponse Send(const v1::Frame& frame) {
+    v1::IngestRequest request;
+    *request.mutable_frame() = frame;
+    EXPECT_TRUE(stream->Write(request));
+    v1::IngestResponse response;
+    EXPECT_TRUE(stream->Read(&response));
+    return response;
+  }
+  grpc::Status Close() {
+    stream->WritesDone();
+    v1::IngestResponse extra;
+    while (stream->Read(&extra)) {
+    }
+    return stream->Finish();
+  }
+};
+
+std::vector<v1::Pose> Trajectory(grpc::Channel* channel, const std::string& name) {
+  auto stub = v1::Maps::NewStub(std::shared_ptr<grpc::Channel>(channel, [](auto*) {}));
+  v1::TrajectoryRequest request;
+  request.set_session(name);
+  v1::Trajectory trajectory;
+  const grpc::Status status = stub->GetTrajectory(Context().get(), request, &trajectory);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  return {trajectory.poses().begin(), trajectory.poses().end()};
+}
+
+std::string IntegrityCheck(const std::string& db_path) {
+  sqlite3* db = nullptr;
+  sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+  sqlite3_stmt* q = nullptr;
+  sqlite3_prepare_v2(db, "PRAGMA integrity_check", -1, &q, nullptr);
+  std::string result = sqlite3_step(q) == SQLITE_ROW
+                           ? reinterpret_cast<const char*>(sqlite3_column_text(q, 0))
+                           : sqlite3_errmsg(db);
+  sqlite3_finalize(q);
+  sqlite3_close(db);
+  return result;
+}
+
+int64_t Count(const std::string& db_path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+  sqlite3_stmt* q = nullptr;
+  sqlite3_prepare_v2(db, sql.c_str(), -1, &q, nullptr);
+  const int64_t n = sqlite3_step(q) == SQLITE_ROW ? sqlite3_column_int64(q, 0) : -1;
+  sqlite3_finalize(q);
+  sqlite3_close(db);
+  return n;
+}
+
+bool SamePose(const v1::Pose& a, const v1::Pose& b) {
+  return a.seq() == b.seq() && a.tx() == b.tx() && a.ty() == b.ty() && a.tz() == b.tz() &&
+         a.qw() == b.qw() && a.qx() == b.qx() && a.qy() == b.qy() && a.qz() == b.qz();
+}
+
+// Streams the whole robot run into `name`; returns the acknowledged poses.
+std::vector<v1::Pose> StreamRobotRun(const std::shared_ptr<grpc::Channel>& channel,
+                                     const std::string& name, int frames = 150) {
+  Ingest ingest(channel, name, /*epoch=*/1);
+  std::vector<v1::Pose> acked;
+  for (int i = 0; i < frames; ++i) {
+    const v1::IngestResponse r = ingest.Send(wire::EncodeFrame(RobotRun().frames[i], i + 1));
+    EXPECT_TRUE(r.has_ack()) << "frame " << i + 1 << ": " << r.DebugString();
+    EXPECT_EQ(r.ack().committed_through(), static_cast<uint64_t>(i + 1));
+    acked.push_back(r.ack().pose());
+  }
+  EXPECT_TRUE(ingest.Close().ok());
+  return acked;
+}
+
+TEST(Service, OneSessionEndToEndWithinTheAteBoundAndStoredAsAcknowledged) {
+  ServerProcess server;
+  auto channel = server.Channel();
+  CreateSession(channel.get(), "run");
+  const std::vector<v1::Pose> acked = StreamRobotRun(channel, "run");
+  const std::vector<v1::Pose> stored = Trajectory(channel.get(), "run");
+  ASSERT_EQ(stored.size(), acked.size());
+  for (size_t i = 0; i < stored.size(); ++i)
+    EXPECT_TRUE(SamePose(stored[i], acked[i])) << "pose " << i;
+  core::Trajectory estimate;
+  for (const v1::Pose& p : stored)
+    estimate.push_back({p.capture_time_ns() * 1e-9, wire::FromPose(p)});
+  const core::TrajectoryEvaluation eval = core::EvaluateTrajectory(RobotRun().truth, estimate);
+  ASSERT_TRUE(eval.ok()) << eval.error;
+  std::printf("service robot run: ATE %.1f mm over %d poses\n", 1000 * eval.errors.ate_rmse_m,
+              eval.errors.pairs);
+  // The service default (pyramid, motion prior, keyframes) measured 5-9 mm offline on this run
+  // (docs/registration.md); the bound leaves room for seed-to-seed variation.
+  EXPECT_LT(eval.errors.ate_rmse_m, 0.03);
+  EXPECT_EQ(server.Stop(SIGTERM), 0);
+  EXPECT_EQ(IntegrityCheck(server.db()), "ok");
+  EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM poses"), 150);
+  EXPECT_GT(Count(server.db(), "SELECT COUNT(*) FROM meshes"), 0);
+}
+
+TEST(Service, BadFramesGetAClearStatusAndDamageNothingStored) {
+  ServerProcess server;
+  auto channel = server.Channel();
+  CreateSession(channel.get(), "bad");
+  const auto& frames = RobotRun().frames;
+  Ingest ingest(channel, "bad", /*epoch=*/7);
+  std::vector<v1::Pose> good;
+  for (int i = 0; i < 5; ++i)
+    good.push_back(ingest.Send(wire::EncodeFrame(frames[i], i + 1)).ack().pose());
+
+  const auto expect_rejected = [&](v1::Frame frame, int code, const char* what) {
+    const v1::IngestResponse r = ingest.Send(frame);
+    ASSERT_TRUE(r.has_rejected()) << what << ": " << r.DebugString();
+    EXPECT_EQ(r.rejected().code(), code) << what << ": " << r.rejected().message();
+    EXPECT_FALSE(r.rejected().message().empty());
+    std::printf("%-24s -> code %d: %s\n", what, r.rejected().code(),
+                r.rejected().message().c_str());
+  };
+  uint64_t seq = 6;
+  core::RangeImage small(32, 32, true);
+  expect_rejected(wire::EncodeFrame(small, seq++), 3, "wrong size");
+  core::RangeImage nan_intensity = frames[5];
+  nan_intensity.intensity[100] = std::nanf("");
+  expect_rejected(wire::EncodeFrame(nan_intensity, seq++), 3, "NaN intensity");
+  core::RangeImage negative = frames[5];
+  negative.range_m[7] = -1.0f;
+  expect_rejected(wire::EncodeFrame(negative, seq++), 3, "negative range");
+  v1::Frame truncated = wire::EncodeFrame(frames[5], seq++);
+  truncated.set_range(truncated.range().substr(0, truncated.range().size() / 2));
+  expect_rejected(truncated, 3, "truncated payload");
+  v1::Frame corrupt = wire::EncodeFrame(frames[5], seq++, /*compress=*/false);
+  corrupt.mutable_range()->at(1000) ^= 0x5A;
+  expect_rejected(corrupt, 15, "corrupt payload");
+  v1::Frame absurd = wire::EncodeFrame(frames[5], seq++);
+  absurd.set_width(1u << 30);
+  absurd.set_height(1u << 30);
+  expect_rejected(absurd, 3, "absurd dimensions");
+  v1::Frame no_encoding = wire::EncodeFrame(frames[5], seq++);
+  no_encoding.set_encoding(v1::FRAME_ENCODING_UNSPECIFIED);
+  expect_rejected(no_encoding, 3, "unknown encoding");
+  v1::Frame reused = wire::EncodeFrame(frames[6], 3);  // seq 3 again, other content
+  expect_rejected(reused, 6, "seq reused, other data");
+  // A re-sent identical frame is acknowledged again with its stored pose, not stored twice.
+  const v1::IngestResponse again = ingest.Send(wire::EncodeFrame(frames[2], 3));
+  ASSERT_TRUE(again.has_ack());
+  EXPECT_TRUE(SamePose(again.ack().pose(), good[2]));
+  // Ingest goes on after all of that.
+  const v1::IngestResponse next = ingest.Send(wire::EncodeFrame(frames[5], seq));
+  ASSERT_TRUE(next.has_ack()) << next.DebugString();
+  EXPECT_EQ(next.ack().committed_through(), seq);
+  EXPECT_TRUE(ingest.Close().ok());
+
+  const std::vector<v1::Pose> stored = Trajectory(channel.get(), "bad");
+  ASSERT_EQ(stored.size(), 6u);
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(SamePose(stored[i], good[i]));
+  EXPECT_EQ(server.Stop(SIGTERM), 0);
+  EXPECT_EQ(IntegrityCheck(server.db()), "ok");
+  EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM frames WHERE status = 'rejected'"), 7);
+  EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM frames WHERE seq = 3"), 1);
+}
+
+TEST(Service, ProtocolErrorsEndTheStreamWithAStatus) {
+  ServerProcess server;
+  auto channel = server.Channel();
+  CreateSession(channel.get(), "s");
+  {
+    Ingest unknown(channel, "nope", 1);
+    EXPECT_EQ(unknown.Close().error_code(), grpc::StatusCode::NOT_FOUND);
+  }
+  {
+    auto stub = v1::Ingest::NewStub(channel);
+    grpc::ClientContext context;
+    auto stream = stub->Stream(&context);
+    v1::IngestRequest frame;
+    *frame.mutable_frame() = wire::EncodeFrame(RobotRun().frames[0], 1);
+    stream->Write(frame);  // no hello first
+    stream->WritesDone();
+    v1::IngestResponse r;
+    while (stream->Read(&r)) {
+    }
+    EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  }
+  {
+    Ingest zero_epoch(channel, "s", 0);
+    EXPECT_EQ(zero_epoch.Close().error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  grpc::Status status;
+  CreateSession(channel.get(), "bad name!", &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  CreateSession(channel.get(), "s", &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::ALREADY_EXISTS);
+}
+
+TEST(Service, FourConcurrentSessionsAreIsolatedFromAGarbageFeed) {
+  // Alone first: the reference poses.
+  std::vector<v1::Pose> alone;
+  {
+    ServerProcess server;
+    CreateSession(server.Channel().get(), "alone");
+    alone = StreamRobotRun(server.Channel(), "alone", 60);
+  }
+  ServerProcess server;
+  for (const char* name : {"a", "b", "c", "garbage"}) CreateSession(server.Channel().get(), name);
+  std::vector<std::vector<v1::Pose>> results(3);
+  std::vector<std::thread> threads;
+  for (int k = 0; k < 3; ++k)
+    threads.emplace_back([&, k] {
+      results[k] = StreamRobotRun(server.Channel(), std::string(1, char('a' + k)), 60);
+    });
+  std::atomic<int> garbage_rejected{0};
+  threads.emplace_back([&] {
+    Ingest ingest(server.Channel(), "garbage", 1);
+    for (uint64_t seq = 1; seq <= 60; ++seq) {
+      v1::Frame f = wire::EncodeFrame(RobotRun().frames[0], seq);
+      f.set_range("not a zstd frame at all");
+      if (ingest.Send(f).has_rejected()) ++garbage_rejected;
+    }
+    ingest.Close();
+  });
+  for (std::thread& t : threads) t.join();
+  EXPECT_EQ(garbage_rejected.load(), 60);
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_EQ(results[k].size(), alone.size());
+    for (size_t i = 0; i < alone.size(); ++i)
+      EXPECT_TRUE(SamePose(results[k][i], alone[i])) << "session " << k << " pose " << i;
+  }
+}
+
+TEST(Service, LiveSubscribersGetPosesAndAStuckOneDoesNotStallIngest) {
+  ServerProcess server;
+  auto channel = server.Channel();
+  CreateSession(channel.get(), "live");
+  // A subscriber that never reads, on a channel with a small flow-control window.
+  grpc::ChannelArguments small_window;
+  small_window.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  auto stuck_channel =
+      grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), small_window);
+  auto stuck_stub = v1::Poses::NewStub(stuck_channel);
+  grpc::ClientContext stuck_context;
+  v1::SubscribeRequest request;
+  request.set_session("live");
+  auto stuck = stuck_stub->Subscribe(&stuck_context, request);
+
+  auto reader_stub = v1::Poses::NewStub(channel);
+  grpc::ClientContext reader_context;
+  reader_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  auto reader = reader_stub->Subscribe(&reader_context, request);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // both subscriptions registered
+  std::vector<uint64_t> seen;
+  std::thread read_thread([&] {
+    v1::Pose pose;
+    while (reader->Read(&pose)) {
+      seen.push_back(pose.seq());
+      if (pose.seq() == 900) break;
+    }
+  });
+  // 900 frames (the run, cycled): far more pose bytes than the stuck stream's 64 KiB window.
+  Ingest ingest(channel, "live", 1);
+  const auto& frames = RobotRun().frames;
+  for (uint64_t seq = 1; seq <= 900; ++seq) {
+    core::RangeImage frame = frames[(seq - 1) % frames.size()];
+    frame.t_capture_ns = static_cast<int64_t>(seq) * 100'000'000;
+    const v1::IngestResponse r = ingest.Send(wire::EncodeFrame(frame, seq));
+    ASSERT_TRUE(r.has_ack()) << "ingest stalled or failed at " << seq;
+  }
+  EXPECT_TRUE(ingest.Close().ok());
+  read_thread.join();
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.back(), 900u);
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+  reader_context.TryCancel();
+  stuck_context.TryCancel();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << "shutdown with open subscriptions must not hang";
+}
+
+TEST(Service, ResumesAfterKill9WithoutLosingOrDuplicatingAcknowledgedFrames) {
+  ServerProcess server;
+  auto channel = server.Channel();
+  CreateSession(channel.get(), "crash");
+  const auto& frames = RobotRun().frames;
+  std::vector<v1::Pose> acked;
+  {
+    Ingest ingest(channel, "crash", 3);
+    for (uint64_t seq = 1; seq <= 40; ++seq)
+      acked.push_back(ingest.Send(wire::EncodeFrame(frames[seq - 1], seq)).ack().pose());
+    // Frames in flight when the server dies: written, not acknowledged.
+    for (uint64_t seq = 41; seq <= 44; ++seq) {
+      v1::IngestRequest r;
+      *r.mutable_frame() = wire::EncodeFrame(frames[seq - 1], seq);
+      ingest.stream->Write(r);
+    }
+    server.Stop(SIGKILL);
+    ingest.context->TryCancel();
+  }
+  EXPECT_EQ(IntegrityCheck(server.db()), "ok");
+  server.Restart();
+  channel = server.Channel();
+  uint64_t committed = 0;
+  Ingest ingest(channel, "crash", 3, &committed);
+  EXPECT_GE(committed, 40u) << "an acknowledged frame was lost";
+  // Resend everything from 41 on, as an agent does from its spool (some may be duplicates).
+  for (uint64_t seq = 41; seq <= 80; ++seq) {
+    const v1::IngestResponse r = ingest.Send(wire::EncodeFrame(frames[seq - 1], seq));
+    ASSERT_TRUE(r.has_ack()) << r.DebugString();
+    acked.push_back(r.ack().pose());
+  }
+  EXPECT_TRUE(ingest.Close().ok());
+  const std::vector<v1::Pose> stored = Trajectory(channel.get(), "crash");
+  ASSERT_EQ(stored.size(), 80u);
+  for (size_t i = 0; i < stored.size(); ++i) EXPECT_TRUE(SamePose(stored[i], acked[i])) << i;
+  // And the poses equal an uninterrupted run: the tracker resumed from the committed state.
+  ServerProcess reference;
+  CreateSession(reference.Channel().get(), "crash");
+  const std::vector<v1::Pose> uninterrupted = StreamRobotRun(reference.Channel(), "crash", 80);
+  for (size_t i = 0; i < stored.size(); ++i)
+    EXPECT_TRUE(SamePose(stored[i], uninterrupted[i])) << "pose " << i << " differs after resume";
+  EXPECT_EQ(server.Stop(SIGTERM), 0);
+  EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM frames"), 80);
+  EXPECT_EQ(IntegrityCheck(server.db()), "ok");
+}
+
+}  // namespace
+}  // namespace sightline::testing
