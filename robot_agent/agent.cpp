@@ -51,7 +51,7 @@ std::string StatusLine(const UplinkStats& link, const SpoolStats& spool,
   char line[320];
   std::snprintf(line, sizeof line,
                 "link %s | captured %llu (%llu/%d) | sent %llu | acked %llu | spooled %llu "
-                "(%.1f MiB) | rejected %llu | dropped %llu",
+                "(%.1f MiB on disk) | rejected %llu | dropped %llu",
                 LinkStateName(link.link), static_cast<unsigned long long>(capture.captured.load()),
                 static_cast<unsigned long long>(spool.next_seq - 1), total_frames,
                 static_cast<unsigned long long>(link.sent),
