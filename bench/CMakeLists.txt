@@ -15,3 +15,11 @@ sightline_warnings(sightline_bench_speed)
 add_executable(sightline_bench_export export_frames.cpp)
 target_link_libraries(sightline_bench_export PRIVATE sightline_core sightline_sim)
 sightline_warnings(sightline_bench_export)
+
+# The service under load: a real sightline-server fed by N paced simulated agents over gRPC.
+add_executable(sightline_bench_service service_load.cpp)
+target_link_libraries(sightline_bench_service PRIVATE sightline_wire sightline_sim)
+target_compile_definitions(sightline_bench_service PRIVATE
+                           SIGHTLINE_SERVER_BINARY="$<TARGET_FILE:sightline-server>")
+add_dependencies(sightline_bench_service sightline-server)
+sightline_warnings(sightline_bench_service)

@@ -1,6 +1,7 @@
 #pragma once
 // sightline-server's settings: defaults, a config file (`key = value` lines, '#' comments), and
-// command-line flags, in that order of precedence (deploy/config/sightline-server.conf lists every key).
+// command-line flags, in that order of precedence (deploy/config/sightline-server.conf lists every
+// key).
 #include <string>
 #include <vector>
 
