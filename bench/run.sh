@@ -68,3 +68,14 @@ else
   "$SL" evaluate "$DATA/groundtruth.txt" "$SEQ_DIR/open3d.tum" | grep -E "ate|rpe"
   rm -rf "$SEQ_DIR"
 fi
+echo
+
+echo "== the service: sightline_bench_service (real server on loopback, N paced simulated agents)"
+SERVICE="$BUILD/bench/sightline_bench_service"
+if [ -x "$SERVICE" ]; then
+  "$SERVICE" --sessions 1,4,8,16,24,32 --seconds 10 2>/dev/null
+  "$SERVICE" --width 320 --height 240 --rate 10 --sessions 1,2,4 --seconds 10 2>/dev/null
+else
+  echo "skipped: $SERVICE not built"
+fi
+echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
