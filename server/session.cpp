@@ -106,7 +106,8 @@ Session::Session(SessionRow row, const SessionCounts& counts, Store* store, Pose
       store_(store),
       hub_(hub),
       max_queued_(max_queued_frames),
-      open_(row_.open) {
+      open_(row_.open),
+      updated_unix_ns_(row_.updated_unix_ns) {
   // The row was validated when the session was created; a stored row that no longer converts
   // is reported by Restore() on the first frame.
   wire::FromProto(row_.sensor.camera(), &camera_);
@@ -170,7 +171,7 @@ bool Session::Enqueue(IngestItem item) {
 
 void Session::Close(int64_t now_unix_ns) {
   open_ = false;
-  row_.updated_unix_ns = now_unix_ns;
+  updated_unix_ns_ = now_unix_ns;
   hub_->CloseSession(row_.id);
 }
 
@@ -193,7 +194,7 @@ v1::Session Session::Describe() const {
   *s.mutable_tracker() = row_.tracker;
   s.set_retention(row_.retention);
   s.set_created_unix_ns(row_.created_unix_ns);
-  s.set_updated_unix_ns(row_.updated_unix_ns);
+  s.set_updated_unix_ns(updated_unix_ns_);
   *s.mutable_stats() = Stats();
   return s;
 }

@@ -89,6 +89,7 @@ class Session {
   PoseHub* hub_;
   const int max_queued_;
   std::atomic<bool> open_;
+  std::atomic<int64_t> updated_unix_ns_;  // Close() changes it while Describe() reads it
   std::atomic<bool> needs_restore_{true};
 
   // Worker-thread state.

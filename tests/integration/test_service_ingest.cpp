@@ -61,13 +61,15 @@ std::unique_ptr<grpc::ClientContext> Context(int deadline_ms = 10000) {
 }
 
 v1::Session CreateSession(grpc::Channel* channel, const std::string& name,
-                          grpc::Status* status_out = nullptr) {
+                          grpc::Status* status_out = nullptr,
+                          v1::FrameRetention retention = v1::FRAME_RETENTION_ALL) {
   auto stub = v1::Sessions::NewStub(std::shared_ptr<grpc::Channel>(channel, [](auto*) {}));
   v1::CreateSessionRequest request;
   request.set_name(name);
   request.mutable_sensor()->set_name("dp200-sim");
   *request.mutable_sensor()->mutable_camera() = wire::ToProto(RobotRun().sensor.camera);
   *request.mutable_sensor()->mutable_noise() = wire::ToProto(RobotRun().sensor.noise);
+  request.set_retention(retention);
   v1::Session session;
   const grpc::Status status = stub->Create(Context().get(), request, &session);
   if (status_out)
@@ -410,6 +412,42 @@ TEST(Service, ResumesAfterKill9WithoutLosingOrDuplicatingAcknowledgedFrames) {
   EXPECT_EQ(server.Stop(SIGTERM), 0);
   EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM frames"), 80);
   EXPECT_EQ(IntegrityCheck(server.db()), "ok");
+}
+
+TEST(Service, RetentionNoneKeepsOnlyWhatResumingNeedsAndStillResumesExactly) {
+  ServerProcess server;
+  CreateSession(server.Channel().get(), "lean", nullptr, v1::FRAME_RETENTION_NONE);
+  CreateSession(server.Channel().get(), "keyframes", nullptr, v1::FRAME_RETENTION_KEYFRAMES);
+  std::vector<v1::Pose> first = StreamRobotRun(server.Channel(), "lean", 50);
+  StreamRobotRun(server.Channel(), "keyframes", 50);
+  const auto payloads = [&](const char* name) {
+    return Count(server.db(), std::string("SELECT COUNT(*) FROM frames f JOIN sessions s ON "
+                                          "s.id = f.session_id WHERE s.name = '") +
+                                  name + "' AND f.range_data IS NOT NULL");
+  };
+  // The newest frame and the current keyframe, nothing else.
+  EXPECT_LE(payloads("lean"), 2);
+  EXPECT_GE(payloads("lean"), 1);
+  const int64_t keyframes = Count(server.db(),
+                                  "SELECT COUNT(*) FROM keyframes k JOIN sessions s ON s.id = "
+                                  "k.session_id WHERE s.name = 'keyframes'");
+  EXPECT_GE(keyframes, 2);
+  EXPECT_GE(payloads("keyframes"), keyframes);
+  EXPECT_LE(payloads("keyframes"), keyframes + 1);
+  // Killed and restarted, the lean session's tracker resumes from those two frames alone.
+  server.Stop(SIGKILL);
+  server.Restart();
+  uint64_t committed = 0;
+  Ingest ingest(server.Channel(), "lean", 1, &committed);
+  ASSERT_EQ(committed, 50u);
+  for (uint64_t seq = 51; seq <= 70; ++seq)
+    first.push_back(ingest.Send(wire::EncodeFrame(RobotRun().frames[seq - 1], seq)).ack().pose());
+  EXPECT_TRUE(ingest.Close().ok());
+  ServerProcess reference;
+  CreateSession(reference.Channel().get(), "lean");
+  const std::vector<v1::Pose> uninterrupted = StreamRobotRun(reference.Channel(), "lean", 70);
+  for (size_t i = 0; i < uninterrupted.size(); ++i)
+    EXPECT_TRUE(SamePose(first[i], uninterrupted[i])) << "pose " << i;
 }
 
 }  // namespace
