@@ -110,6 +110,7 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
   uplink_config.session = options.session;
   uplink_config.sensor = sensor;
   uplink_config.tracker.set_method(options.method);
+  uplink_config.retention = options.retention;
   uplink_config.log = LogLine;
   Uplink uplink(uplink_config, &spool);
   uplink.Start();

@@ -29,6 +29,7 @@ constexpr FlagSpec kFlags[] = {
     {"no-window", nullptr, "keep pixels outside the noise model's valid intensity window"},
     {"no-bias", nullptr, "do not subtract the noise model's range bias"},
     {"method", "M", "default | paper: the session's tracker (default: the server's)"},
+    {"retention", "R", "all | keyframes | none: frame payloads the server keeps (default all)"},
 };
 
 const FlagSpec* FindFlag(const std::string& name) {
@@ -74,7 +75,7 @@ std::string AgentUsage() {
       "usage: sightline-agent --server HOST:PORT --session NAME --source sim|replay:DIR\n"
       "                       [--sensor FILE|PRESET] [--frames N] [--rate HZ|max] [--spool DIR]\n"
       "                       [--spool-max-mb N] [--median XxYxT] [--no-window] [--no-bias]\n"
-      "                       [--method default|paper]\n"
+      "                       [--method default|paper] [--retention all|keyframes|none]\n"
       "Captures range frames, filters them (validity window, bias correction, optional median),\n"
       "spools them durably on disk and streams them to a sightline-server, which registers and\n"
       "stores them. Frames are deleted from the spool only once the server has committed them;\n"
@@ -202,6 +203,17 @@ AgentFlagsResult ParseAgentFlags(std::span<const std::string> args, const std::s
       options.method = v1::TRACKING_METHOD_PAPER;
     else
       return fail("--method: expected default or paper, got '" + method + "'");
+  }
+  if (values.count("retention")) {
+    const std::string& retention = values["retention"];
+    if (retention == "all")
+      options.retention = v1::FRAME_RETENTION_ALL;
+    else if (retention == "keyframes")
+      options.retention = v1::FRAME_RETENTION_KEYFRAMES;
+    else if (retention == "none")
+      options.retention = v1::FRAME_RETENTION_NONE;
+    else
+      return fail("--retention: expected all, keyframes or none, got '" + retention + "'");
   }
   return result;
 }

@@ -23,6 +23,7 @@ struct AgentOptions {
   uint64_t spool_max_bytes = 256ull << 20;
   FilterConfig filter;
   v1::TrackingMethod method = v1::TRACKING_METHOD_UNSPECIFIED;
+  v1::FrameRetention retention = v1::FRAME_RETENTION_UNSPECIFIED;  // the server's default: all
 };
 
 struct AgentFlagsResult {

@@ -42,9 +42,9 @@ TEST(AgentFlags, DefaultsOfAMinimalCommandLine) {
 }
 
 TEST(AgentFlags, EveryFlag) {
-  const AgentFlagsResult parsed =
-      Parse(With({"--frames=40", "--rate", "10", "--spool", "/tmp/s", "--spool-max-mb", "64",
-                  "--median", "3x3x3", "--method", "paper", "--no-bias"}));
+  const AgentFlagsResult parsed = Parse(
+      With({"--frames=40", "--rate", "10", "--spool", "/tmp/s", "--spool-max-mb", "64", "--median",
+            "3x3x3", "--method", "paper", "--no-bias", "--retention", "keyframes"}));
   ASSERT_TRUE(parsed.ok()) << parsed.error;
   const AgentOptions& o = parsed.options;
   EXPECT_EQ(o.frames, 40);
@@ -54,6 +54,7 @@ TEST(AgentFlags, EveryFlag) {
   ASSERT_TRUE(o.filter.median);
   EXPECT_EQ(o.filter.median->size_t, 3);
   EXPECT_EQ(o.method, v1::TRACKING_METHOD_PAPER);
+  EXPECT_EQ(o.retention, v1::FRAME_RETENTION_KEYFRAMES);
   EXPECT_FALSE(o.filter.bias_correction);
   EXPECT_TRUE(o.filter.validity_window);
   EXPECT_EQ(Parse(With({"--rate", "max"})).options.rate_hz, 0);
@@ -71,6 +72,7 @@ TEST(AgentFlags, BadFlagsGiveOneLineErrors) {
       With({"--median", "3x2x1"}),
       With({"--median", "big"}),
       With({"--method", "icp"}),
+      With({"--retention", "some"}),
       With({"--sensor", "tum"}),  // sim has its own sensor
       With({"--bogus"}),
       With({"stray"}),
