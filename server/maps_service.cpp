@@ -151,62 +151,62 @@ class MeshReactor final : public grpc::ServerWriteReactor<v1::MeshChunk> {
 
 }  // namespace
 
+namespace {
+
+// Finds the session, then runs `query(session_id)` on a query thread (it reads SQLite, which a
+// reaction must not); the call finishes with the status the query returns.
+template <typename Query>
+grpc::ServerUnaryReactor* OnQueryThread(grpc::CallbackServerContext* context,
+                                        const ServiceContext& service, const std::string& name,
+                                        Query query) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  const std::shared_ptr<Session> session = service.registry->Find(name);
+  if (!session) {
+    reactor->Finish(NotFound(name));
+    return reactor;
+  }
+  if (!service.pool->Post([reactor, query, id = session->id()] { reactor->Finish(query(id)); }))
+    reactor->Finish(Busy());
+  return reactor;
+}
+
+}  // namespace
+
 grpc::ServerUnaryReactor* MapsService::GetTrajectory(grpc::CallbackServerContext* context,
                                                      const v1::TrajectoryRequest* request,
                                                      v1::Trajectory* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  const std::shared_ptr<Session> session = context_.registry->Find(request->session());
-  if (!session) {
-    reactor->Finish(NotFound(request->session()));
-    return reactor;
-  }
   Store* store = context_.store;
-  const int64_t id = session->id();
-  if (!context_.pool->Post([=] {
-        std::vector<v1::Pose> poses;
-        const std::string error =
-            store->LoadTrajectory(id, request->start_time_ns(),
-                                  request->end_time_ns() ? request->end_time_ns() : INT64_MAX,
-                                  request->with_information(), &poses);
-        if (!error.empty()) return reactor->Finish(StorageError(error));
-        for (v1::Pose& p : poses) *response->add_poses() = std::move(p);
-        reactor->Finish(grpc::Status::OK);
-      }))
-    reactor->Finish(Busy());
-  return reactor;
+  return OnQueryThread(context, context_, request->session(), [=](int64_t id) {
+    std::vector<v1::Pose> poses;
+    const std::string error = store->LoadTrajectory(
+        id, request->start_time_ns(), request->end_time_ns() ? request->end_time_ns() : INT64_MAX,
+        request->with_information(), &poses);
+    if (!error.empty()) return StorageError(error);
+    for (v1::Pose& p : poses) *response->add_poses() = std::move(p);
+    return grpc::Status::OK;
+  });
 }
 
 grpc::ServerUnaryReactor* MapsService::GetPoseAt(grpc::CallbackServerContext* context,
                                                  const v1::PoseAtRequest* request,
                                                  v1::PoseAtResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  const std::shared_ptr<Session> session = context_.registry->Find(request->session());
-  if (!session) {
-    reactor->Finish(NotFound(request->session()));
-    return reactor;
-  }
   Store* store = context_.store;
-  const int64_t id = session->id();
-  if (!context_.pool->Post([=] {
-        std::optional<v1::Pose> before, after;
-        const std::string error = store->LoadPosesAround(id, request->time_ns(), &before, &after);
-        if (!error.empty()) return reactor->Finish(StorageError(error));
-        if (!before && !after)
-          return reactor->Finish(
-              grpc::Status(grpc::StatusCode::OUT_OF_RANGE, "the session has no poses yet"));
-        if (!before || !after)
-          return reactor->Finish(grpc::Status(
-              grpc::StatusCode::OUT_OF_RANGE,
-              std::string("t is ") + (before ? "after the newest" : "before the first") +
-                  " pose (" + std::to_string((before ? before : after)->capture_time_ns() * 1e-9) +
-                  " s)"));
-        *response->mutable_pose() = Interpolate(*before, *after, request->time_ns());
-        response->set_before_seq(before->seq());
-        response->set_after_seq(after->seq());
-        reactor->Finish(grpc::Status::OK);
-      }))
-    reactor->Finish(Busy());
-  return reactor;
+  return OnQueryThread(context, context_, request->session(), [=](int64_t id) {
+    std::optional<v1::Pose> before, after;
+    const std::string error = store->LoadPosesAround(id, request->time_ns(), &before, &after);
+    if (!error.empty()) return StorageError(error);
+    if (!before && !after)
+      return grpc::Status(grpc::StatusCode::OUT_OF_RANGE, "the session has no poses yet");
+    if (!before || !after)
+      return grpc::Status(
+          grpc::StatusCode::OUT_OF_RANGE,
+          std::string("t is ") + (before ? "after the newest" : "before the first") + " pose (" +
+              std::to_string((before ? before : after)->capture_time_ns() * 1e-9) + " s)");
+    *response->mutable_pose() = Interpolate(*before, *after, request->time_ns());
+    response->set_before_seq(before->seq());
+    response->set_after_seq(after->seq());
+    return grpc::Status::OK;
+  });
 }
 
 grpc::ServerWriteReactor<v1::MeshChunk>* MapsService::GetMesh(grpc::CallbackServerContext*,
