@@ -45,11 +45,9 @@ int RunMesh(std::span<const std::string> args) {
   }
   const CommandErrors report{"mesh"};
   if (!flags.ok()) return report.Usage(flags.error);
-  if (flags.positional.size() != 1)
-    return report.Usage("expected one session NAME, got " +
-                        std::to_string(flags.positional.size()) + " arguments (see --help)");
-  const std::string& name = flags.positional[0];
-  if (const std::string error = CheckSessionName(name); !error.empty()) return report.Usage(error);
+  std::string name;
+  if (const std::string error = GetSessionName(flags, &name); !error.empty())
+    return report.Usage(error);
   if (!flags.Has("o")) return report.Usage("-o FILE is required");
   const std::string& path = flags.values.find("o")->second;
   v1::MeshRequest request;

@@ -40,11 +40,9 @@ int RunPose(std::span<const std::string> args) {
   }
   const CommandErrors report{"pose"};
   if (!flags.ok()) return report.Usage(flags.error);
-  if (flags.positional.size() != 1)
-    return report.Usage("expected one session NAME, got " +
-                        std::to_string(flags.positional.size()) + " arguments (see --help)");
-  const std::string& name = flags.positional[0];
-  if (const std::string error = CheckSessionName(name); !error.empty()) return report.Usage(error);
+  std::string name;
+  if (const std::string error = GetSessionName(flags, &name); !error.empty())
+    return report.Usage(error);
   if (!flags.Has("at")) return report.Usage("--at T is required (seconds since the epoch)");
   int64_t at_ns = 0;
   if (const std::string error = GetSecondsNs(flags, "at", 0, &at_ns); !error.empty())

@@ -53,11 +53,9 @@ int RunTrajectory(std::span<const std::string> args) {
   }
   const CommandErrors report{"trajectory"};
   if (!flags.ok()) return report.Usage(flags.error);
-  if (flags.positional.size() != 1)
-    return report.Usage("expected one session NAME, got " +
-                        std::to_string(flags.positional.size()) + " arguments (see --help)");
-  const std::string& name = flags.positional[0];
-  if (const std::string error = CheckSessionName(name); !error.empty()) return report.Usage(error);
+  std::string name;
+  if (const std::string error = GetSessionName(flags, &name); !error.empty())
+    return report.Usage(error);
   if (!flags.Has("o")) return report.Usage("-o FILE is required (- for stdout)");
   const std::string& path = flags.values.find("o")->second;
   const std::string format_text =

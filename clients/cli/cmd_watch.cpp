@@ -49,11 +49,9 @@ int RunWatch(std::span<const std::string> args) {
   }
   const CommandErrors report{"watch"};
   if (!flags.ok()) return report.Usage(flags.error);
-  if (flags.positional.size() != 1)
-    return report.Usage("expected one session NAME, got " +
-                        std::to_string(flags.positional.size()) + " arguments (see --help)");
-  const std::string& name = flags.positional[0];
-  if (const std::string error = CheckSessionName(name); !error.empty()) return report.Usage(error);
+  std::string name;
+  if (const std::string error = GetSessionName(flags, &name); !error.empty())
+    return report.Usage(error);
   int count = 0;
   if (const std::string error =
           GetInt(flags, "count", 0, 1, std::numeric_limits<int>::max(), &count);

@@ -29,6 +29,14 @@ std::string CheckSessionName(const std::string& name) {
   return invalid.empty() ? "" : "'" + name + "': " + invalid;
 }
 
+std::string GetSessionName(const ParsedFlags& flags, std::string* name) {
+  if (flags.positional.size() != 1)
+    return "expected one session NAME, got " + std::to_string(flags.positional.size()) +
+           " arguments (see --help)";
+  *name = flags.positional[0];
+  return CheckSessionName(*name);
+}
+
 std::string GetSecondsNs(const ParsedFlags& flags, std::string_view name, int64_t fallback,
                          int64_t* t_ns) {
   *t_ns = fallback;

@@ -20,6 +20,10 @@ std::string GetCallOptions(const ParsedFlags& flags, client::CallOptions* option
 // when it is well-formed.
 std::string CheckSessionName(const std::string& name);
 
+// The one positional argument, a well-formed session NAME, written to *name. Returns a usage
+// error, empty when fine.
+std::string GetSessionName(const ParsedFlags& flags, std::string* name);
+
 // --NAME as seconds (client::ParseSecondsToNs) written to *t_ns; `fallback` when absent.
 // Returns a usage error, empty when fine.
 std::string GetSecondsNs(const ParsedFlags& flags, std::string_view name, int64_t fallback,
