@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <thread>
 #include <vector>
 
@@ -155,7 +156,8 @@ bool SamePose(const v1::Pose& a, const v1::Pose& b) {
 
 // Streams the whole robot run into `name`; returns the acknowledged poses.
 std::vector<v1::Pose> StreamRobotRun(const std::shared_ptr<grpc::Channel>& channel,
-                                     const std::string& name, int frames = 150) {
+                                     const std::string& name, int frames = 150,
+                                     const std::function<void(int)>& after_frame = {}) {
   Ingest ingest(channel, name, /*epoch=*/1);
   std::vector<v1::Pose> acked;
   for (int i = 0; i < frames; ++i) {
@@ -163,6 +165,7 @@ std::vector<v1::Pose> StreamRobotRun(const std::shared_ptr<grpc::Channel>& chann
     EXPECT_TRUE(r.has_ack()) << "frame " << i + 1 << ": " << r.DebugString();
     EXPECT_EQ(r.ack().committed_through(), static_cast<uint64_t>(i + 1));
     acked.push_back(r.ack().pose());
+    if (after_frame) after_frame(i + 1);
   }
   EXPECT_TRUE(ingest.Close().ok());
   return acked;
@@ -172,7 +175,11 @@ TEST(Service, OneSessionEndToEndWithinTheAteBoundAndStoredAsAcknowledged) {
   ServerProcess server;
   auto channel = server.Channel();
   CreateSession(channel.get(), "run");
-  const std::vector<v1::Pose> acked = StreamRobotRun(channel, "run");
+  size_t live_poses = 0;
+  const std::vector<v1::Pose> acked = StreamRobotRun(channel, "run", 150, [&](int sent) {
+    if (sent == 75) live_poses = Trajectory(channel.get(), "run").size();  // while streaming
+  });
+  EXPECT_EQ(live_poses, 75u) << "queries must see what is committed while the session is live";
   const std::vector<v1::Pose> stored = Trajectory(channel.get(), "run");
   ASSERT_EQ(stored.size(), acked.size());
   for (size_t i = 0; i < stored.size(); ++i)
