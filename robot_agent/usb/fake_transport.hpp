@@ -34,8 +34,8 @@ class FakeTransport : public UsbTransport {
   // Splits `bytes` into transfers of the stream's transfer size, the last one short (a
   // zero-length one when the size divides evenly), and delivers them.
   bool DeliverFrame(std::span<const uint8_t> bytes);
-  void Unplug();  // streaming ends, controls fail with kNoDevice, kLeft
-  void Replug();  // kArrived
+  void Unplug();                  // streaming ends, controls fail with kNoDevice, kLeft
+  void Replug();                  // kArrived
   void SetPresent(bool present);  // whether Open() finds a device
 
   std::vector<ControlRequest> Requests() const;  // every control request, in order

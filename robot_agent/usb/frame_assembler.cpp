@@ -4,8 +4,7 @@
 
 namespace sightline::agent::usb {
 
-std::optional<AssembledFrame> FrameAssembler::Push(std::span<const uint8_t> data,
-                                                   size_t capacity) {
+std::optional<AssembledFrame> FrameAssembler::Push(std::span<const uint8_t> data, size_t capacity) {
   ++stats_.transfers;
   const bool short_transfer = data.size() < capacity;
   if (data.empty()) {

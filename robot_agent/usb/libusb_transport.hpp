@@ -42,14 +42,14 @@ struct LibusbConfig {
   std::function<void(const std::string&)> log;  // one line per event; may be empty
 };
 
-struct UsbResultDeleters {
+struct LibusbDeleters {
   void operator()(libusb_context* ctx) const { libusb_exit(ctx); }
   void operator()(libusb_device_handle* handle) const { libusb_close(handle); }
   void operator()(libusb_transfer* transfer) const { libusb_free_transfer(transfer); }
 };
-using ContextPtr = std::unique_ptr<libusb_context, UsbResultDeleters>;
-using HandlePtr = std::unique_ptr<libusb_device_handle, UsbResultDeleters>;
-using TransferPtr = std::unique_ptr<libusb_transfer, UsbResultDeleters>;
+using ContextPtr = std::unique_ptr<libusb_context, LibusbDeleters>;
+using HandlePtr = std::unique_ptr<libusb_device_handle, LibusbDeleters>;
+using TransferPtr = std::unique_ptr<libusb_transfer, LibusbDeleters>;
 
 // libusb error code (negative) or transfer status (>= 0) -> our status.
 UsbStatus StatusFromLibusbError(int rc);
@@ -105,6 +105,7 @@ class LibusbTransport : public UsbTransport {
   void Maintain();
   UsbResult TryOpen();
   void CloseHandle();
+  void Emit(DeviceEvent event);
   void Log(const std::string& line) const;
   UsbResult Fail(const char* what, int rc) const;
 
@@ -137,6 +138,7 @@ class LibusbTransport : public UsbTransport {
 
   // Event thread only.
   bool reconnecting_ = false;
+  bool device_seen_ = false;  // opened once: a reopen no longer needs the same address
   std::chrono::steady_clock::time_point next_attempt_;
   int backoff_ms_ = 0;
   std::string last_open_error_;
