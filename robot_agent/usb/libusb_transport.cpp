@@ -374,6 +374,10 @@ void LibusbTransport::Maintain() {
     notes.swap(notes_);
   }
   for (const HotplugNote& note : notes) {
+    {
+      std::lock_guard lock(stream_mutex_);
+      ++(note.kind == HotplugKind::kLeft ? stats_.hotplug_left : stats_.hotplug_arrived);
+    }
     if (note.kind == HotplugKind::kLeft) {
       std::shared_lock lock(handle_mutex_);
       if (device_ && note.device == device_) {

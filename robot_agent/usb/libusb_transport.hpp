@@ -61,6 +61,8 @@ struct LibusbStats {
   uint64_t resubmit_failures = 0;
   uint64_t disconnects = 0;
   uint64_t reconnects = 0;
+  uint64_t hotplug_arrived = 0;  // hot-plug notifications for a matching device
+  uint64_t hotplug_left = 0;
   int max_in_flight = 0;  // most bulk transfers submitted at once
 };
 

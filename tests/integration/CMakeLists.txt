@@ -22,3 +22,6 @@ foreach(src ${service_tests})
   gtest_discover_tests(integration_${name} DISCOVERY_TIMEOUT 60
                        PROPERTIES LABELS integration TIMEOUT 300)
 endforeach()
+
+# The DP200 USB driver's libusb transport against an emulated device (umockdev).
+add_subdirectory(usb)
