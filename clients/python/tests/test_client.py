@@ -84,6 +84,21 @@ class ClientTest(unittest.TestCase):
             self.assertEqual(x.shape, y.shape, what)
             np.testing.assert_array_equal(x, y, err_msg=what)
 
+    def start_agent(self, session, *flags):
+        """sightline-agent streaming the sim source into `session`, in the background."""
+        with open(os.path.join(TMP, f"agent-{session}.err"), "wb") as err:
+            return subprocess.Popen(
+                [AGENT, "--server", ADDR, "--session", session, "--source", "sim", *flags,
+                 "--spool", os.path.join(TMP, f"spool-{session}")],
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
+
+    def wait_for_session(self, name, agent):
+        deadline = time.monotonic() + 30
+        while name not in [s.name for s in self.client.list_sessions()]:
+            self.assertIsNone(agent.poll(), f"the agent exited before creating {name}")
+            self.assertLess(time.monotonic(), deadline, f"{name} did not appear within 30 s")
+            time.sleep(0.05)
+
     # Sessions
 
     def test_list_sessions_has_s1_with_40_registered_frames(self):
@@ -271,17 +286,9 @@ class ClientTest(unittest.TestCase):
     # Live poses
 
     def test_subscribe_receives_live_poses_while_an_agent_streams(self):
-        err = open(os.path.join(TMP, "agent-s2.err"), "wb")
-        agent = subprocess.Popen(
-            [AGENT, "--server", ADDR, "--session", "s2", "--source", "sim", "--frames", "60",
-             "--rate", "10", "--spool", os.path.join(TMP, "spool-s2")],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
+        agent = self.start_agent("s2", "--frames", "60", "--rate", "10")
         try:
-            deadline = time.monotonic() + 30
-            while "s2" not in [s.name for s in self.client.list_sessions()]:
-                self.assertIsNone(agent.poll(), "the agent exited before creating s2")
-                self.assertLess(time.monotonic(), deadline, "s2 did not appear within 30 s")
-                time.sleep(0.05)
+            self.wait_for_session("s2", agent)
             received = []
             with self.client.subscribe("s2", timeout_s=20) as poses:
                 for pose in poses:
@@ -295,7 +302,6 @@ class ClientTest(unittest.TestCase):
             if agent.poll() is None:
                 agent.kill()
                 agent.wait()
-            err.close()
         seqs = [p.seq for p in received]
         self.assertEqual(seqs, sorted(set(seqs)))
         self.assertTrue(all(np.diff([p.capture_time_ns for p in received]) > 0))
@@ -312,17 +318,24 @@ class ClientTest(unittest.TestCase):
             self.assertEqual(pose.health.inliers, int(row["inliers"][0]))
             self.assertIsNone(pose.information)
 
-        # closing the session ends a subscription to it
-        with self.client.subscribe("s2", timeout_s=20) as poses:
-            closer = threading.Timer(0.3, self.client.close_session, args=("s2",))
-            closer.start()
-            start = time.monotonic()
-            self.assertEqual(list(poses), [])
-            closer.join()
-            self.assertLess(time.monotonic() - start, 10)
-        self.assertEqual(self.client.session("s2").state, "closed")
-        with self.assertRaises(sightline.FailedPrecondition):
-            next(self.client.subscribe("s2", timeout_s=10))
+    def test_closing_the_session_ends_the_subscription(self):
+        agent = self.start_agent("s3", "--frames", "150", "--rate", "20")
+        try:
+            self.wait_for_session("s3", agent)
+            with self.client.subscribe("s3", timeout_s=20) as poses:
+                first = next(poses)  # the subscription is live on the server
+                self.client.close_session("s3")
+                start = time.monotonic()
+                rest = list(poses)  # the poses committed before the close, then the end
+                self.assertLess(time.monotonic() - start, 10)
+            self.assertTrue(all(p.seq > first.seq for p in rest))
+        finally:
+            agent.kill()
+            agent.wait()
+        self.assertEqual(self.client.session("s3").state, "closed")
+        with self.assertRaises(sightline.FailedPrecondition) as cm:
+            next(self.client.subscribe("s3", timeout_s=10))
+        self.assertIn("closed", cm.exception.details)
 
     def test_subscription_close_stops_iteration(self):
         poses = self.client.subscribe("s1", timeout_s=30)
