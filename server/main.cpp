@@ -35,6 +35,8 @@ SQLite database FILE; clients query maps (Maps, Sessions) and watch live poses (
   --max-receive-mb N         largest message accepted, MiB (default 4)
   --query-budget-ms N        map queries are interrupted after this (default 2000)
   --shutdown-grace-ms N      on SIGTERM, open calls are cancelled after this (default 5000)
+  --subscriber-stall-ms N    a pose subscriber that reads nothing this long is cancelled
+                             (default 30000)
   -h, --help                 this text
 
 SIGTERM or SIGINT: stop accepting calls, finish or cancel open ones, commit, checkpoint, exit 0.
@@ -99,7 +101,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sightline-server: %s\n", error.c_str());
     return 1;
   }
-  PoseHub hub;
+  PoseHub hub(std::chrono::milliseconds(config.subscriber_stall_ms));
   auto registry = std::make_unique<SessionRegistry>(store.get(), &hub, config.max_queued_frames);
   if (error = registry->Load(); !error.empty()) {
     std::fprintf(stderr, "sightline-server: loading sessions from %s: %s\n", config.db.c_str(),

@@ -1,5 +1,6 @@
 #include "server/poses_service.hpp"
 
+#include <chrono>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -24,6 +25,15 @@ class Subscription final : public PoseSubscriber {
       return;
     }
     StartWriteLocked(lock, pose);
+  }
+
+  void CancelIfStalled(std::chrono::steady_clock::time_point now,
+                       std::chrono::milliseconds limit) override {
+    std::unique_lock lock(mutex_);
+    if (writing_ && now - write_started_ > limit)
+      FinishLocked(lock, grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                                      "the subscriber read nothing for " +
+                                          std::to_string(limit.count()) + " ms"));
   }
 
   void SessionClosed() override {
@@ -62,6 +72,7 @@ class Subscription final : public PoseSubscriber {
  private:
   void StartWriteLocked(std::unique_lock<std::mutex>& lock, const v1::Pose& pose) {
     writing_ = true;
+    write_started_ = std::chrono::steady_clock::now();
     current_ = pose;
     Reactor* reactor = reactor_;
     lock.unlock();
@@ -82,6 +93,7 @@ class Subscription final : public PoseSubscriber {
   Reactor* reactor_;
   v1::Pose current_;
   std::optional<v1::Pose> waiting_;
+  std::chrono::steady_clock::time_point write_started_;
   bool writing_ = false;
   bool finished_ = false;
   bool closing_ = false;

@@ -33,6 +33,8 @@ std::string ApplySetting(const std::string& key, const std::string& value, Serve
   if (key == "max-receive-mb") return SetInt(key, value, 1, 64, &c->max_receive_mb);
   if (key == "query-budget-ms") return SetInt(key, value, 10, 600000, &c->query_budget_ms);
   if (key == "shutdown-grace-ms") return SetInt(key, value, 0, 600000, &c->shutdown_grace_ms);
+  if (key == "subscriber-stall-ms")
+    return SetInt(key, value, 100, 3600000, &c->subscriber_stall_ms);
   return "unknown setting '" + key + "'";
 }
 

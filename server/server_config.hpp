@@ -17,6 +17,8 @@ struct ServerConfig {
                                            // pair is 2.4 MB uncompressed)
   int query_budget_ms = 2000;              // a map query is interrupted after this
   int shutdown_grace_ms = 5000;            // SIGTERM: calls still open after this are cancelled
+  int subscriber_stall_ms = 30000;         // a pose subscriber that reads nothing this long is
+                                           // cancelled
 };
 
 // Applies `key = value` lines; "" on success, else "FILE:LINE: problem".

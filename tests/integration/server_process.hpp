@@ -18,7 +18,9 @@ namespace sightline::testing {
 class ServerProcess {
  public:
   // Starts the server on `db` (a fresh temporary one when empty) and port `port` (0 = any).
-  explicit ServerProcess(std::string db = "", int port = 0) : db_(std::move(db)) {
+  explicit ServerProcess(std::string db = "", int port = 0,
+                         std::vector<std::string> extra_args = {})
+      : db_(std::move(db)), extra_args_(std::move(extra_args)) {
     if (db_.empty()) {
       char folder[] = "/tmp/sightline-test-XXXXXX";
       dir_ = mkdtemp(folder);
@@ -68,8 +70,13 @@ class ServerProcess {
       const std::string listen = "127.0.0.1:" + std::to_string(port);
       // A short shutdown grace: gRPC 1.51 waits the whole grace while a client connection is
       // open, even an idle one, and the tests keep theirs open across a SIGTERM.
-      execl(SIGHTLINE_SERVER_BINARY, SIGHTLINE_SERVER_BINARY, "--listen", listen.c_str(), "--db",
-            db_.c_str(), "--shutdown-grace-ms", "1000", static_cast<char*>(nullptr));
+      std::vector<std::string> args = {SIGHTLINE_SERVER_BINARY, "--listen", listen, "--db", db_,
+                                       "--shutdown-grace-ms",   "1000"};
+      args.insert(args.end(), extra_args_.begin(), extra_args_.end());
+      std::vector<char*> argv;
+      for (std::string& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(SIGHTLINE_SERVER_BINARY, argv.data());
       _exit(127);
     }
     close(out[1]);
@@ -91,6 +98,7 @@ class ServerProcess {
 
   std::string dir_;
   std::string db_;
+  std::vector<std::string> extra_args_;
   std::string address_;
   int port_ = 0;
   pid_t pid_ = 0;

@@ -329,7 +329,7 @@ TEST(Service, FourConcurrentSessionsAreIsolatedFromAGarbageFeed) {
 }
 
 TEST(Service, LiveSubscribersGetPosesAndAStuckOneDoesNotStallIngest) {
-  ServerProcess server;
+  ServerProcess server("", 0, {"--subscriber-stall-ms", "2000"});
   auto channel = server.Channel();
   CreateSession(channel.get(), "live");
   // A subscriber that never reads, on a channel with a small flow-control window.
@@ -339,6 +339,7 @@ TEST(Service, LiveSubscribersGetPosesAndAStuckOneDoesNotStallIngest) {
       grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), small_window);
   auto stuck_stub = v1::Poses::NewStub(stuck_channel);
   grpc::ClientContext stuck_context;
+  stuck_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(90));
   v1::SubscribeRequest request;
   request.set_session("live");
   auto stuck = stuck_stub->Subscribe(&stuck_context, request);
@@ -371,7 +372,16 @@ TEST(Service, LiveSubscribersGetPosesAndAStuckOneDoesNotStallIngest) {
   EXPECT_EQ(seen.back(), 900u);
   EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
   reader_context.TryCancel();
-  stuck_context.TryCancel();
+  // The stuck subscriber was cancelled by the server once its writes made no progress for 2 s.
+  std::this_thread::sleep_for(std::chrono::milliseconds(3500));
+  int buffered = 0;
+  for (v1::Pose pose; stuck->Read(&pose);) ++buffered;
+  const grpc::Status stuck_status = stuck->Finish();
+  EXPECT_EQ(stuck_status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED)
+      << stuck_status.error_message();
+  EXPECT_NE(stuck_status.error_message().find("read nothing"), std::string::npos)
+      << "ended by the client's own deadline, not by the server: " << stuck_status.error_message();
+  EXPECT_LT(buffered, 900) << "the stuck subscriber's window never filled: the test proves nothing";
   EXPECT_EQ(server.Stop(SIGTERM), 0) << "shutdown with open subscriptions must not hang";
 }
 
