@@ -84,6 +84,8 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
   source_options.max_frames = options.frames;
   // seq k carries source frame k - 1: a restarted agent continues where this spool stopped.
   source_options.start_index = static_cast<int>(spool.FramesAppended());
+  source_options.dp200 = options.dp200;
+  source_options.log = LogLine;
   SourceOpenResult source_opened = OpenFrameSource(source_options);
   if (!source_opened.ok()) {
     LogLine(source_opened.error);
@@ -177,6 +179,7 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
   }
 
   stop_threads = true;
+  source.Cancel();  // a live source may be waiting for its sensor
   capturer.join();
   uplink.Stop();
   flusher.join();

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "proto/wire/convert.hpp"
+#include "robot_agent/usb/usb_source_spec.hpp"
 
 namespace sightline::agent {
 namespace {
@@ -19,7 +20,7 @@ struct FlagSpec {
 constexpr FlagSpec kFlags[] = {
     {"server", "HOST:PORT", "the sightline-server to send to (required)"},
     {"session", "NAME", "session name [A-Za-z0-9._-]{1,64}, created or reopened (required)"},
-    {"source", "SRC", "sim | replay:DIR (required); see above"},
+    {"source", "SRC", "sim | replay:DIR | usb[:VID:PID] (required); see above"},
     {"sensor", "FILE|PRESET", "replay: sensor JSON or preset (tum, 7scenes) over DIR/sensor.json"},
     {"frames", "N", "at most N frames in all (default: the whole source)"},
     {"rate", "HZ|max", "capture rate; max: as fast as the source goes (default max)"},
@@ -29,6 +30,9 @@ constexpr FlagSpec kFlags[] = {
     {"no-window", nullptr, "keep pixels outside the noise model's valid intensity window"},
     {"no-bias", nullptr, "do not subtract the noise model's range bias"},
     {"method", "M", "default | paper: the session's tracker (default: the server's)"},
+    {"modulation-mhz", "F", "usb: modulation frequency, MHz (default 20: unambiguous 7.49 m)"},
+    {"shutter-us", "N", "usb: exposure / shutter time, microseconds (default 1000)"},
+    {"cmr", "N", "usb: ambient-light cancellations (CMR count) per frame (default 1)"},
     {"retention", "R", "all | keyframes | none: frame payloads the server keeps (default all)"},
 };
 
@@ -72,10 +76,11 @@ std::string DefaultSpoolDir(const std::string& session, const std::string& state
 
 std::string AgentUsage() {
   std::string text =
-      "usage: sightline-agent --server HOST:PORT --session NAME --source sim|replay:DIR\n"
+      "usage: sightline-agent --server HOST:PORT --session NAME --source sim|replay:DIR|usb\n"
       "                       [--sensor FILE|PRESET] [--frames N] [--rate HZ|max] [--spool DIR]\n"
       "                       [--spool-max-mb N] [--median XxYxT] [--no-window] [--no-bias]\n"
       "                       [--method default|paper] [--retention all|keyframes|none]\n"
+      "                       [--modulation-mhz F] [--shutter-us N] [--cmr N]   (usb)\n"
       "Captures range frames, filters them (validity window, bias correction, optional median),\n"
       "spools them durably on disk and streams them to a sightline-server, which registers and\n"
       "stores them. Frames are deleted from the spool only once the server has committed them;\n"
@@ -85,6 +90,10 @@ std::string AgentUsage() {
       "               at 3 Hz, exposure 3: what `sightline simulate --scene room --trajectory\n"
       "               robot-run` writes)\n"
       "  replay:DIR   a TUM-layout dataset folder (depth.txt, PNGs, sensor.json)\n"
+      "  usb[:VID:PID] a DP200 on USB, live (docs/dp200-usb.md): the first device with\n"
+      "               VID:PID (hex; default the placeholder 1234:5678), or usb:BUS/ADDRESS;\n"
+      "               configured with --modulation-mhz, --shutter-us, --cmr; an unplugged\n"
+      "               sensor is waited for and the session continues when it is back\n"
       "A restarted agent continues a finite source at the first frame it has not spooled yet.\n\n"
       "Flags:\n";
   size_t width = 0;
@@ -154,11 +163,42 @@ AgentFlagsResult ParseAgentFlags(std::span<const std::string> args, const std::s
   if (std::string error = wire::ValidateSessionName(options.session); !error.empty())
     return fail("--session: " + error);
   options.source = values["source"];
-  if (options.source != "sim" &&
-      !(options.source.rfind("replay:", 0) == 0 && options.source.size() > 7))
-    return fail("--source: expected sim or replay:DIR, got '" + options.source + "'");
+  const bool usb_source = usb::IsUsbSpec(options.source);
+  if (usb_source) {
+    if (const usb::UsbSpecResult spec = usb::ParseUsbSpec(options.source); !spec.ok())
+      return fail(spec.error);
+  } else if (options.source != "sim" &&
+             !(options.source.rfind("replay:", 0) == 0 && options.source.size() > 7)) {
+    return fail("--source: expected sim, replay:DIR or usb[:VID:PID], got '" + options.source +
+                "'");
+  }
+  for (const char* device_flag : {"modulation-mhz", "shutter-us", "cmr"})
+    if (values.count(device_flag) && !usb_source)
+      return fail(std::string("--") + device_flag + " applies to --source usb only");
+  if (values.count("modulation-mhz")) {
+    double mhz = 0;
+    if (!ParseDouble(values["modulation-mhz"], &mhz) || !(mhz >= 1) || mhz > 200)
+      return fail("--modulation-mhz: expected a frequency in 1..200 MHz, got '" +
+                  values["modulation-mhz"] + "'");
+    options.dp200.modulation_frequency_hz = static_cast<uint32_t>(std::llround(mhz * 1e6));
+  }
+  if (values.count("shutter-us")) {
+    long long us = 0;
+    if (!ParseInteger(values["shutter-us"], 1, usb::kMaxShutterTimeUs, &us))
+      return fail("--shutter-us: expected an integer in 1..1000000, got '" + values["shutter-us"] +
+                  "'");
+    options.dp200.shutter_time_us = static_cast<uint32_t>(us);
+  }
+  if (values.count("cmr")) {
+    long long cmr = 0;
+    if (!ParseInteger(values["cmr"], 0, usb::kMaxCmrCount, &cmr))
+      return fail("--cmr: expected an integer in 0.." + std::to_string(usb::kMaxCmrCount) +
+                  ", got '" + values["cmr"] + "'");
+    options.dp200.cmr_count = static_cast<uint32_t>(cmr);
+  }
   if (values.count("sensor")) {
-    if (options.source == "sim") return fail("--sensor applies to --source replay:DIR only");
+    if (options.source == "sim" || usb_source)
+      return fail("--sensor applies to --source replay:DIR only");
     options.sensor = values["sensor"];
   }
   if (values.count("frames")) {

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "robot_agent/filter_pipeline.hpp"
+#include "robot_agent/usb/dp200_protocol.hpp"
 #include "sightline/v1/types.pb.h"
 
 namespace sightline::agent {
@@ -15,7 +16,7 @@ namespace sightline::agent {
 struct AgentOptions {
   std::string server;                 // HOST:PORT
   std::string session;                // session name ([A-Za-z0-9._-]{1,64})
-  std::string source;                 // "sim" | "replay:DIR"
+  std::string source;                 // "sim" | "replay:DIR" | "usb[:VID:PID]" (usb_source_spec)
   std::optional<std::string> sensor;  // --sensor FILE|PRESET (replay only)
   int frames = 0;                     // > 0: stop after this many frames in all
   double rate_hz = 0;                 // capture pacing; 0 = as fast as the source gives frames
@@ -23,6 +24,7 @@ struct AgentOptions {
   uint64_t spool_max_bytes = 256ull << 20;
   FilterConfig filter;
   v1::TrackingMethod method = v1::TRACKING_METHOD_UNSPECIFIED;
+  usb::Dp200Settings dp200;  // usb: --modulation-mhz, --shutter-us, --cmr
   v1::FrameRetention retention = v1::FRAME_RETENTION_UNSPECIFIED;  // the server's default: all
 };
 

@@ -170,7 +170,7 @@ void Dp200Source::Cancel() {
 
 SourceFrame Dp200Source::Next() {
   while (true) {
-    if (cancelled_ || (config_.max_frames > 0 && next_ >= config_.max_frames)) return {};
+    if (cancelled_ || (config_.max_frames != 0 && next_ >= config_.max_frames)) return {};
     std::unique_lock lock(mutex_);
     changed_.wait_for(lock, kWaitSlice, [&] {
       return cancelled_ || !queue_.empty() || device_left_ || device_arrived_;

@@ -5,6 +5,7 @@
 // and the sensor description built from what the device reports (size, field of view, serial).
 // A live source: Next() blocks until a frame comes; across an unplug it waits, and when the
 // transport has reopened the device it configures it again and streams on.
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <deque>
@@ -25,7 +26,7 @@ struct Dp200SourceConfig {
   StreamConfig stream;            // bulk IN pool
   AssemblerConfig assembler;      // oversize limit
   int control_timeout_ms = 1000;  // every control transfer
-  int max_frames = 0;             // > 0: the source ends after this many frames
+  int max_frames = 0;             // > 0: the source ends after this many; < 0: it has ended
   size_t queue_frames = 8;        // assembled frames waiting for Next(); beyond, the oldest go
   double native_rate_hz = 30;     // what --help and the status line say (not measured)
 };
@@ -51,14 +52,14 @@ class Dp200Source : public FrameSource {
   ~Dp200Source() override;
 
   const io::SensorDescription& Sensor() const override { return sensor_; }
-  int FrameCount() const override { return config_.max_frames; }  // 0: unbounded
+  int FrameCount() const override { return std::max(config_.max_frames, 0); }  // 0: unbounded
   int NextIndex() const override { return next_; }
   SourceFrame Next() override;
   double NativeRateHz() const override { return config_.native_rate_hz; }
   const std::string& Spec() const override { return config_.spec; }
 
   // Makes a blocked Next() return the end within ~100 ms (the agent is stopping).
-  void Cancel();
+  void Cancel() override;
   const Dp200DeviceInfo& Info() const { return info_; }
   Dp200SourceStats Stats() const;
 

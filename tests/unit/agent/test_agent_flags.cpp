@@ -78,7 +78,7 @@ TEST(AgentFlags, BadFlagsGiveOneLineErrors) {
       With({"stray"}),
       With({"--no-bias=1"}),
       {"--server", "h:1", "--session", "bad name", "--source", "sim"},
-      {"--server", "h:1", "--session", "a", "--source", "usb"},
+      {"--server", "h:1", "--session", "a", "--source", "usb:12:34"},
       {"--server", "h:1", "--session", "a", "--source", "replay:"},
       {"--server", "h:1", "--session", "a", "--source"},
   };

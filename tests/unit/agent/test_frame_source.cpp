@@ -132,7 +132,7 @@ TEST_F(ReplaySourceTest, SensorFlagOverridesSensorJson) {
 }
 
 TEST(FrameSource, BadSpecsAreUsageErrors) {
-  for (const char* spec : {"usb", "replay:", "simulator"}) {
+  for (const char* spec : {"usb:12:34", "replay:", "simulator"}) {
     const SourceOpenResult opened = Open(spec);
     EXPECT_FALSE(opened.ok()) << spec;
     EXPECT_TRUE(opened.usage_error) << spec;
