@@ -11,11 +11,19 @@ from .model import InterpolatedPose, Mesh, Pose, Session, Stats, trajectory_arra
 
 # Big meshes and long trajectories exceed gRPC's default 4 MiB per message (a full 65536-triangle
 # chunk alone can). Keepalive as the agent's: the server accepts pings no closer than 5 s.
+# A local subchannel pool gives each channel its own connection: gRPC would otherwise put every
+# channel to the same address on one, and the server serves only 8 streams per connection at a
+# time (more wait), so subscriptions would starve each other and the calls.
 _CHANNEL_OPTIONS = [
     ("grpc.max_receive_message_length", 512 * 1024 * 1024),
     ("grpc.keepalive_time_ms", 10000),
     ("grpc.keepalive_timeout_ms", 5000),
+    ("grpc.use_local_subchannel_pool", 1),
 ]
+
+
+def _channel(address):
+    return grpc.insecure_channel(address, options=_CHANNEL_OPTIONS)
 
 
 def _ns(t_s):
@@ -34,10 +42,9 @@ class Client:
         self.address = address
         self.deadline_s = deadline_s
         self._pb = stubs.load()
-        self._channel = grpc.insecure_channel(address, options=_CHANNEL_OPTIONS)
+        self._channel = _channel(address)
         self._sessions = self._pb.sessions_pb2_grpc.SessionsStub(self._channel)
         self._maps = self._pb.maps_pb2_grpc.MapsStub(self._channel)
-        self._poses = self._pb.poses_pb2_grpc.PosesStub(self._channel)
 
     def close(self):
         self._channel.close()
@@ -170,21 +177,25 @@ class Client:
         (use it in a ``for`` loop or ``with`` block). The subscription starts at once, and
         carries only poses committed from then on; a reader slower than the poses gets the
         newest, skipping older ones. It ends when the session is closed, when ``close()`` is
-        called, or raises DeadlineExceeded once ``timeout_s`` (None: never) has passed."""
+        called, or raises DeadlineExceeded once ``timeout_s`` (None: never) has passed.
+        Each subscription has a connection of its own, so any number can be open at once."""
         return Subscription(self, name, timeout_s)
 
 
 class Subscription:
-    """A live Poses.Subscribe stream; iterate it for :class:`Pose`, ``close()`` to stop."""
+    """A live Poses.Subscribe stream on a connection of its own; iterate it for :class:`Pose`,
+    ``close()`` to stop."""
 
     _RPC = "Poses.Subscribe"
 
     def __init__(self, client, name, timeout_s):
-        self._client = client
+        self._address = client.address
         self.session = name
         self._closed = threading.Event()
-        request = client._pb.poses_pb2.SubscribeRequest(session=name)
-        self._call = client._poses.Subscribe(request, timeout=timeout_s)
+        self._channel = _channel(client.address)
+        stub = client._pb.poses_pb2_grpc.PosesStub(self._channel)
+        self._call = stub.Subscribe(client._pb.poses_pb2.SubscribeRequest(session=name),
+                                    timeout=timeout_s)
 
     def __iter__(self):
         return self
@@ -195,18 +206,23 @@ class Subscription:
         try:
             return Pose.from_proto(next(self._call))
         except StopIteration:  # the server ended the stream with OK: the session was closed
-            self._closed.set()
+            self._end()
             raise
         except grpc.RpcError as e:
             if self._closed.is_set() and e.code() == grpc.StatusCode.CANCELLED:
                 raise StopIteration from None  # our own close()
-            self._closed.set()
-            raise from_rpc_error(self._RPC, e, self._client.address) from None
+            self._end()
+            raise from_rpc_error(self._RPC, e, self._address) from None
+
+    def _end(self):
+        self._closed.set()
+        self._channel.close()
 
     def close(self):
-        """Cancels the subscription; iterating it afterwards stops."""
+        """Cancels the subscription and closes its connection; iterating it afterwards stops."""
         self._closed.set()
         self._call.cancel()
+        self._channel.close()
 
     def __enter__(self):
         return self
@@ -216,6 +232,6 @@ class Subscription:
 
     def __del__(self):
         try:
-            self._call.cancel()
+            self.close()
         except Exception:
             pass

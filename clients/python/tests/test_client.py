@@ -289,14 +289,21 @@ class ClientTest(unittest.TestCase):
         agent = self.start_agent("s2", "--frames", "60", "--rate", "10")
         try:
             self.wait_for_session("s2", agent)
-            received = []
-            with self.client.subscribe("s2", timeout_s=20) as poses:
-                for pose in poses:
+            # ten at once: more than the server serves on one connection (8)
+            subscriptions = [self.client.subscribe("s2", timeout_s=20) for _ in range(10)]
+            try:
+                received = []
+                for pose in subscriptions[0]:
                     received.append(pose)
                     if len(received) == 3:
                         break
+                others = [next(s) for s in subscriptions[1:]]
+                self.assertIn("s2", [s.name for s in self.client.list_sessions()])
+            finally:
+                for s in subscriptions:
+                    s.close()
             self.assertEqual(len(received), 3)
-            self.assertIsNone(agent.poll(), "the agent finished before 3 live poses were read")
+            self.assertIsNone(agent.poll(), "the agent finished before the live poses were read")
             self.assertEqual(agent.wait(timeout=60), 0)
         finally:
             if agent.poll() is None:
@@ -309,7 +316,7 @@ class ClientTest(unittest.TestCase):
         # the live poses are the ones the server stored
         traj = self.client.trajectory("s2")
         self.assertEqual(len(traj), 60)
-        for pose in received:
+        for pose in received + others:
             row = traj[traj["seq"] == pose.seq]
             self.assertEqual(len(row), 1)
             np.testing.assert_array_equal(
