@@ -66,11 +66,14 @@ SIGHTLINE_ADDR=$ADDR SIGHTLINE_CLI=$SL SIGHTLINE_AGENT=$AGENT SIGHTLINE_TEST_TMP
 grep -q '^OK$' "$tmp/unittest.log" || fail "unittest did not end with OK"
 grep -Eq '^Ran [1-9][0-9]* tests? ' "$tmp/unittest.log" || fail "unittest ran no test"
 
-echo "== examples/fetch_map.py"
-"$PY" "$ROOT/clients/python/examples/fetch_map.py" --server "$ADDR" --session s1 \
-  --ply "$tmp/example.ply" --watch-timeout 1 >"$tmp/example.out" 2>"$tmp/example.err" ||
-  { cat "$tmp/example.out"; fail "fetch_map.py exited $?"; }
+echo "== examples/fetch_map.py, without SIGHTLINE_STUBS: the client generates them into its cache"
+env -u SIGHTLINE_STUBS "$PY" "$ROOT/clients/python/examples/fetch_map.py" --server "$ADDR" \
+  --session s1 --ply "$tmp/example.ply" --watch-timeout 1 >"$tmp/example.out" \
+  2>"$tmp/example.err" || { cat "$tmp/example.out"; fail "fetch_map.py exited $?"; }
 cat "$tmp/example.out"
+cached=$(find "$tmp/cache/sightline/python-stubs" -path '*/sightline/v1/poses_pb2_grpc.py' | wc -l)
+echo "check: stubs generated once into \$XDG_CACHE_HOME/sightline/python-stubs ($cached)"
+[ "$cached" -eq 1 ] || fail "expected one generated stub set in the cache, found $cached"
 grep -q '^trajectory: 40 poses' "$tmp/example.out" || fail "the example did not print 40 poses"
 grep -q '^mesh: wrote .*example.ply' "$tmp/example.out" || fail "the example wrote no mesh"
 triangles=$(sed -n 's/^element face //p' "$tmp/example.ply")

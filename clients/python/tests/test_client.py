@@ -229,6 +229,10 @@ class ClientTest(unittest.TestCase):
         self.assertLess(len(mesh.triangles), len(full.triangles))
         b = np.asarray(box, dtype=np.float32)
         self.assertTrue(((mesh.vertices >= b[0]) & (mesh.vertices <= b[1])).all())
+        # a box far from the map: the server's single empty chunk
+        empty = self.client.mesh("s1", bbox=((100, 100, 100), (101, 101, 101)))
+        self.assertEqual([a.shape for a in empty], [(0, 3), (0, 3), (0, 3)])
+        self.assertEqual([a.dtype for a in empty], [np.float32, np.float32, np.uint32])
         with self.assertRaises(sightline.InvalidArgument) as cm:
             self.client.mesh("s1", bbox=(hi, lo))
         self.assertIn("box", cm.exception.details)
