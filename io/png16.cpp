@@ -6,26 +6,10 @@
 #include <cstdio>
 #include <memory>
 
+#include "io/png_codec.hpp"
+
 namespace sightline::io {
 namespace {
-
-struct FileCloser {
-  void operator()(std::FILE* f) const { std::fclose(f); }
-};
-using FilePtr = std::unique_ptr<std::FILE, FileCloser>;
-
-// libpng reports errors by longjmp. Its message is copied here (a plain char buffer: nothing
-// with a destructor may live between setjmp and longjmp).
-struct PngErrorState {
-  char message[256] = {0};
-};
-
-void OnPngError(png_structp png, png_const_charp message) {
-  auto* state = static_cast<PngErrorState*>(png_get_error_ptr(png));
-  std::snprintf(state->message, sizeof(state->message), "%s", message);
-  png_longjmp(png, 1);
-}
-void OnPngWarning(png_structp, png_const_charp) {}  // benign (e.g. unknown chunks): ignore
 
 // Everything between setjmp and the end lives in this function and holds only trivially
 // destructible locals; the outputs are written through pointers owned by the caller.
@@ -88,43 +72,6 @@ std::string DecodeGray(std::FILE* file, int* width, int* height, std::vector<uin
   return {};
 }
 
-std::string EncodeGray16(std::FILE* file, const Image16& image, std::vector<uint16_t>* swapped,
-                         std::vector<png_bytep>* rows) {
-  PngErrorState state;
-  png_structp png =
-      png_create_write_struct(PNG_LIBPNG_VER_STRING, &state, OnPngError, OnPngWarning);
-  if (!png) return "out of memory";
-  png_infop info = png_create_info_struct(png);
-  if (!info) {
-    png_destroy_write_struct(&png, nullptr);
-    return "out of memory";
-  }
-  const size_t w = static_cast<size_t>(image.width);
-  // Big-endian copy up front instead of png_set_swap: keeps the caller's image const.
-  swapped->resize(image.pixels.size());
-  for (size_t i = 0; i < image.pixels.size(); ++i) {
-    const uint16_t v = image.pixels[i];
-    uint8_t* b = reinterpret_cast<uint8_t*>(&(*swapped)[i]);
-    b[0] = static_cast<uint8_t>(v >> 8);
-    b[1] = static_cast<uint8_t>(v & 0xff);
-  }
-  rows->resize(static_cast<size_t>(image.height));
-  for (int y = 0; y < image.height; ++y)
-    (*rows)[y] = reinterpret_cast<png_bytep>(swapped->data() + static_cast<size_t>(y) * w);
-  if (setjmp(png_jmpbuf(png))) {
-    png_destroy_write_struct(&png, &info);
-    return state.message[0] ? state.message : "PNG encoding failed";
-  }
-  png_init_io(png, file);
-  png_set_IHDR(png, info, image.width, image.height, 16, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
-               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  png_write_info(png, info);
-  png_write_image(png, rows->data());
-  png_write_end(png, nullptr);
-  png_destroy_write_struct(&png, &info);
-  return {};
-}
-
 }  // namespace
 
 Png16ReadResult ReadPng16(const std::string& path) {
@@ -154,13 +101,18 @@ std::string WritePng16(const std::string& path, const Image16& image) {
   if (image.width < 1 || image.height < 1 ||
       image.pixels.size() != static_cast<size_t>(image.width) * image.height)
     return path + ": image size does not match its pixel count";
-  FilePtr file(std::fopen(path.c_str(), "wb"));
-  if (!file) return path + ": cannot open for writing";
-  std::vector<uint16_t> swapped;
-  std::vector<png_bytep> rows;
-  std::string reason = EncodeGray16(file.get(), image, &swapped, &rows);
-  if (reason.empty() && std::fclose(file.release()) != 0) reason = "write failed (disk full?)";
-  return reason.empty() ? std::string() : path + ": " + reason;
+  // PNG is big-endian: a swapped copy keeps the caller's image const.
+  std::vector<uint16_t> swapped(image.pixels.size());
+  for (size_t i = 0; i < image.pixels.size(); ++i) {
+    const uint16_t v = image.pixels[i];
+    uint8_t* b = reinterpret_cast<uint8_t*>(&swapped[i]);
+    b[0] = static_cast<uint8_t>(v >> 8);
+    b[1] = static_cast<uint8_t>(v & 0xff);
+  }
+  std::vector<png_bytep> rows(static_cast<size_t>(image.height));
+  for (int y = 0; y < image.height; ++y)
+    rows[y] = reinterpret_cast<png_bytep>(swapped.data() + static_cast<size_t>(y) * image.width);
+  return WritePngRows(path, image.width, image.height, 16, PNG_COLOR_TYPE_GRAY, rows);
 }
 
 }  // namespace sightline::io

@@ -9,10 +9,9 @@
 #include "clients/cli/flags.hpp"
 #include "clients/cli/service_flags.hpp"
 #include "clients/client/call.hpp"
-#include "clients/client/channel.hpp"
+#include "clients/client/map_fetch.hpp"
 #include "clients/client/mesh_query.hpp"
 #include "core/ply_writer.hpp"
-#include "sightline/v1/maps.grpc.pb.h"
 
 namespace sightline::cli {
 namespace {
@@ -67,26 +66,10 @@ int RunMesh(std::span<const std::string> args) {
   if (const std::string error = GetCallOptions(flags, &options); !error.empty())
     return report.Usage(error);
 
-  const auto stub = v1::Maps::NewStub(client::MakeChannel(options.server));
-  const auto context = client::MakeCallContext(options.deadline_ms);
-  const auto reader = stub->GetMesh(context.get(), request);
-  client::MeshAssembler assembler;
-  v1::MeshChunk chunk;
-  std::string bad_chunk;
-  while (bad_chunk.empty() && reader->Read(&chunk)) bad_chunk = assembler.Add(chunk);
-  if (!bad_chunk.empty()) {
-    context->TryCancel();
-    while (reader->Read(&chunk)) {
-    }
-    reader->Finish();
-    return report.Failure(bad_chunk);
-  }
-  const grpc::Status status = reader->Finish();
-  if (!status.ok()) return report.Failure(client::DescribeError(status, options));
-  if (const std::string incomplete = assembler.CheckComplete(); !incomplete.empty())
-    return report.Failure(incomplete);
-
-  const core::TriangleMesh mesh = assembler.TakeMesh();
+  core::TriangleMesh mesh;
+  int chunks = 0;
+  if (const std::string error = client::FetchMesh(options, request, &mesh, &chunks); !error.empty())
+    return report.Failure(error);
   std::ofstream out(path, std::ios::binary);
   const bool ok =
       out && core::WritePly(out, mesh,
@@ -96,8 +79,7 @@ int RunMesh(std::span<const std::string> args) {
   out.close();
   if (!out) return report.Failure(path + ": cannot write");
   std::printf("mesh: wrote %s (%zu vertices, %zu triangles, %d chunk%s)\n", path.c_str(),
-              mesh.vertices.size(), mesh.triangles.size(), assembler.chunks(),
-              assembler.chunks() == 1 ? "" : "s");
+              mesh.vertices.size(), mesh.triangles.size(), chunks, chunks == 1 ? "" : "s");
   return kExitOk;
 }
 

@@ -57,6 +57,10 @@ int RunMesh(std::span<const std::string> args);
 int RunPose(std::span<const std::string> args);
 // Poses.Subscribe: new poses as they are committed, one line each.
 int RunWatch(std::span<const std::string> args);
+// Trajectory over the map's footprint, from above -> PNG.
+int RunPlot(std::span<const std::string> args);
+// The map mesh in perspective -> PNG.
+int RunRender(std::span<const std::string> args);
 
 inline constexpr Command kCommands[] = {
     {"evaluate", "ATE/RPE of an estimated trajectory against ground truth (TUM files)",
@@ -71,6 +75,8 @@ inline constexpr Command kCommands[] = {
     {"mesh", "a session's map mesh from the server -> PLY file", RunMesh},
     {"pose", "a session's pose at a capture time (interpolated)", RunPose},
     {"watch", "follow a session's poses live, one line each", RunWatch},
+    {"plot", "a session's trajectory from above over its map's footprint -> PNG", RunPlot},
+    {"render", "an image of a session's map mesh -> PNG", RunRender},
 };
 
 }  // namespace sightline::cli
