@@ -23,6 +23,7 @@
 #include "proto/wire/convert.hpp"
 #include "proto/wire/frame_codec.hpp"
 #include "sightline/v1/ingest.grpc.pb.h"
+#include "sightline/v1/maps.grpc.pb.h"
 #include "sightline/v1/sessions.grpc.pb.h"
 #include "tests/integration/server_process.hpp"
 
@@ -200,6 +201,17 @@ int main(int argc, char** argv) {
     const bool kept_up = acked == sent && ack_hz > 0.95 * target && Percentile(all, 0.99) < 1000;
     std::printf("%8d %8d %8d %9.1f %9.1f %9.1f %10.1f %s\n", n, sent, acked, Percentile(all, 0.5),
                 Percentile(all, 0.99), Percentile(all, 1.0), ack_hz, kept_up ? "yes" : "NO");
+    {
+      // Where the server's time goes: registration (ICP) per frame as the server measured it.
+      auto maps = v1::Maps::NewStub(server.Channel());
+      grpc::ClientContext context;
+      v1::StatsRequest request;
+      request.set_session("s0");
+      v1::SessionStats stats;
+      if (maps->GetStats(&context, request, &stats).ok())
+        std::printf("  session s0: registration %.2f ms/frame median, %.2f p95 (server-side)\n",
+                    stats.icp_ms_median(), stats.icp_ms_p95());
+    }
     std::fflush(stdout);
     server.Stop(SIGTERM);
     struct stat st {};
