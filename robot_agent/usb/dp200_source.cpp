@@ -128,6 +128,7 @@ std::string Dp200Source::StartDevice(bool first) {
     return Describe("starting the device", r);
   }
   streaming_ = true;
+  reanchor_ = true;
   return "";
 }
 
@@ -181,7 +182,24 @@ SourceFrame Dp200Source::Next() {
       lock.unlock();
       SourceFrame out;
       out.image = Convert(frame);
-      out.image->t_capture_ns = static_cast<int64_t>(frame.header.timestamp_us) * 1000;
+      const auto now = std::chrono::steady_clock::now();
+      const int64_t device_us = static_cast<int64_t>(frame.header.timestamp_us);
+      if (reanchor_) {
+        reanchor_ = false;
+        anchor_device_us_ = device_us;
+        // The first frame keeps the device's time; after a restart, the host's elapsed time.
+        anchor_ns_ = next_ == 0
+                         ? device_us * 1000
+                         : last_t_ns_ + std::max<int64_t>(
+                                            1, std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                   now - last_frame_at_)
+                                                   .count());
+      }
+      out.image->t_capture_ns =
+          std::max(last_t_ns_ + 1, anchor_ns_ + (device_us - anchor_device_us_) * 1000);
+      last_t_ns_ = out.image->t_capture_ns;
+      last_frame_at_ = now;
+      last_counter_ = frame.header.counter;
       ++next_;
       return out;
     }

@@ -7,6 +7,7 @@
 // transport has reopened the device it configures it again and streams on.
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <memory>
@@ -61,6 +62,8 @@ class Dp200Source : public FrameSource {
   // Makes a blocked Next() return the end within ~100 ms (the agent is stopping).
   void Cancel() override;
   const Dp200DeviceInfo& Info() const { return info_; }
+  // The device's frame counter of the frame Next() returned last.
+  uint32_t LastCounter() const { return last_counter_; }
   Dp200SourceStats Stats() const;
 
   // The device's frame as a RangeImage: raw range / 65536 * c / (2 f) metres, kRawRangeInvalid
@@ -80,6 +83,14 @@ class Dp200Source : public FrameSource {
   int next_ = 0;
   std::atomic<bool> cancelled_{false};
   bool streaming_ = false;  // capture thread only
+  // Capture times (capture thread only): the device's clock, re-anchored after every restart so
+  // that time keeps running forward across a replug (a replugged device's clock starts over).
+  bool reanchor_ = true;
+  int64_t anchor_device_us_ = 0;
+  int64_t anchor_ns_ = 0;
+  int64_t last_t_ns_ = 0;
+  std::chrono::steady_clock::time_point last_frame_at_;
+  uint32_t last_counter_ = 0;
 
   mutable std::mutex mutex_;  // guards everything below
   std::condition_variable changed_;

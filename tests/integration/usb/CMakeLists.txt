@@ -12,3 +12,9 @@ add_test(NAME integration.dp200_umockdev
          COMMAND ${SIGHTLINE_UMOCKDEV_WRAPPER} $<TARGET_FILE:integration_test_dp200_umockdev>)
 set_tests_properties(integration.dp200_umockdev PROPERTIES LABELS "integration;usb" TIMEOUT 300
                      RUN_SERIAL TRUE)  # paced at 30 frames/s: keep the machine to itself
+
+# The emulated sensor as a wrapper process, for the agent end to end
+# (tests/integration/test_dp200_agent_server.sh).
+add_executable(dp200_emulator dp200_emulator.cpp)
+target_link_libraries(dp200_emulator PRIVATE sightline_agent_lib PkgConfig::UMOCKDEV)
+sightline_warnings(dp200_emulator)

@@ -39,7 +39,9 @@ struct Rig {
   void Send(uint32_t counter) { ASSERT_TRUE(transport->DeliverFrame(device.Frame(counter))); }
 };
 
-void ExpectFrameIs(const core::RangeImage& image, const TestDp200& device, uint32_t counter) {
+// With `device_time`, the capture time must be the device's (true until a restart re-anchors).
+void ExpectFrameIs(const core::RangeImage& image, const TestDp200& device, uint32_t counter,
+                   bool device_time = true) {
   ASSERT_EQ(image.width, device.info.width);
   ASSERT_EQ(image.height, device.info.height);
   ASSERT_TRUE(image.HasIntensity());
@@ -53,7 +55,9 @@ void ExpectFrameIs(const core::RangeImage& image, const TestDp200& device, uint3
     }
     EXPECT_EQ(image.intensity[i], TestDp200::RawIntensity(i)) << "pixel " << i;
   }
-  EXPECT_EQ(image.t_capture_ns, (1'000'000 + 33'333ll * counter) * 1000);
+  if (device_time) {
+    EXPECT_EQ(image.t_capture_ns, (1'000'000 + 33'333ll * counter) * 1000);
+  }
 }
 
 TEST(Dp200Source, OpenConfiguresTheDeviceAndDescribesTheSensor) {
@@ -125,7 +129,10 @@ TEST(Dp200Source, UnplugWaitsAndReplugReconfiguresAndStreamsOn) {
   Rig rig;
   ASSERT_TRUE(rig.source) << rig.error;
   rig.Send(0);
+  rig.Send(1);
   ASSERT_TRUE(rig.source->Next().image);
+  SourceFrame before = rig.source->Next();
+  ASSERT_TRUE(before.image);
   rig.transport->Unplug();
   EXPECT_FALSE(rig.transport->Deliver(rig.device.Frame(1)));  // nothing streams now
   rig.device.settings = {};  // a replugged device has lost its settings
@@ -140,7 +147,11 @@ TEST(Dp200Source, UnplugWaitsAndReplugReconfiguresAndStreamsOn) {
   SourceFrame frame = rig.source->Next();  // blocks across the unplug
   replug.join();
   ASSERT_TRUE(frame.image) << frame.error;
-  ExpectFrameIs(*frame.image, rig.device, 0);
+  ExpectFrameIs(*frame.image, rig.device, 0, /*device_time=*/false);
+  // The replugged device's clock started over; the capture times run on by the host's clock
+  // (the frame came >= 250 ms after the one before the unplug).
+  EXPECT_GE(frame.image->t_capture_ns - before.image->t_capture_ns, 250'000'000);
+  EXPECT_EQ(rig.source->LastCounter(), 0u);
   EXPECT_EQ(rig.device.settings.modulation_frequency_hz, 30'000'000u);
   EXPECT_EQ(rig.device.settings.cmr_count, 4u);
   EXPECT_EQ(rig.transport->StreamsStarted(), 2);
