@@ -326,8 +326,11 @@ void LibusbTransport::HandleCompletion(Slot* slot) {
     ++stats_.resubmit_failures;
     if (rc == LIBUSB_ERROR_NO_DEVICE) lost_ = true;
     Log(std::string("resubmitting a bulk transfer: ") + libusb_error_name(rc));
-  } else if (status == UsbStatus::kStall && streaming_) {
-    Log("bulk IN endpoint stalled: the stream stops until it is restarted");
+  } else if (status == UsbStatus::kStall && streaming_ && !lost_) {
+    // libusb_clear_halt is synchronous: not from here. The event thread clears it and
+    // resubmits (libuvc's policy for STALL, done outside the callback).
+    slot->stalled = true;
+    halted_ = true;
   }
   slot->active = false;
   --in_flight_;
@@ -389,6 +392,7 @@ void LibusbTransport::Maintain() {
           std::min(next_attempt_, now + std::chrono::milliseconds(config_.arrival_delay_ms));
     }
   }
+  ClearHalt();
   if (lost_ && connected_) {
     connected_ = false;
     reconnecting_ = true;
@@ -427,6 +431,46 @@ void LibusbTransport::Maintain() {
   }
   Log("device " + SelectorText(config_.selector) + " reconnected");
   Emit(DeviceEvent::kArrived);
+}
+
+void LibusbTransport::ClearHalt() {
+  uint8_t endpoint = 0;
+  {
+    std::lock_guard lock(stream_mutex_);
+    if (!halted_ || !streaming_ || lost_) return;
+    halted_ = false;
+    endpoint = stream_config_.endpoint;
+  }
+  {
+    std::shared_lock lock(handle_mutex_);
+    if (!handle_) return;
+    const int rc = libusb_clear_halt(handle_.get(), endpoint);
+    if (rc == LIBUSB_ERROR_NO_DEVICE) lost_ = true;
+    if (rc != LIBUSB_SUCCESS) {
+      Log(std::string("bulk IN endpoint stalled; libusb_clear_halt: ") + libusb_error_name(rc));
+      if (rc != LIBUSB_ERROR_NO_DEVICE) {
+        std::lock_guard stream_lock(stream_mutex_);
+        halted_ = true;  // try again on the next round
+      }
+      return;
+    }
+  }
+  std::lock_guard lock(stream_mutex_);
+  ++stats_.halts_cleared;
+  Log("bulk IN endpoint stalled; halt cleared, stream resumed");
+  for (auto& slot : slots_) {
+    if (!slot->stalled || !streaming_) continue;
+    slot->stalled = false;
+    const int rc = libusb_submit_transfer(slot->transfer.get());
+    if (rc != LIBUSB_SUCCESS) {
+      ++stats_.resubmit_failures;
+      if (rc == LIBUSB_ERROR_NO_DEVICE) lost_ = true;
+      Log(std::string("resubmitting a bulk transfer: ") + libusb_error_name(rc));
+      continue;
+    }
+    slot->active = true;
+    ++in_flight_;
+  }
 }
 
 LibusbStats LibusbTransport::Stats() const {

@@ -63,7 +63,8 @@ struct LibusbStats {
   uint64_t reconnects = 0;
   uint64_t hotplug_arrived = 0;  // hot-plug notifications for a matching device
   uint64_t hotplug_left = 0;
-  int max_in_flight = 0;  // most bulk transfers submitted at once
+  uint64_t halts_cleared = 0;  // bulk endpoint stalls cleared (libusb_clear_halt)
+  int max_in_flight = 0;       // most bulk transfers submitted at once
 };
 
 class LibusbTransport : public UsbTransport {
@@ -91,7 +92,8 @@ class LibusbTransport : public UsbTransport {
     LibusbTransport* owner = nullptr;
     TransferPtr transfer;
     std::vector<uint8_t> buffer;
-    bool active = false;  // submitted, its callback has not run yet (guarded by stream_mutex_)
+    bool active = false;   // submitted, its callback has not run yet (guarded by stream_mutex_)
+    bool stalled = false;  // came back with a STALL: resubmitted once the halt is cleared
   };
   enum class HotplugKind { kArrived, kLeft };
   struct HotplugNote {
@@ -105,6 +107,7 @@ class LibusbTransport : public UsbTransport {
   void HandleCompletion(Slot* slot);
   void EventLoop();
   void Maintain();
+  void ClearHalt();
   UsbResult TryOpen();
   void CloseHandle();
   void Emit(DeviceEvent event);
@@ -129,6 +132,7 @@ class LibusbTransport : public UsbTransport {
   BufferCallback callback_;
   StreamConfig stream_config_;
   bool streaming_ = false;  // resubmit completed transfers
+  bool halted_ = false;     // the bulk endpoint stalled: the event thread clears it
   int in_flight_ = 0;
   LibusbStats stats_;
 

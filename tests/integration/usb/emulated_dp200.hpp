@@ -110,6 +110,15 @@ class EmulatedDp200 {
     std::lock_guard lock(mutex_);
     silent_until_ = EmuClock::now() + duration;
   }
+  // The bulk IN endpoint halts: its URBs end with a STALL until the host clears the halt.
+  void HaltBulk() {
+    std::lock_guard lock(mutex_);
+    bulk_halted_ = true;
+  }
+  int ClearHalts() const {
+    std::lock_guard lock(mutex_);
+    return clear_halts_;
+  }
   // The cable is pulled: URBs in flight end with ESHUTDOWN, every later ioctl with ENODEV.
   void Unplug() {
     std::lock_guard lock(mutex_);
@@ -186,9 +195,15 @@ class EmulatedDp200 {
         Complete(client, 0, 0);
         return TRUE;
       }
+      case USBDEVFS_CLEAR_HALT:
+        if (!unplugged_) {
+          bulk_halted_ = false;
+          ++clear_halts_;
+        }
+        Complete(client, unplugged_ ? -1 : 0, unplugged_ ? ENODEV : 0);
+        return TRUE;
       case USBDEVFS_CLAIMINTERFACE:
       case USBDEVFS_RELEASEINTERFACE:
-      case USBDEVFS_CLEAR_HALT:
       case USBDEVFS_RESETEP:
       case USBDEVFS_DISCONNECT_CLAIM:
         Complete(client, unplugged_ ? -1 : 0, unplugged_ ? ENODEV : 0);
@@ -292,6 +307,17 @@ class EmulatedDp200 {
 
   // The sensor's clock: frames fall due every 33 ms and go out through the bulk URBs in flight.
   void Produce() {
+    if (bulk_halted_) {
+      for (auto it = in_flight_.begin(); it != in_flight_.end();) {
+        if (!it->bulk) {
+          ++it;
+          continue;
+        }
+        it->urb()->status = -EPIPE;
+        done_.push_back(*it);
+        it = in_flight_.erase(it);
+      }
+    }
     if (unplugged_ || !model_.streaming) return;
     const EmuClock::time_point now = EmuClock::now();
     while (now >= next_frame_) {
@@ -304,8 +330,8 @@ class EmulatedDp200 {
       ++frames_sent_;
     }
     while ((pending_at_ < pending_.size() || zlp_due_) && !pending_.empty()) {
-      auto it =
-          std::find_if(in_flight_.begin(), in_flight_.end(), [](const Urb& u) { return u.bulk; });
+      auto it = std::find_if(in_flight_.begin(), in_flight_.end(),
+                             [&](const Urb& u) { return u.bulk && !bulk_halted_; });
       if (it == in_flight_.end()) return;
       Urb u = *it;
       in_flight_.erase(it);
@@ -363,6 +389,8 @@ class EmulatedDp200 {
   std::deque<Urb> done_;
   bool unplugged_ = false;
   bool control_silent_ = false;
+  bool bulk_halted_ = false;
+  int clear_halts_ = 0;
   EmuClock::time_point silent_until_{};
   EmuClock::time_point next_frame_{};
   uint32_t counter_ = 0;

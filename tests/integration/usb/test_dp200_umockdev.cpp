@@ -140,6 +140,9 @@ TEST_F(Dp200Umockdev, ControlInOutAndStall) {
   const ControlInResult back = transport.ControlIn(EncodeGetSettings(), 500);
   ASSERT_TRUE(back.result.ok());
   EXPECT_EQ(DecodeSettings(back.data)->modulation_frequency_hz, 31'000'000u);
+  const UsbResult out_of_range = transport.ControlOut(EncodeSetModulationFrequency(10), 500);
+  EXPECT_EQ(out_of_range.status, UsbStatus::kStall) << out_of_range.error;
+  EXPECT_EQ(device_.Model().settings.modulation_frequency_hz, 31'000'000u);  // unchanged
   ControlRequest unknown = EncodeStartStreaming();
   unknown.request = 0x7f;
   const UsbResult stalled = transport.ControlOut(unknown, 500);
@@ -245,6 +248,24 @@ TEST_F(Dp200Umockdev, BulkTimeoutsAreResubmittedAndTheStreamResumes) {
   const Dp200SourceStats stats = rig.source->Stats();
   EXPECT_GE(stats.assembler.dropped_frames, 15u);  // ~20 frames never sent, seen as a jump
   EXPECT_GE(stats.assembler.transfer_errors, 4u);
+}
+
+TEST_F(Dp200Umockdev, AStalledBulkEndpointIsClearedAndTheStreamResumes) {
+  Opened rig = OpenSource(/*transfers=*/4);
+  ASSERT_TRUE(rig.source);
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(NextWithin(*rig.source).image);
+  device_.HaltBulk();
+  for (int i = 0; i < 200 && device_.ClearHalts() == 0; ++i) std::this_thread::sleep_for(5ms);
+  EXPECT_EQ(device_.ClearHalts(), 1);
+  for (int i = 0; i < 10; ++i) {
+    SourceFrame frame = NextWithin(*rig.source);
+    ASSERT_TRUE(frame.image) << frame.error;
+    ExpectDeviceFrame(*frame.image, rig.source->LastCounter());
+  }
+  const LibusbStats usb = rig.transport->Stats();
+  EXPECT_EQ(usb.halts_cleared, 1u);
+  EXPECT_EQ(usb.disconnects, 0u);
+  EXPECT_EQ(rig.transport->InFlight(), 4);  // every stalled transfer went back in
 }
 
 TEST_F(Dp200Umockdev, UnplugMidStreamThenReplugResumes) {

@@ -28,22 +28,25 @@ struct TestDp200 {
     const auto arg = DecodeU32Payload(r.data);
     const auto request = static_cast<Dp200Request>(r.request);
     if (r.request_type == kVendorOut) {
-      switch (request) {
-        case Dp200Request::kSetModulationFrequency:
-          if (arg) return settings.modulation_frequency_hz = *arg, out;
-          break;
-        case Dp200Request::kSetShutterTime:
-          if (arg) return settings.shutter_time_us = *arg, out;
-          break;
-        case Dp200Request::kSetCmrCount:
-          if (arg) return settings.cmr_count = *arg, out;
-          break;
-        case Dp200Request::kStartStreaming:
-          return streaming = true, out;
-        case Dp200Request::kStopStreaming:
-          return streaming = false, out;
-        default:
-          break;
+      // Set requests carry one u32; start and stop carry nothing.
+      if (request == Dp200Request::kStartStreaming && r.data.empty()) {
+        streaming = true;
+        return out;
+      }
+      if (request == Dp200Request::kStopStreaming && r.data.empty()) {
+        streaming = false;
+        return out;
+      }
+      uint32_t* field = request == Dp200Request::kSetModulationFrequency
+                            ? &settings.modulation_frequency_hz
+                        : request == Dp200Request::kSetShutterTime ? &settings.shutter_time_us
+                        : request == Dp200Request::kSetCmrCount    ? &settings.cmr_count
+                                                                   : nullptr;
+      if (field && arg) {
+        const uint32_t before = *field;
+        *field = *arg;
+        if (ValidateSettings(settings).empty()) return out;
+        *field = before;  // out of the device's limits: refused with a stall
       }
     } else if (r.request_type == kVendorIn) {
       if (request == Dp200Request::kGetDeviceInfo) {
