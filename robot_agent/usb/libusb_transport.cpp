@@ -94,7 +94,9 @@ UsbResult LibusbTransport::Open() {
   libusb_context* ctx = nullptr;
   if (const int rc = libusb_init(&ctx); rc != LIBUSB_SUCCESS) return Fail("libusb_init", rc);
   context_.reset(ctx);
-  if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG)) {
+  if (!config_.use_hotplug) {
+    Log("hot-plug not used: polling for the device after an unplug");
+  } else if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG)) {
     const bool exact = config_.selector.bus && config_.selector.address;
     libusb_hotplug_callback_handle handle = 0;
     const int rc = libusb_hotplug_register_callback(

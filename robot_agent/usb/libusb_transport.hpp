@@ -39,6 +39,7 @@ struct LibusbConfig {
   int reconnect_initial_ms = 100;  // first reopen attempt after an unplug
   int reconnect_max_ms = 2000;     // backoff doubles up to this
   int arrival_delay_ms = 50;       // a just-arrived device is opened after this (drivers settle)
+  bool use_hotplug = true;  // false: find a returning device by polling even where hot-plug works
   std::function<void(const std::string&)> log;  // one line per event; may be empty
 };
 

@@ -91,8 +91,10 @@ class Dp200Umockdev : public ::testing::Test {
     std::unique_ptr<Dp200Source> source;
     LibusbTransport* transport = nullptr;  // owned by source
   };
-  Opened OpenSource(int transfers) {
-    auto transport = std::make_unique<LibusbTransport>(TransportConfig());
+  Opened OpenSource(int transfers, bool use_hotplug = true) {
+    LibusbConfig transport_config = TransportConfig();
+    transport_config.use_hotplug = use_hotplug;
+    auto transport = std::make_unique<LibusbTransport>(transport_config);
     Opened out;
     out.transport = transport.get();
     Dp200Source::OpenResult opened =
@@ -117,6 +119,8 @@ class Dp200Umockdev : public ::testing::Test {
       ASSERT_EQ(image.intensity[i], TestDp200::RawIntensity(i)) << "pixel " << i;
     }
   }
+  void UnplugMidStreamThenReplug(bool use_hotplug);
+
   UMockdevTestbed* testbed_ = nullptr;
   UMockdevIoctlBase* handler_ = nullptr;
   EmulatedDp200 device_;
@@ -268,8 +272,11 @@ TEST_F(Dp200Umockdev, AStalledBulkEndpointIsClearedAndTheStreamResumes) {
   EXPECT_EQ(rig.transport->InFlight(), 4);  // every stalled transfer went back in
 }
 
-TEST_F(Dp200Umockdev, UnplugMidStreamThenReplugResumes) {
-  Opened rig = OpenSource(/*transfers=*/4);
+// Unplug mid-stream, replug 400 ms later: the transport finds the device again (by hot-plug, or
+// by polling alone), the source reconfigures it and frames flow on.
+void Dp200Umockdev::UnplugMidStreamThenReplug(bool use_hotplug) {
+  Opened rig = OpenSource(/*transfers=*/4, use_hotplug);
+  ASSERT_EQ(rig.transport->HasHotplug(), use_hotplug);
   ASSERT_TRUE(rig.source);
   for (int i = 0; i < 10; ++i) ASSERT_TRUE(NextWithin(*rig.source).image);
   PullCable();
@@ -299,10 +306,19 @@ TEST_F(Dp200Umockdev, UnplugMidStreamThenReplugResumes) {
   const LibusbStats usb = rig.transport->Stats();
   EXPECT_EQ(usb.disconnects, 1u);
   EXPECT_EQ(usb.reconnects, 1u);
-  EXPECT_EQ(usb.hotplug_left, 1u);  // udev's remove and add reached libusb's hot-plug
-  EXPECT_EQ(usb.hotplug_arrived, 1u);
+  // udev's remove and add reached libusb's hot-plug (or nothing did: found by polling)
+  EXPECT_EQ(usb.hotplug_left, use_hotplug ? 1u : 0u);
+  EXPECT_EQ(usb.hotplug_arrived, use_hotplug ? 1u : 0u);
   EXPECT_EQ(rig.source->Stats().restarts, 1u);
   for (int i = 0; i < 5; ++i) ASSERT_TRUE(NextWithin(*rig.source).image);
+}
+
+TEST_F(Dp200Umockdev, UnplugMidStreamThenReplugResumes) {
+  UnplugMidStreamThenReplug(/*use_hotplug=*/true);
+}
+
+TEST_F(Dp200Umockdev, UnplugThenReplugFoundByPollingWithoutHotplug) {
+  UnplugMidStreamThenReplug(/*use_hotplug=*/false);
 }
 
 TEST_F(Dp200Umockdev, TeardownWithTransfersInFlight) {
