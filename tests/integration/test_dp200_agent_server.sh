@@ -4,7 +4,8 @@
 # --source usb`, which sends it to a real sightline-server on loopback. The cable is pulled
 # mid-session and plugged back in: the same session and spool go on, every frame is stored
 # exactly once from one epoch, and the poses match those of the same frames sent by
-# `--source sim` (the USB path only quantises the range to 1/65536 of c/2f).
+# `--source sim` (the USB path only quantises the range to 1/65536 of c/2f). SIGTERM while the
+# sensor is unplugged stops the agent at once, and its next run continues the session.
 # Usage: bash test_dp200_agent_server.sh <path-to-sightline> <project-root>
 set -euo pipefail
 SL=$1
@@ -87,6 +88,36 @@ echo "check: usb-run poses match sim-run's within 5 mm (worst L1 difference $wor
 echo "       $tracked of $FRAMES tracked and converged"
 awk -v w="$worst" 'BEGIN { exit !(w != "" && w < 0.005) }' || fail "poses differ by $worst m"
 [ "$tracked" -ge $((FRAMES - 2)) ] || fail "only $tracked frames tracked"
+echo "== SIGTERM while the sensor is unplugged: the agent stops at once with exit 0; the next run"
+echo "   continues the same session and numbering"
+umockdev-wrapper "$EMULATOR" --fps 10 --unplug-after 10 --down-ms 30000 -- \
+  "$AGENT" --server "$ADDR" --session usb-term --source usb --spool "$tmp/spool-term" \
+  </dev/null >"$tmp/term.out" 2>"$tmp/term.err" &
+emulator_pid=$!
+for _ in $(seq 200); do
+  grep -q 'device 1234:5678 disconnected' "$tmp/term.err" && break
+  sleep 0.05
+done
+grep -q 'device 1234:5678 disconnected' "$tmp/term.err" || fail "no unplug seen"
+agent_pid=$(pgrep -P "$emulator_pid" -f sightline-agent || true)
+[ -n "$agent_pid" ] || fail "no agent under the emulator"
+start=$(date +%s%N)
+kill -TERM "$agent_pid"
+rc=0
+wait "$emulator_pid" || rc=$?
+took_ms=$((($(date +%s%N) - start) / 1000000))
+echo "check: the agent exited $rc within $took_ms ms of SIGTERM while waiting for its sensor"
+[ "$rc" -eq 0 ] || fail "exit $rc after SIGTERM"
+[ "$took_ms" -lt 3000 ] || fail "took $took_ms ms to stop"
+grep -q 'stopped by signal: captured 10 frames' "$tmp/term.err" || fail "no summary of 10 frames"
+timeout 120 umockdev-wrapper "$EMULATOR" --fps 10 -- \
+  "$AGENT" --server "$ADDR" --session usb-term --source usb --frames 20 \
+  --spool "$tmp/spool-term" </dev/null >>"$tmp/term.out" 2>>"$tmp/term.err" ||
+  fail "the second run exited $?"
+got=$(poses usb-term)
+echo "check: session usb-term has seq 1..20 exactly once from one epoch ($got)"
+[ "$got" = "20 20 1 20 1" ] || fail "expected '20 20 1 20 1', got '$got'"
+
 kill -TERM "$server_pid" && wait "$server_pid" || true
 server_pid=""
 echo "PASS"

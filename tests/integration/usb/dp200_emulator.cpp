@@ -127,15 +127,19 @@ int main(int argc, char** argv) {
     std::perror("dp200_emulator: exec");
     _exit(127);
   }
-  bool unplugged = false;
+  // Unplugged once, after `unplug_after` frames, for `down_ms`; the child is watched throughout.
+  enum class Cable { kIn, kOut, kBackIn } cable = Cable::kIn;
+  std::chrono::steady_clock::time_point replug_at;
   int status = 0;
   while (waitpid(child, &status, WNOHANG) == 0) {
-    if (!unplugged && unplug_after > 0 && device.FramesSent() >= unplug_after) {
-      unplugged = true;
+    if (cable == Cable::kIn && unplug_after > 0 && device.FramesSent() >= unplug_after) {
       std::fprintf(stderr, "dp200_emulator: unplugging after %d frames\n", device.FramesSent());
       usb::testing::PullCable(testbed, &device);
-      std::this_thread::sleep_for(std::chrono::milliseconds(down_ms));
+      cable = Cable::kOut;
+      replug_at = std::chrono::steady_clock::now() + std::chrono::milliseconds(down_ms);
+    } else if (cable == Cable::kOut && std::chrono::steady_clock::now() >= replug_at) {
       usb::testing::PlugIn(testbed, &device);
+      cable = Cable::kBackIn;
       std::fprintf(stderr, "dp200_emulator: plugged back in after %d ms\n", down_ms);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
