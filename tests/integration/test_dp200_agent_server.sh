@@ -99,7 +99,11 @@ for _ in $(seq 200); do
   sleep 0.05
 done
 grep -q 'device 1234:5678 disconnected' "$tmp/term.err" || fail "no unplug seen"
-agent_pid=$(pgrep -P "$emulator_pid" -f sightline-agent || true)
+agent_pid=""
+for stat in /proc/[0-9]*/stat; do  # the emulator's child (no procps needed)
+  read -r pid comm _ ppid _ <"$stat" 2>/dev/null || continue
+  [ "$ppid" = "$emulator_pid" ] && [ "$comm" = "(sightline-agent)" ] && agent_pid=$pid
+done
 [ -n "$agent_pid" ] || fail "no agent under the emulator"
 start=$(date +%s%N)
 kill -TERM "$agent_pid"
