@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <thread>
 #include <utility>
 
 #include "core/sim/dp200_noise_model.hpp"
@@ -10,6 +11,8 @@ namespace sightline::agent::usb {
 namespace {
 
 constexpr auto kWaitSlice = std::chrono::milliseconds(100);
+constexpr int kRestartRetries = 3;
+constexpr auto kRestartRetryDelay = std::chrono::milliseconds(200);
 
 std::string Describe(const char* step, const UsbResult& result) {
   return std::string(step) + " failed (" + UsbStatusName(result.status) + "): " + result.error;
@@ -216,8 +219,16 @@ SourceFrame Dp200Source::Next() {
       lock.unlock();
       if (streaming_) transport_->StopStreaming();
       streaming_ = false;
-      if (std::string error = StartDevice(/*first=*/false); !error.empty()) {
-        if (!transport_->Connected()) continue;  // gone again: wait for the next arrival
+      // A device that has just come back may not answer at once: a few tries before giving up.
+      std::string error = StartDevice(/*first=*/false);
+      for (int retry = 0; !error.empty() && retry < kRestartRetries && transport_->Connected() &&
+                          !cancelled_ && error.find("a different device") == std::string::npos;
+           ++retry) {
+        std::this_thread::sleep_for(kRestartRetryDelay);
+        error = StartDevice(/*first=*/false);
+      }
+      if (!error.empty()) {
+        if (!transport_->Connected() || cancelled_) continue;  // gone again, or stopping
         SourceFrame failed;
         failed.error = "DP200 after reconnecting: " + error;
         return failed;

@@ -161,6 +161,34 @@ TEST(Dp200Source, UnplugWaitsAndReplugReconfiguresAndStreamsOn) {
   EXPECT_EQ(stats.assembler.dropped_frames, 0u);  // a restarted counter is not a loss
 }
 
+TEST(Dp200Source, ADeviceSlowToAnswerAfterReplugIsRetried) {
+  int timeouts_left = 0;
+  TestDp200 device;
+  auto fake = std::make_unique<FakeTransport>([&](const ControlRequest& r) {
+    if (r.request == static_cast<uint8_t>(Dp200Request::kGetDeviceInfo) && timeouts_left > 0) {
+      --timeouts_left;
+      return ControlInResult{{UsbStatus::kTimeout, "control IN: LIBUSB_ERROR_TIMEOUT"}, {}};
+    }
+    return device.Handle(r);
+  });
+  FakeTransport* transport = fake.get();
+  Dp200Source::OpenResult opened = Dp200Source::Open(std::move(fake), Rig::TestConfig());
+  ASSERT_TRUE(opened.ok()) << opened.error;
+  transport->Unplug();
+  timeouts_left = 2;  // the first two info requests after the replug go unanswered
+  transport->Replug();
+  std::thread sender([&] {
+    for (int i = 0; i < 400 && !transport->Streaming(); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    transport->DeliverFrame(device.Frame(0));
+  });
+  SourceFrame frame = opened.source->Next();
+  sender.join();
+  ASSERT_TRUE(frame.image) << frame.error;
+  EXPECT_EQ(timeouts_left, 0);
+  EXPECT_EQ(opened.source->Stats().restarts, 1u);
+}
+
 TEST(Dp200Source, ADifferentDeviceAfterReplugIsAnError) {
   Rig rig;
   ASSERT_TRUE(rig.source) << rig.error;
