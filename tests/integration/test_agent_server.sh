@@ -184,7 +184,7 @@ expect_usage_error() {
 }
 "$AGENT" --help >/dev/null || fail "sightline-agent --help"
 expect_usage_error "no --server" "$AGENT" --session a --source sim
-expect_usage_error "bad --source" "$AGENT" --server 127.0.0.1:1 --session a --source usb
+expect_usage_error "bad --source" "$AGENT" --server 127.0.0.1:1 --session a --source tape
 expect_usage_error "bad --median" "$AGENT" --server 127.0.0.1:1 --session a --source sim \
   --median 3x2x1
 expect_usage_error "bad --rate" "$AGENT" --server 127.0.0.1:1 --session a --source sim --rate 0
