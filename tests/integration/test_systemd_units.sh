@@ -61,7 +61,8 @@ for setting in 'Restart=on-failure' 'StateDirectory=sightline' 'KillSignal=SIGTE
 done
 for setting in 'Restart=on-failure' 'StateDirectory=sightline-agent/%i' 'KillSignal=SIGTERM' \
   'NoNewPrivileges=yes' 'ProtectSystem=strict' 'ProtectHome=yes' 'PrivateTmp=yes' \
-  '#DeviceAllow=char-usb_device rw' '#SupplementaryGroups=plugdev'; do
+  'DeviceAllow=char-usb_device rw' 'SupplementaryGroups=plugdev' \
+  'RestrictAddressFamilies=AF_UNIX AF_INET AF_INET6 AF_NETLINK'; do
   grep -qx "$setting" "$agent_unit" || fail "sightline-agent@.service lacks '$setting'"
 done
 # TimeoutStopSec must outlast the server's shutdown grace (the config's shutdown-grace-ms).
