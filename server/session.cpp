@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 
 #include "core/range_meshing.hpp"
@@ -254,10 +255,21 @@ void Session::Restore() {
     frame.set_crc32c(record->crc32c);
     return wire::DecodeFrame(frame, camera_, image).ok();
   };
-  if (!decode(row_.last_frame_index, &last, &last_image)) return;
-  if (state.has_reference && !state.reference_is_last &&
-      !decode(row_.reference_frame_index, &reference, &reference_image))
-    return;
+  const bool frames_ok = decode(row_.last_frame_index, &last, &last_image) &&
+                         (!state.has_reference || state.reference_is_last ||
+                          decode(row_.reference_frame_index, &reference, &reference_image));
+  if (!frames_ok) {
+    // Without its frames the tracker cannot continue the alignment; it starts over at the last
+    // committed pose instead of at the origin, so the trajectory stays continuous (said loudly).
+    std::fprintf(stderr,
+                 "sightline-server: session '%s': the frames to resume its tracker are not "
+                 "readable; registration restarts at the last pose\n",
+                 row_.name.c_str());
+    state.has_reference = false;
+    state.reference_is_last = false;
+    state.T_last_motion = Eigen::Isometry3d::Identity();
+    last_image = core::RangeImage(camera_.width, camera_.height);  // all invalid
+  }
   tracker_->Restore(state, reference_image, last_image);
 }
 

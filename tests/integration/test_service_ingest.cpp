@@ -467,5 +467,28 @@ TEST(Service, RetentionNoneKeepsOnlyWhatResumingNeedsAndStillResumesExactly) {
     EXPECT_TRUE(SamePose(first[i], uninterrupted[i])) << "pose " << i;
 }
 
+TEST(Service, AResumeWithoutReadableFramesRestartsAtTheLastPoseNotTheOrigin) {
+  ServerProcess server;
+  CreateSession(server.Channel().get(), "damaged");
+  const std::vector<v1::Pose> first = StreamRobotRun(server.Channel(), "damaged", 40);
+  server.Stop(SIGKILL);
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(server.db().c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "UPDATE frames SET range_data = x'00'", nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  server.Restart();
+  Ingest ingest(server.Channel(), "damaged", 1);
+  const v1::IngestResponse r = ingest.Send(wire::EncodeFrame(RobotRun().frames[40], 41));
+  ASSERT_TRUE(r.has_ack()) << r.DebugString();
+  EXPECT_TRUE(ingest.Close().ok());
+  const Eigen::Vector3d last(first.back().tx(), first.back().ty(), first.back().tz());
+  const Eigen::Vector3d next(r.ack().pose().tx(), r.ack().pose().ty(), r.ack().pose().tz());
+  EXPECT_LT((next - last).norm(), 1e-9) << "the trajectory jumped after the restart";
+  EXPECT_GT(last.norm(), 0.05) << "the run moved too little to tell the origin from the last pose";
+}
+
 }  // namespace
 }  // namespace sightline::testing
