@@ -412,7 +412,10 @@ void Session::ProcessFrame(IngestItem& item) {
       commit.strip_payload_frame_indexes.push_back(previous_reference);
   }
   last_was_keyframe_ = tracked.keyframe;
-  recent_.push_back({commit.frame, commit.pose});
+  FrameRecord identity = commit.frame;  // what dedupe compares; not the payload (MBs at VGA)
+  identity.range_data.clear();
+  identity.intensity_data.clear();
+  recent_.push_back({std::move(identity), commit.pose});
   if (recent_.size() > kRecentFrames) recent_.pop_front();
 
   auto link = item.link;
