@@ -219,15 +219,9 @@ void Session::WorkerLoop() {
 void Session::Restore() {
   // From what is committed: after a restart, or after a failed commit left the tracker ahead.
   tracker_ = std::make_unique<core::Tracker>(camera_, noise_, tracker_config_);
-  std::vector<SessionRow> rows;
   SessionCounts counts;
-  if (store_->LoadSessions(&rows).empty() && store_->LoadCounts(row_.id, &counts).empty()) {
-    for (const SessionRow& r : rows)
-      if (r.id == row_.id) {
-        row_.tracker_state = r.tracker_state;
-        row_.reference_frame_index = r.reference_frame_index;
-        row_.last_frame_index = r.last_frame_index;
-      }
+  if (store_->LoadResumeState(row_.id, &row_).empty() &&
+      store_->LoadCounts(row_.id, &counts).empty()) {
     next_frame_index_ = counts.next_frame_index;
     std::lock_guard lock(mutex_);
     committed_ = counts.committed_through;

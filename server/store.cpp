@@ -398,6 +398,20 @@ std::string Store::LoadSessions(std::vector<SessionRow>* out) const {
   return rc == SQLITE_DONE ? "" : db->LastError();
 }
 
+std::string Store::LoadResumeState(int64_t session_id, SessionRow* row) const {
+  std::string error;
+  std::unique_ptr<Db> db = Reader(&error);
+  if (!db) return error;
+  Statement q = db->Prepare(
+      "SELECT tracker_state, reference_frame_index, last_frame_index FROM sessions WHERE id = ?");
+  q.Bind(1, session_id);
+  if (q.Step() != SQLITE_ROW) return "session " + std::to_string(session_id) + " is not stored";
+  row->tracker_state = q.Blob(0);
+  row->reference_frame_index = q.IsNull(1) ? -1 : q.Int(1);
+  row->last_frame_index = q.IsNull(2) ? -1 : q.Int(2);
+  return "";
+}
+
 std::string Store::LoadCounts(int64_t session_id, SessionCounts* out) const {
   std::string error;
   std::unique_ptr<Db> db = Reader(&error);

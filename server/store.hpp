@@ -127,6 +127,8 @@ class Store {
 
   // Reads, each on its own connection. "" on success.
   std::string LoadSessions(std::vector<SessionRow>* out) const;
+  // The resume columns of one session (tracker_state, reference and last frame index) into *row.
+  std::string LoadResumeState(int64_t session_id, SessionRow* row) const;
   std::string LoadCounts(int64_t session_id, SessionCounts* out) const;
   std::string LoadFrame(int64_t session_id, int64_t frame_index, FrameRecord* out) const;
   // The stored frame with this key, if any (for dedupe of re-sent frames).

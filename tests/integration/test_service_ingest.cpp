@@ -5,6 +5,7 @@
 #include <sqlite3.h>
 
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -125,28 +126,27 @@ std::vector<v1::Pose> Trajectory(grpc::Channel* channel, const std::string& name
   return {trajectory.poses().begin(), trajectory.poses().end()};
 }
 
-std::string IntegrityCheck(const std::string& db_path) {
+// The first column of the first row of `sql` on a read-only connection, as text (the SQLite
+// error message when the query fails).
+std::string QueryFirst(const std::string& db_path, const std::string& sql) {
   sqlite3* db = nullptr;
   sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
   sqlite3_stmt* q = nullptr;
-  sqlite3_prepare_v2(db, "PRAGMA integrity_check", -1, &q, nullptr);
-  std::string result = sqlite3_step(q) == SQLITE_ROW
-                           ? reinterpret_cast<const char*>(sqlite3_column_text(q, 0))
-                           : sqlite3_errmsg(db);
+  sqlite3_prepare_v2(db, sql.c_str(), -1, &q, nullptr);
+  const unsigned char* text = sqlite3_step(q) == SQLITE_ROW ? sqlite3_column_text(q, 0) : nullptr;
+  std::string result = text ? reinterpret_cast<const char*>(text) : sqlite3_errmsg(db);
   sqlite3_finalize(q);
   sqlite3_close(db);
   return result;
 }
 
+std::string IntegrityCheck(const std::string& db_path) {
+  return QueryFirst(db_path, "PRAGMA integrity_check");
+}
+
 int64_t Count(const std::string& db_path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
-  sqlite3_stmt* q = nullptr;
-  sqlite3_prepare_v2(db, sql.c_str(), -1, &q, nullptr);
-  const int64_t n = sqlite3_step(q) == SQLITE_ROW ? sqlite3_column_int64(q, 0) : -1;
-  sqlite3_finalize(q);
-  sqlite3_close(db);
-  return n;
+  const std::string text = QueryFirst(db_path, sql);
+  return !text.empty() && std::isdigit(static_cast<unsigned char>(text[0])) ? std::stoll(text) : -1;
 }
 
 bool SamePose(const v1::Pose& a, const v1::Pose& b) {
