@@ -1,0 +1,44 @@
+#pragma once
+// The RPC handlers' input checks that depend on the request message alone: no gRPC, session or
+// store needed. The handlers run them before anything else touches the request; fuzz/ and the
+// unit tests call them directly. Codes are google.rpc.Code values (0 = OK).
+#include <Eigen/Geometry>
+#include <cstddef>
+#include <optional>
+#include <string>
+
+#include "core/tracker.hpp"
+#include "sightline/v1/ingest.pb.h"
+#include "sightline/v1/maps.pb.h"
+#include "sightline/v1/sessions.pb.h"
+
+namespace sightline::server {
+
+struct RequestCheck {
+  int code = 0;  // google.rpc.Code
+  std::string message;
+  bool ok() const { return code == 0; }
+};
+
+// Ingest.Stream, per message kind. A frame's payload is checked later by wire::DecodeFrame
+// against the session's camera; here only what needs no session.
+RequestCheck CheckHello(const v1::Hello& hello);  // boot_epoch > 0
+RequestCheck CheckFrame(const v1::Frame& frame);  // seq >= 1
+RequestCheck CheckGap(const v1::Gap& gap);        // 1 <= from_seq <= to_seq
+// The kind is set and its check passes.
+RequestCheck CheckIngestRequest(const v1::IngestRequest& request);
+
+// Sessions.Create: name, sensor, tracker parameters and retention; on success `tracker` holds the
+// configuration the parameters give.
+RequestCheck CheckCreateSession(const v1::CreateSessionRequest& request,
+                                core::TrackerConfig* tracker);
+
+// Maps.GetMesh: what a valid request asks for.
+struct MeshQuery {
+  std::optional<Eigen::AlignedBox3f> box;  // absent: the whole map
+  int decimate = 0;                        // 0 or 1: full resolution
+  size_t max_chunk_triangles = 65536;
+};
+RequestCheck CheckMeshRequest(const v1::MeshRequest& request, MeshQuery* query);
+
+}  // namespace sightline::server
