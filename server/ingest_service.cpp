@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "proto/wire/frame_codec.hpp"
+#include "server/request_checks.hpp"
 
 namespace sightline::server {
 namespace {
@@ -140,11 +141,13 @@ class IngestReactor final : public Reactor {
     link_->Fail(code, message);
     return false;
   }
+  bool Fail(const RequestCheck& check) {
+    return Fail(static_cast<grpc::StatusCode>(check.code), check.message);
+  }
 
   bool HandleHello(const v1::Hello& hello) {
     if (session_) return Fail(grpc::StatusCode::FAILED_PRECONDITION, "hello sent twice");
-    if (hello.boot_epoch() == 0)
-      return Fail(grpc::StatusCode::INVALID_ARGUMENT, "hello: boot_epoch must be > 0");
+    if (const RequestCheck check = CheckHello(hello); !check.ok()) return Fail(check);
     session_ = context_.registry->Find(hello.session());
     if (!session_)
       return Fail(grpc::StatusCode::NOT_FOUND, "no session named '" + hello.session() + "'");
@@ -175,7 +178,7 @@ class IngestReactor final : public Reactor {
 
   bool HandleFrame(const v1::Frame& frame) {
     if (!session_) return Fail(grpc::StatusCode::FAILED_PRECONDITION, "send a hello first");
-    if (frame.seq() == 0) return Fail(grpc::StatusCode::INVALID_ARGUMENT, "frame seq must be >= 1");
+    if (const RequestCheck check = CheckFrame(frame); !check.ok()) return Fail(check);
     IngestItem item;
     item.record.epoch = epoch_;
     item.record.seq = frame.seq();
@@ -199,8 +202,7 @@ class IngestReactor final : public Reactor {
 
   bool HandleGap(const v1::Gap& gap) {
     if (!session_) return Fail(grpc::StatusCode::FAILED_PRECONDITION, "send a hello first");
-    if (gap.from_seq() == 0 || gap.to_seq() < gap.from_seq())
-      return Fail(grpc::StatusCode::INVALID_ARGUMENT, "gap: need 1 <= from_seq <= to_seq");
+    if (const RequestCheck check = CheckGap(gap); !check.ok()) return Fail(check);
     IngestItem item;
     item.kind = IngestItem::Kind::kGap;
     item.gap_from = gap.from_seq();

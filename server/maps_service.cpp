@@ -6,6 +6,7 @@
 
 #include "core/mesh_decimation.hpp"
 #include "proto/wire/convert.hpp"
+#include "server/request_checks.hpp"
 
 namespace sightline::server {
 namespace {
@@ -88,25 +89,14 @@ class MeshReactor final : public grpc::ServerWriteReactor<v1::MeshChunk> {
       Finish(NotFound(request->session()));
       return;
     }
-    std::optional<Eigen::AlignedBox3f> box;
-    if (request->has_box()) {
-      const v1::Box& b = request->box();
-      const Eigen::Vector3f lo(float(b.min_x()), float(b.min_y()), float(b.min_z()));
-      const Eigen::Vector3f hi(float(b.max_x()), float(b.max_y()), float(b.max_z()));
-      if (!lo.allFinite() || !hi.allFinite() || (lo.array() > hi.array()).any()) {
-        Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                            "box: need finite bounds with min <= max on every axis"));
-        return;
-      }
-      box = Eigen::AlignedBox3f(lo, hi);
-    }
-    if (request->decimate() > 1000) {
-      Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "decimate must be 0..1000"));
+    MeshQuery query;
+    if (const RequestCheck check = CheckMeshRequest(*request, &query); !check.ok()) {
+      Finish(grpc::Status(static_cast<grpc::StatusCode>(check.code), check.message));
       return;
     }
-    const int decimate = static_cast<int>(request->decimate());
-    const size_t max_triangles =
-        request->max_chunk_triangles() ? request->max_chunk_triangles() : 65536;
+    const std::optional<Eigen::AlignedBox3f> box = query.box;
+    const int decimate = query.decimate;
+    const size_t max_triangles = query.max_chunk_triangles;
     Store* store = context.store;
     const int64_t session_id = session->id();
     if (!context.pool->Post([this, store, session_id, box, decimate, max_triangles] {

@@ -4,11 +4,11 @@
 #include <random>
 
 #include "proto/wire/convert.hpp"
+#include "server/request_checks.hpp"
 
 namespace sightline::server {
 namespace {
 
-constexpr int kInvalidArgument = 3;
 constexpr int kNotFound = 5;
 constexpr int kAlreadyExists = 6;
 constexpr int kInternal = 13;
@@ -54,13 +54,9 @@ std::string SessionRegistry::Load() {
 }
 
 RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request) {
-  std::string error = wire::ValidateSessionName(request.name());
-  if (error.empty()) error = wire::ValidateSensor(request.sensor());
   core::TrackerConfig config;
-  if (error.empty()) error = wire::FromProto(request.tracker(), &config);
-  if (error.empty() && !v1::FrameRetention_IsValid(request.retention()))
-    error = "unknown frame retention " + std::to_string(request.retention());
-  if (!error.empty()) return {kInvalidArgument, error, nullptr};
+  if (const RequestCheck check = CheckCreateSession(request, &config); !check.ok())
+    return {check.code, check.message, nullptr};
 
   std::lock_guard lock(mutex_);
   auto it = sessions_.find(request.name());
@@ -85,7 +81,7 @@ RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request) 
                                                                          : request.retention();
   row.sensor = request.sensor();
   row.tracker = wire::Resolved(request.tracker());
-  error = store_->CreateSession(&row);
+  const std::string error = store_->CreateSession(&row);
   if (!error.empty()) return {kInternal, "storage: " + error, nullptr};
   auto session =
       std::make_shared<Session>(std::move(row), SessionCounts{}, store_, hub_, max_queued_);
