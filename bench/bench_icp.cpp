@@ -164,8 +164,12 @@ void Register() {
   core::TrackerConfig budget;
   budget.pyramid_levels = 3;
   budget.icp.max_samples = 8000;
+  // The default tracker (core::DefaultTrackerConfig: budget 8000, inv-var, Huber, freeze,
+  // keyframes, recovery).
+  const core::TrackerConfig best = core::DefaultTrackerConfig();
   for (const auto& [suffix, config] :
-       {std::pair{"/pyramid3_stride2", pyramid}, std::pair{"/pyramid3_budget8k", budget}}) {
+       {std::pair{"/pyramid3_stride2", pyramid}, std::pair{"/pyramid3_budget8k", budget},
+        std::pair{"/default", best}}) {
     for (const Resolution& r : {Resolution{320, 240}, Resolution{640, 480}}) {
       benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, suffix).c_str(), BM_TrackFrame, r,
                                    config)

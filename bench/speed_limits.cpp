@@ -94,17 +94,26 @@ int main() {
   std::vector<double> sideways_cm, forward_cm;
   // The paper's ranges are 0.5..9 cm sideways and 1..30 cm forward; both are extended (to 15 and
   // 45 cm) so that a limit beyond the paper's range is still found.
+  // Sideways further, in 1 cm steps past 15 cm, to 30 cm (200 cm/s): the issue-5 target is
+  // 150 cm/s sideways and 280 cm/s forward.
   for (double s = 0.5; s <= 15.0 + 1e-9; s += 0.5) sideways_cm.push_back(s);
+  for (double s = 16.0; s <= 30.0 + 1e-9; s += 1.0) sideways_cm.push_back(s);
   for (double s = 1.0; s <= 45.0 + 1e-9; s += 1.0) forward_cm.push_back(s);
 
   const core::TrackerConfig paper;  // one level, zero-motion start at the previous pose
   core::TrackerConfig pyramid;
   pyramid.pyramid_levels = 3;
+  // The default tracker (core::DefaultTrackerConfig): pyramid, prior, keyframes, inv-var, Huber,
+  // degeneracy freeze, recovery. With two frames the prior has no motion to extrapolate yet, so
+  // this measures what the rest adds to a step from rest.
+  const core::TrackerConfig best = core::DefaultTrackerConfig();
   const std::vector<Variant> variants = {
       {"paper (1 level)", 64, 64, paper},
       {"pyramid_levels=3", 64, 64, pyramid},
+      {"default", 64, 64, best},
       {"paper (1 level)", 160, 120, paper},
       {"pyramid_levels=3", 160, 120, pyramid},
+      {"default", 160, 120, best},
   };
 
   std::printf(

@@ -120,6 +120,8 @@ double KernelWeight(RobustKernel kernel, double residual_sigmas, double scale) {
       const double q = 1.0 - (a / scale) * (a / scale);
       return q * q;
     }
+    case RobustKernel::kCauchy:
+      return 1.0 / (1.0 + (a / scale) * (a / scale));
   }
   return 1.0;
 }
@@ -134,6 +136,7 @@ struct NormalEquations {
   Eigen::Matrix<float, 6, 1> chunk_g = Eigen::Matrix<float, 6, 1>::Zero();
   int in_chunk = 0;
   double sum_sq_residual = 0;
+  double sum_sq_normalized = 0;  // sum (residual / sigma)^2 (statistics pass only)
   double sum_sq_range = 0;
   int count = 0;
 
@@ -234,6 +237,7 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
       ++blocks->count[s.block];
     }
     eq.sum_sq_residual += residual * residual;
+    eq.sum_sq_normalized += static_cast<double>(residual * s.inv_sigma) * (residual * s.inv_sigma);
     eq.sum_sq_range += hit.y.squaredNorm();
     ++eq.count;
   }
@@ -241,18 +245,18 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
   return eq;
 }
 
-// The solve pass four samples at a time (GCC/Clang vector extensions: SSE2 on x86-64), for the
-// common case of no robust kernel and no degeneracy freeze. The same arithmetic as Accumulate()
-// in the same order per sample, with rejections as lane masks; scene look-ups are per lane.
-// A test checks it against the scalar pass (LineOfSightIcp.BatchedPassMatchesScalarPass).
+// The solve pass four samples at a time (GCC/Clang vector extensions: SSE2 on x86-64), for
+// every case but the degeneracy freeze (which needs per-block sums). The same arithmetic as
+// Accumulate() in the same order per sample, with rejections as lane masks; scene look-ups are per
+// lane. A test checks it against the scalar pass (LineOfSightIcp.BatchedPassMatchesScalarPass).
 using Float4 = float __attribute__((vector_size(16)));
 using Int4 = int __attribute__((vector_size(16)));
 
 struct SampleLanes {  // structure of arrays, padded to a multiple of 4 with weight-0 samples
-  std::vector<float> px, py, pz, nx, ny, nz, weight;
+  std::vector<float> px, py, pz, nx, ny, nz, weight, inv_sigma;
   explicit SampleLanes(const std::vector<ModelSample>& samples) {
     const size_t n = (samples.size() + 3) / 4 * 4;
-    for (auto* v : {&px, &py, &pz, &nx, &ny, &nz, &weight}) v->assign(n, 0.0f);
+    for (auto* v : {&px, &py, &pz, &nx, &ny, &nz, &weight, &inv_sigma}) v->assign(n, 0.0f);
     pz.assign(n, -1.0f);  // padding lies behind the sensor: rejected
     for (size_t k = 0; k < samples.size(); ++k) {
       px[k] = samples[k].x_model.x();
@@ -262,6 +266,7 @@ struct SampleLanes {  // structure of arrays, padded to a multiple of 4 with wei
       ny[k] = samples[k].n_model.y();
       nz[k] = samples[k].n_model.z();
       weight[k] = samples[k].base_weight;
+      inv_sigma[k] = samples[k].inv_sigma;
     }
   }
 };
@@ -270,6 +275,26 @@ inline Float4 Load4(const std::vector<float>& v, size_t k) {
   Float4 out;
   __builtin_memcpy(&out, v.data() + k, sizeof out);
   return out;
+}
+
+// KernelWeight() per lane, in float (residual r, 1/sigma, threshold `scale` in sigmas).
+inline Float4 KernelWeight4(RobustKernel kernel, Float4 r, Float4 inv_sigma, float scale) {
+  const Float4 one{1, 1, 1, 1}, zero{};
+  const Float4 a0 = r * inv_sigma;
+  const Float4 a = a0 < zero ? -a0 : a0;  // |r| / sigma
+  switch (kernel) {
+    case RobustKernel::kNone:
+      return one;
+    case RobustKernel::kHuber:
+      return a <= scale ? one : scale / a;
+    case RobustKernel::kTukey: {
+      const Float4 q = one - (a / scale) * (a / scale);
+      return a >= scale ? zero : q * q;
+    }
+    case RobustKernel::kCauchy:
+      return one / (one + (a / scale) * (a / scale));
+  }
+  return one;
 }
 
 NormalEquations AccumulateBatched(const SampleLanes& lanes, const SurfaceFrame& scene,
@@ -285,6 +310,7 @@ NormalEquations AccumulateBatched(const SampleLanes& lanes, const SurfaceFrame& 
   const float min_cos = static_cast<float>(config.min_normal_cos);
   const float min_cos_sq = min_cos * min_cos;
   constexpr float kMinCosGrazingSq = 0.045f * 0.045f;  // as IntersectRay
+  const float kernel_scale = static_cast<float>(config.kernel_scale_sigmas);
   const int w = cam.width;
   Float4 acc[27] = {};
   Float4 acc_res_sq = {}, acc_range_sq = {};
@@ -371,8 +397,13 @@ NormalEquations AccumulateBatched(const SampleLanes& lanes, const SurfaceFrame& 
     // eq. (1), J = [-n; n x y] (core/point_to_plane.hpp), masked weight.
     // Rejected lanes may hold NaN (0/0 for a missing triangle): zero them, 0 * NaN is NaN.
     const Float4 zero{};
-    const Float4 r = ok ? n0 * d0 + n1 * d1 + n2 * d2 : zero;
-    const Float4 wgt = ok ? Load4(lanes.weight, k) : zero;
+    Float4 r = ok ? n0 * d0 + n1 * d1 + n2 * d2 : zero;
+    Float4 wgt = ok ? Load4(lanes.weight, k) : zero;
+    if (config.kernel != RobustKernel::kNone) {
+      wgt *= KernelWeight4(config.kernel, r, Load4(lanes.inv_sigma, k), kernel_scale);
+      ok &= wgt > zero;  // a Tukey weight of 0 drops the pair, as the scalar pass does
+      r = ok ? r : zero;
+    }
     const Float4 J[6] = {ok ? -n0 : zero,
                          ok ? -n1 : zero,
                          ok ? -n2 : zero,
@@ -423,10 +454,13 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   Eigen::Isometry3d T = T_scene_model_init;
   bool step_converged = false;
   Vector6d previous_delta = Vector6d::Zero();
+  // The freeze's constrained subspace, from the first iteration's pairs (the scalar pass, which
+  // collects block sums); later iterations, a few millimetres away, reuse it in the batched pass.
+  std::optional<Degeneracy> freeze;
   for (int iteration = 0; iteration < config.max_iterations; ++iteration) {
     std::optional<BlockSums> blocks;
-    if (config.freeze_degenerate) blocks.emplace(block_count);
-    const bool batched = !blocks && config.kernel == RobustKernel::kNone;
+    if (config.freeze_degenerate && !freeze) blocks.emplace(block_count);
+    const bool batched = !blocks;
     const NormalEquations eq =
         batched ? AccumulateBatched(lanes, scene, T, config)
                 : Accumulate(samples, scene, T, config, Pass::kSolve, blocks ? &*blocks : nullptr);
@@ -436,9 +470,11 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
     Vector6d delta;
     if (blocks) {
       const double length_scale = std::sqrt(eq.sum_sq_range / eq.count);
-      delta = SolveConstrained(
-          H, eq.G(),
-          AnalyzeDegeneracy(blocks->GeometryMatrix(), length_scale, config.degenerate_eigen_ratio));
+      freeze =
+          AnalyzeDegeneracy(blocks->GeometryMatrix(), length_scale, config.degenerate_eigen_ratio);
+    }
+    if (freeze) {
+      delta = SolveConstrained(H, eq.G(), *freeze);
     } else {
       delta = H.ldlt().solve(-eq.G());
     }
@@ -465,9 +501,11 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   BlockSums blocks(block_count);
   const NormalEquations stats = Accumulate(samples, scene, T, config, Pass::kStatistics, &blocks);
   result.T_scene_model = T;
+  result.samples = static_cast<int>(samples.size());
   result.inliers = stats.count;
   if (stats.count > 0) {
     result.rms_residual_m = std::sqrt(stats.sum_sq_residual / stats.count);
+    result.rms_residual_sigmas = std::sqrt(stats.sum_sq_normalized / stats.count);
     result.information = stats.H();
     result.degeneracy =
         AnalyzeDegeneracy(blocks.GeometryMatrix(), std::sqrt(stats.sum_sq_range / stats.count),

@@ -18,9 +18,10 @@ enum class Weighting {
 };
 
 enum class RobustKernel {
-  kNone,   // plain least squares, as the paper
-  kHuber,  // linear beyond kernel_scale_sigmas * sigma
-  kTukey,  // zero weight beyond kernel_scale_sigmas * sigma
+  kNone,    // plain least squares, as the paper
+  kHuber,   // linear beyond kernel_scale_sigmas * sigma
+  kTukey,   // zero weight beyond kernel_scale_sigmas * sigma
+  kCauchy,  // weight 1 / (1 + (r / (kernel_scale_sigmas * sigma))^2): never zero, heavy tails
 };
 
 struct IcpConfig {
@@ -33,6 +34,7 @@ struct IcpConfig {
   Weighting weighting = Weighting::kInverseSigma;
   RobustKernel kernel = RobustKernel::kNone;
   double kernel_scale_sigmas = 3.0;      // robust kernel threshold in units of each pixel's sigma
+                                         // (from the noise model, so no metric scale to tune)
   int model_stride = 1;                  // use every n-th model pixel in u and v (speed)
   int max_samples = 0;                   // > 0: widen the stride until at most ~this many model
                                          // pixels are used (a per-frame cost budget); 0 = all
@@ -45,8 +47,11 @@ struct IcpResult {
   Eigen::Isometry3d T_scene_model = Eigen::Isometry3d::Identity();
   bool converged = false;
   int iterations = 0;
+  int samples = 0;                          // model pixels tried (after stride and budget)
   int inliers = 0;                          // pairs used at the solution
   double rms_residual_m = 0;                // unweighted RMS of n . (y - x) at the solution
+  double rms_residual_sigmas = 0;           // RMS of n . (y - x) / sigma(x): ~1-2 when the pairs
+                                            // agree within the noise model, far above when not
   Matrix6d information = Matrix6d::Zero();  // sum J^T J / sigma^2 at the solution, [v; w]
   Degeneracy degeneracy;
 };

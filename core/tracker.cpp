@@ -1,16 +1,41 @@
 #include "core/tracker.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace sightline::core {
 
 namespace {
 constexpr int kMinLevelWidthPx = 32;
+// The prior follows the capture times only when an interval differs clearly from the last one
+// (dropped frames, a stalled sensor): timestamp jitter must not modulate the prediction.
+constexpr double kMinIntervalChange = 0.25;
+constexpr double kMaxIntervalRatio = 10;  // beyond this the last motion says little
 }  // namespace
 
+TrackerConfig DefaultTrackerConfig() {
+  TrackerConfig config;
+  config.pyramid_levels = 3;
+  config.constant_velocity = true;
+  config.keyframes = true;
+  config.recovery = true;
+  config.icp.weighting = Weighting::kInverseVariance;
+  config.icp.kernel = RobustKernel::kHuber;
+  config.icp.kernel_scale_sigmas = 3.0;
+  config.icp.freeze_degenerate = true;
+  config.icp.max_samples = 8000;
+  return config;
+}
+
 Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config)
-    : noise_(noise), config_(config) {
-  cameras_.push_back(camera);
+    : input_camera_(camera), noise_(noise), config_(config) {
+  CameraModel finest = camera;
+  for (int level = 0; level < config_.finest_level; ++level) {
+    const CameraModel coarser = finest.Halved();
+    if (coarser.width < kMinLevelWidthPx || coarser.height < kMinLevelWidthPx * 3 / 4) break;
+    finest = coarser;
+  }
+  cameras_.push_back(finest);
   for (int level = 1; level < std::max(config_.pyramid_levels, 1); ++level) {
     const CameraModel coarser = cameras_.back().Halved();
     // Below ~32 px a level holds too little structure: its ICP locks into wrong minima that the
@@ -23,22 +48,25 @@ Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const Track
 Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame) const {
   Pyramid pyramid;
   pyramid.reserve(cameras_.size());
-  pyramid.push_back(PrepareSurface(frame, cameras_[0], noise_, config_.surface));
+  const float max_jump_m = static_cast<float>(config_.surface.continuity.noise_margin_m);
   RangeImage image = frame;
-  for (size_t level = 1; level < cameras_.size(); ++level) {
-    image = Downsample2x(image, static_cast<float>(config_.surface.continuity.noise_margin_m));
+  while (image.width > cameras_[0].width) image = Downsample2x(image, max_jump_m);  // finest_level
+  for (size_t level = 0; level < cameras_.size(); ++level) {
+    if (level > 0) image = Downsample2x(image, max_jump_m);
     pyramid.push_back(PrepareSurface(image, cameras_[level], noise_, config_.surface));
   }
   return pyramid;
 }
 
 IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
-                                const Eigen::Isometry3d& T_scene_model_init) const {
+                                const Eigen::Isometry3d& T_scene_model_init,
+                                double coarse_distance_scale) const {
   Eigen::Isometry3d T = T_scene_model_init;
   int coarse_iterations = 0;
   for (size_t level = model.size() - 1; level >= 1; --level) {
     IcpConfig coarse = config_.icp;
     coarse.max_iterations = config_.coarse_max_iterations;
+    coarse.max_distance_m *= coarse_distance_scale;
     coarse.model_stride = 1;  // coarse levels are small; max_samples still caps their cost
     // Fewer pixels at a coarse level: scale the minimum so the level still counts.
     coarse.min_inliers = std::max(6, config_.icp.min_inliers >> (2 * level));
@@ -51,45 +79,103 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
   return fine;
 }
 
+bool Tracker::Healthy(const IcpResult& r) const {
+  if (!r.converged) return false;
+  if (!config_.recovery) return true;  // the paper: converged is tracked
+  return r.inliers >= config_.loss_min_inlier_ratio * r.samples &&
+         r.rms_residual_sigmas <= config_.loss_max_rms_sigmas &&
+         r.degeneracy.degenerate_directions <= config_.loss_max_degenerate_directions;
+}
+
+Eigen::Isometry3d Tracker::Predict(int64_t t_capture_ns) const {
+  // The paper starts at the previous pose; the motion prior adds the last motion, scaled to the
+  // new capture interval when that differs clearly from the last one (dropped frames).
+  if (!config_.constant_velocity) return T_world_last_;
+  const int64_t interval_ns = t_capture_ns - t_last_ns_;
+  if (last_interval_ns_ > 0 && interval_ns > 0) {
+    const double ratio = static_cast<double>(interval_ns) / static_cast<double>(last_interval_ns_);
+    if (std::abs(ratio - 1) > kMinIntervalChange)
+      return T_world_last_ * ExpSE3(std::min(ratio, kMaxIntervalRatio) * LogSE3(T_last_motion_));
+  }
+  return T_world_last_ * T_last_motion_;
+}
+
 TrackedFrame Tracker::Track(const RangeImage& frame) {
   TrackedFrame out;
   out.index = frame_count_++;
   out.t_capture_ns = frame.t_capture_ns;
-  Pyramid pyramid = BuildPyramid(frame);
+  auto pyramid = std::make_shared<const Pyramid>(BuildPyramid(frame));
+  const int64_t interval_ns = frame_count_ > 1 ? frame.t_capture_ns - t_last_ns_ : 0;
 
-  if (reference_.empty()) {
+  if (!reference_) {
     // The first usable frame defines the world frame.
     out.T_world_sensor = T_world_last_;
-    out.tracked = pyramid[0].ValidNormalCount() >= config_.icp.min_inliers;
+    out.tracked = pyramid->front().ValidNormalCount() >= config_.icp.min_inliers;
     if (out.tracked) {
       out.icp.converged = true;
       out.keyframe = true;
       reference_ = pyramid;
       T_world_reference_ = T_world_last_;
+      if (config_.recovery) recent_keyframes_.assign(1, {pyramid, T_world_last_});
     }
     reference_is_last_ = out.keyframe;
     levels_last_ = std::move(pyramid);
+    t_last_ns_ = frame.t_capture_ns;
+    last_tracked_ = out.tracked;
     return out;
   }
 
-  // Prediction: the paper starts at the previous pose; the motion prior adds the last motion.
-  const Eigen::Isometry3d T_world_predicted =
-      config_.constant_velocity ? T_world_last_ * T_last_motion_ : T_world_last_;
-  const Eigen::Isometry3d T_ref_init =
-      Orthonormalized(T_world_reference_.inverse() * T_world_predicted);
-  out.icp = AlignPyramid(pyramid, reference_, T_ref_init);
-  out.tracked = out.icp.converged;
-  if (!out.tracked && config_.keyframes && !reference_is_last_) {
-    // The keyframe is too far behind: fall back to the previous frame, which overlaps more.
+  const Eigen::Isometry3d T_world_predicted = Predict(frame.t_capture_ns);
+  out.icp = AlignPyramid(*pyramid, *reference_,
+                         Orthonormalized(T_world_reference_.inverse() * T_world_predicted));
+  out.tracked = Healthy(out.icp);
+  int attempts_iterations = out.icp.iterations;
+  if (!out.tracked && config_.keyframes && !reference_is_last_ && last_tracked_) {
+    // The keyframe is too far behind: fall back to the previous frame, which overlaps more (not
+    // when that frame was itself lost: its pose is only a prediction).
     const IcpResult to_last = AlignPyramid(
-        pyramid, levels_last_, Orthonormalized(T_world_last_.inverse() * T_world_predicted));
-    if (to_last.converged) {
+        *pyramid, *levels_last_, Orthonormalized(T_world_last_.inverse() * T_world_predicted));
+    attempts_iterations += to_last.iterations;
+    if (Healthy(to_last)) {
       reference_ = levels_last_;
       T_world_reference_ = T_world_last_;
       out.icp = to_last;
       out.tracked = true;
     }
   }
+  if (!out.tracked && config_.recovery) {
+    // Lost: re-align to the recent keyframes, newest first, with a wider pairing distance at the
+    // coarse levels (a larger basin), from the prediction, the newest pose, and that pose turned
+    // by +-recovery_turn_rad and twice that about each sensor axis (a turn during dropped frames
+    // is what the motion prior cannot know). Of the healthy results for a keyframe the one with
+    // the most pairs wins: a wrong minimum pairs fewer.
+    out.lost = true;
+    std::vector<Eigen::Isometry3d> starts = {T_world_predicted, T_world_last_};
+    for (int axis = 0; axis < 3; ++axis)
+      for (const double angle_rad :
+           {config_.recovery_turn_rad, -config_.recovery_turn_rad, 2 * config_.recovery_turn_rad,
+            -2 * config_.recovery_turn_rad}) {
+        Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+        turn.linear() =
+            Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+        starts.push_back(T_world_last_ * turn);
+      }
+    for (auto kf = recent_keyframes_.rbegin(); kf != recent_keyframes_.rend() && !out.tracked;
+         ++kf) {
+      for (const Eigen::Isometry3d& T_world_start : starts) {
+        const IcpResult r = AlignPyramid(
+            *pyramid, *kf->levels, Orthonormalized(kf->T_world_sensor.inverse() * T_world_start),
+            config_.recovery_max_distance_scale);
+        attempts_iterations += r.iterations;
+        if (!Healthy(r) || (out.recovered && r.inliers <= out.icp.inliers)) continue;
+        reference_ = kf->levels;
+        T_world_reference_ = kf->T_world_sensor;
+        out.icp = r;
+        out.tracked = out.recovered = true;
+      }
+    }
+  }
+  out.icp.iterations = attempts_iterations;
   // Composition multiplies rounding errors: without re-orthonormalising, R^T R drifts from I by
   // a factor ~3 per frame through the inverse-as-transpose of Isometry3d.
   out.T_world_sensor =
@@ -97,15 +183,16 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
 
   T_last_motion_ =
       out.tracked ? T_world_last_.inverse() * out.T_world_sensor : Eigen::Isometry3d::Identity();
+  last_interval_ns_ = out.tracked ? interval_ns : 0;
+  last_tracked_ = out.tracked;
   T_world_last_ = out.T_world_sensor;
 
   if (out.tracked) {
     bool new_reference = true;  // the paper: every frame is the next one's reference
     if (config_.keyframes) {
       const Eigen::Isometry3d T_ref_frame = out.icp.T_scene_model;
-      const int stride = std::max(config_.icp.model_stride, 1);
-      const double inlier_ratio = static_cast<double>(out.icp.inliers) * stride * stride /
-                                  std::max(1, pyramid[0].ValidNormalCount());
+      const double inlier_ratio =
+          static_cast<double>(out.icp.inliers) / std::max(1, out.icp.samples);
       new_reference = T_ref_frame.translation().norm() > config_.keyframe_translation_m ||
                       RotationAngle(T_ref_frame.linear()) > config_.keyframe_rotation_rad ||
                       inlier_ratio < config_.keyframe_min_inlier_ratio;
@@ -114,10 +201,18 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
       out.keyframe = true;
       reference_ = pyramid;
       T_world_reference_ = out.T_world_sensor;
+      if (config_.recovery) {
+        recent_keyframes_.push_back({pyramid, out.T_world_sensor});
+        const size_t keep = static_cast<size_t>(std::max(config_.recovery_keyframes, 1));
+        if (recent_keyframes_.size() > keep)
+          recent_keyframes_.erase(recent_keyframes_.begin(),
+                                  recent_keyframes_.end() - static_cast<ptrdiff_t>(keep));
+      }
     }
   }
   reference_is_last_ = out.keyframe;
   levels_last_ = std::move(pyramid);
+  t_last_ns_ = frame.t_capture_ns;
   return out;
 }
 
@@ -127,8 +222,10 @@ TrackerMotionState Tracker::MotionState() const {
   state.T_world_reference = T_world_reference_;
   state.T_world_last = T_world_last_;
   state.T_last_motion = T_last_motion_;
-  state.has_reference = !reference_.empty();
+  state.has_reference = reference_ != nullptr;
   state.reference_is_last = reference_is_last_;
+  state.last_interval_ns = last_interval_ns_;
+  state.last_tracked = last_tracked_;
   return state;
 }
 
@@ -139,10 +236,18 @@ void Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   T_world_last_ = state.T_world_last;
   T_last_motion_ = state.T_last_motion;
   reference_is_last_ = state.reference_is_last;
-  levels_last_ = BuildPyramid(last);
-  reference_.clear();
-  if (state.has_reference)
-    reference_ = state.reference_is_last ? levels_last_ : BuildPyramid(reference);
+  last_interval_ns_ = state.last_interval_ns;
+  last_tracked_ = state.last_tracked;
+  t_last_ns_ = last.t_capture_ns;
+  levels_last_ = std::make_shared<const Pyramid>(BuildPyramid(last));
+  reference_.reset();
+  recent_keyframes_.clear();
+  if (state.has_reference) {
+    reference_ = state.reference_is_last ? levels_last_
+                                         : std::make_shared<const Pyramid>(BuildPyramid(reference));
+    // Older keyframes are not part of the state: recovery restarts from the reference alone.
+    if (config_.recovery) recent_keyframes_.push_back({reference_, T_world_reference_});
+  }
 }
 
 }  // namespace sightline::core

@@ -4,8 +4,10 @@
 // frame's sensor frame, so p_i = R_i p_1 + t_i and v_i = R_i v_1 (eqs. 7, 8; core/se3.hpp).
 //
 // The paper's tracker is the default: previous frame as reference, zero-motion initialisation,
-// full resolution. Beyond it: a coarse-to-fine pyramid, a constant-velocity motion prior, and
-// frame-to-keyframe tracking; each can be switched on separately and is measured against it.
+// full resolution. Beyond it: a coarse-to-fine pyramid, a constant-velocity motion prior,
+// frame-to-keyframe tracking, a robust kernel and the degeneracy freeze (IcpConfig), and
+// tracking-loss detection with recovery against recent keyframes; each can be switched on
+// separately and is measured against it. DefaultTrackerConfig() is the measured best of them.
 #include <memory>
 #include <optional>
 #include <vector>
@@ -22,6 +24,9 @@ struct TrackerConfig {
   SurfaceConfig surface;
   int pyramid_levels = 1;                // 1 = the paper (full resolution only); each level halves,
                                          // down to no less than 32x24 px
+  int finest_level = 0;                  // 0 = the ICP ends at full resolution (the paper); n: at
+                                         // the image halved n times (a 640x480 depth frame holds
+                                         // more pixels than a pose needs; halving is cheap)
   int coarse_max_iterations = 15;        // ICP iterations allowed at each coarser level
   bool constant_velocity = false;        // false = the paper: start at frame i-1's pose
   bool keyframes = false;                // false = the paper: align to the previous frame; true: to
@@ -29,16 +34,35 @@ struct TrackerConfig {
   double keyframe_translation_m = 0.15;  // new keyframe when the frame moved this far from it,
   double keyframe_rotation_rad = 0.15;   // or turned this much,
   double keyframe_min_inlier_ratio = 0.5;  // or fewer of its samples found a match
+  // Tracking-loss detection and recovery. Off = the paper: any converged ICP counts as tracked.
+  // On: a registration is accepted only when healthy, i.e. converged with at least
+  // loss_min_inlier_ratio of the model samples paired, a residual RMS within
+  // loss_max_rms_sigmas of the noise model's sigma, and at most loss_max_degenerate_directions
+  // unconstrained directions; otherwise the frame is re-aligned to the recent keyframes.
+  bool recovery = false;
+  double loss_min_inlier_ratio = 0.3;
+  double loss_max_rms_sigmas = 4.0;        // pairs of two noisy frames give ~1.4 sigma when right
+  int loss_max_degenerate_directions = 3;  // a single plane (3 free) is still a registration
+  int recovery_keyframes = 4;              // recent keyframes kept for re-alignment
+  double recovery_max_distance_scale = 4;  // wider pairing distance at coarse recovery levels
+  double recovery_turn_rad = 0.2;          // turned starts tried when re-aligning (and twice it)
 };
+
+// The paper's tracker (TrackerConfig{} itself) and the service's default: every improvement on,
+// as measured in docs/registration.md and docs/benchmarks.md.
+inline TrackerConfig PaperTrackerConfig() { return TrackerConfig{}; }
+TrackerConfig DefaultTrackerConfig();
 
 // The outcome for one frame.
 struct TrackedFrame {
   int index = 0;  // 0-based frame number
   int64_t t_capture_ns = 0;
   Eigen::Isometry3d T_world_sensor = Eigen::Isometry3d::Identity();
-  bool tracked = false;   // false: ICP failed; the pose is the prediction
-  bool keyframe = false;  // became the reference for the frames after it
-  IcpResult icp;          // finest-level result (iterations summed over levels)
+  bool tracked = false;    // false: ICP failed (or was unhealthy); the pose is the prediction
+  bool keyframe = false;   // became the reference for the frames after it
+  bool lost = false;       // recovery on: the normal alignment failed the health check
+  bool recovered = false;  // lost, then re-aligned to a recent keyframe (tracked again)
+  IcpResult icp;           // finest-level result (iterations summed over levels and attempts)
 };
 
 // Everything besides the two frames that the tracker carries from one frame to the next: what a
@@ -50,6 +74,9 @@ struct TrackerMotionState {
   Eigen::Isometry3d T_last_motion = Eigen::Isometry3d::Identity();
   bool has_reference = false;      // false until a first frame was usable
   bool reference_is_last = false;  // the reference is the newest frame itself
+  int64_t last_interval_ns = 0;    // capture interval T_last_motion spans; 0 = unknown (the
+                                   // prior then assumes the next interval is the same)
+  bool last_tracked = true;        // the newest frame registered (false: its pose is predicted)
 };
 
 class Tracker {
@@ -60,8 +87,10 @@ class Tracker {
   TrackedFrame Track(const RangeImage& frame);
 
   // The newest frame's full-resolution surface (for meshing), valid after a Track() call.
-  const SurfaceFrame& LastSurface() const { return levels_last_.front(); }
-  const CameraModel& camera() const { return cameras_.front(); }
+  // The newest frame's surface at the finest level tracked (full resolution unless
+  // finest_level > 0), valid after a Track() call.
+  const SurfaceFrame& LastSurface() const { return levels_last_->front(); }
+  const CameraModel& camera() const { return input_camera_; }
 
   // The state after the newest Track() call (with the reference and newest frames, restorable).
   TrackerMotionState MotionState() const;
@@ -71,25 +100,42 @@ class Tracker {
   void Restore(const TrackerMotionState& state, const RangeImage& reference,
                const RangeImage& last);
   int frames() const { return frame_count_; }
-  // Pyramid levels in use: pyramid_levels, or fewer where the coarsest would be under 32x24 px.
+  // Pyramid levels in use (from finest_level down): pyramid_levels, or fewer where the coarsest
+  // would be under 32x24 px.
   int levels() const { return static_cast<int>(cameras_.size()); }
 
  private:
+  // Shared, never modified after building: a frame that becomes the reference or a recent
+  // keyframe is not copied (a 640x480 level is ~10 MB).
   using Pyramid = std::vector<SurfaceFrame>;
+  using PyramidPtr = std::shared_ptr<const Pyramid>;
   Pyramid BuildPyramid(const RangeImage& frame) const;
   IcpResult AlignPyramid(const Pyramid& model, const Pyramid& scene,
-                         const Eigen::Isometry3d& T_scene_model_init) const;
+                         const Eigen::Isometry3d& T_scene_model_init,
+                         double coarse_distance_scale = 1.0) const;
+  bool Healthy(const IcpResult& result) const;
+  // The constant-velocity prediction for a frame captured at t_capture_ns.
+  Eigen::Isometry3d Predict(int64_t t_capture_ns) const;
+  struct Keyframe {
+    PyramidPtr levels;
+    Eigen::Isometry3d T_world_sensor;
+  };
 
-  std::vector<CameraModel> cameras_;  // one per pyramid level, finest first
+  CameraModel input_camera_;
+  std::vector<CameraModel> cameras_;  // one per pyramid level in use, finest first
   NoiseModel noise_;
   TrackerConfig config_;
   int frame_count_ = 0;
-  Pyramid levels_last_;  // the newest frame
-  Pyramid reference_;    // the frame new ones are aligned to
+  PyramidPtr levels_last_;  // the newest frame
+  PyramidPtr reference_;    // the frame new ones are aligned to; null before the first
   Eigen::Isometry3d T_world_reference_ = Eigen::Isometry3d::Identity();
   bool reference_is_last_ = false;  // the reference is the newest frame itself
   Eigen::Isometry3d T_world_last_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_last_motion_ = Eigen::Isometry3d::Identity();  // T_{i-2} -> T_{i-1}
+  int64_t t_last_ns_ = 0;         // capture time of the newest frame
+  int64_t last_interval_ns_ = 0;  // the interval T_last_motion_ spans (0 = unknown)
+  bool last_tracked_ = true;      // the newest frame registered (its pose is not a prediction)
+  std::vector<Keyframe> recent_keyframes_;  // recovery only: newest last, the reference among them
 };
 
 }  // namespace sightline::core

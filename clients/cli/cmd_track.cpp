@@ -35,15 +35,28 @@ constexpr FlagSpec kTrackFlags[] = {
      "0 = full resolution)"},
     {"ascii-ply", "", "write the mesh as ASCII PLY (default binary little-endian)"},
     {"sensor", "FILE|NAME", "sensor.json path or preset (tum | 7scenes); default DATASET_DIR's"},
-    {"weighting", "W", "none | inv-sigma | inv-var (default inv-sigma, the paper's 1/sigma(I))"},
+    {"method", "M",
+     "default | paper: the measured best tracker (pyramid 3, motion prior, keyframes, inv-var, "
+     "huber, degeneracy freeze, recovery, 8000 samples) or the paper's (1 level, previous "
+     "pose, previous frame, inv-sigma, every pixel); the flags below change either"},
+    {"weighting", "W", "none | inv-sigma | inv-var"},
+    {"kernel", "K", "robust kernel on top of the weights: none | huber | tukey | cauchy"},
+    {"kernel-scale", "S", "kernel threshold in noise sigmas of each pixel (default 3)"},
     {"median", "XxYxT", "spatio-temporal median filter, odd sizes, e.g. 3x3x3 (default off)"},
-    {"pyramid", "L", "coarse-to-fine levels, 1 = full resolution only as the paper (default 1)"},
+    {"pyramid", "L", "coarse-to-fine levels, 1 = full resolution only as the paper"},
+    {"finest-level", "N", "end the ICP at the image halved N times (0 = full resolution)"},
     {"motion-prior", "", "start each frame at a constant-velocity prediction"},
+    {"no-motion-prior", "", "start each frame at the previous pose (the paper)"},
     {"keyframes", "", "align to the last keyframe instead of the previous frame"},
+    {"no-keyframes", "", "align to the previous frame (the paper)"},
+    {"freeze-degenerate", "", "directions the geometry does not constrain keep the prior"},
+    {"no-freeze-degenerate", "", "solve all six directions (the paper)"},
+    {"recovery", "", "detect tracking loss and re-align to recent keyframes"},
+    {"no-recovery", "", "accept any converged ICP (the paper)"},
     {"stride", "N", "use every N-th model pixel in u and v (default 1)"},
     {"max-samples", "N",
      "widen the stride so each ICP level uses at most ~N model pixels "
-     "(default 0 = no cap; 8000 keeps 640x480 near 20 ms/frame)"},
+     "(0 = no cap)"},
     {"max-frames", "N", "track only the first N frames (default all)"},
     {"stats-json", "FILE", "also write a JSON summary: counts, ms/frame (median, p95), per frame"},
 };
@@ -52,14 +65,18 @@ void PrintTrackUsage(std::FILE* out) {
   std::fprintf(out,
                "usage: sightline track DATASET_DIR -o TRAJECTORY.tum [--mesh MAP.ply] "
                "[--mesh-every N] [--mesh-width W] [--ascii-ply]\n"
-               "                       [--sensor FILE|tum|7scenes] [--weighting "
-               "none|inv-sigma|inv-var] [--median XxYxT]\n"
-               "                       [--pyramid L] [--motion-prior] [--keyframes] "
-               "[--stride N] [--max-samples N] [--max-frames N] [--stats-json FILE]\n"
+               "                       [--sensor FILE|tum|7scenes] [--method default|paper] "
+               "[--weighting none|inv-sigma|inv-var]\n"
+               "                       [--kernel none|huber|tukey|cauchy] [--kernel-scale S] "
+               "[--median XxYxT] [--pyramid L] [--finest-level N]\n"
+               "                       [--[no-]motion-prior] [--[no-]keyframes] "
+               "[--[no-]freeze-degenerate] [--[no-]recovery]\n"
+               "                       [--stride N] [--max-samples N] [--max-frames N] "
+               "[--stats-json FILE]\n"
                "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
                "groundtruth.txt, sensor.json)\nwith line-of-sight ICP: per frame range "
                "correction (validity window + bias, intensity noise models\nonly), the "
-               "optional median filter, then frame-to-frame registration. With ground truth "
+               "optional median filter, then registration. With ground truth "
                "the output\nstarts at ground truth's first pose and ATE/RPE are printed.\n\n%s",
                FormatFlagHelp(kTrackFlags).c_str());
 }
@@ -68,6 +85,14 @@ std::optional<core::Weighting> ParseWeighting(std::string_view text) {
   if (text == "none") return core::Weighting::kNone;
   if (text == "inv-sigma") return core::Weighting::kInverseSigma;
   if (text == "inv-var") return core::Weighting::kInverseVariance;
+  return std::nullopt;
+}
+
+std::optional<core::RobustKernel> ParseKernel(std::string_view text) {
+  if (text == "none") return core::RobustKernel::kNone;
+  if (text == "huber") return core::RobustKernel::kHuber;
+  if (text == "tukey") return core::RobustKernel::kTukey;
+  if (text == "cauchy") return core::RobustKernel::kCauchy;
   return std::nullopt;
 }
 
@@ -83,10 +108,15 @@ Eigen::Isometry3d NearestPose(const core::Trajectory& trajectory, double t_s) {
 struct FrameStats {
   double t_s;
   bool tracked;
+  bool keyframe;
+  bool lost;
+  bool recovered;
   int iterations;
   int inliers;
   double rms_residual_m;
+  double rms_residual_sigmas;
   int degenerate_directions;
+  double min_eigen_ratio;
   double ms;
 };
 
@@ -127,10 +157,14 @@ bool WriteStatsJson(const std::string& path, const std::vector<FrameStats>& per_
   for (size_t i = 0; i < per_frame.size(); ++i) {
     const FrameStats& f = per_frame[i];
     std::fprintf(out,
-                 "    {\"t_s\": %s, \"tracked\": %s, \"iterations\": %d, \"inliers\": %d, "
-                 "\"rms_residual_m\": %s, \"degenerate_directions\": %d, \"ms\": %s}%s\n",
-                 number(f.t_s).c_str(), f.tracked ? "true" : "false", f.iterations, f.inliers,
-                 number(f.rms_residual_m).c_str(), f.degenerate_directions, number(f.ms).c_str(),
+                 "    {\"t_s\": %s, \"tracked\": %s, \"keyframe\": %s, \"lost\": %s, "
+                 "\"recovered\": %s, \"iterations\": %d, \"inliers\": %d, "
+                 "\"rms_residual_m\": %s, \"rms_residual_sigmas\": %s, "
+                 "\"degenerate_directions\": %d, \"min_eigen_ratio\": %s, \"ms\": %s}%s\n",
+                 number(f.t_s).c_str(), f.tracked ? "true" : "false", f.keyframe ? "true" : "false",
+                 f.lost ? "true" : "false", f.recovered ? "true" : "false", f.iterations, f.inliers,
+                 number(f.rms_residual_m).c_str(), number(f.rms_residual_sigmas).c_str(),
+                 f.degenerate_directions, number(f.min_eigen_ratio).c_str(), number(f.ms).c_str(),
                  i + 1 < per_frame.size() ? "," : "");
   }
   std::fprintf(out, "  ]\n}\n");
@@ -162,19 +196,42 @@ int RunTrack(std::span<const std::string> args) {
   const std::string& trajectory_path = flags.values.find("o")->second;
   const std::string mesh_path = flags.Has("mesh") ? flags.values.find("mesh")->second : "";
 
-  core::TrackerConfig config;
-  int mesh_every = 5, mesh_width = 160, stride = 1, max_frames = 0, max_samples = 0;
-  for (const std::string& error : {GetInt(flags, "mesh-every", 5, 1, kNoMax, &mesh_every),
-                                   GetInt(flags, "mesh-width", 160, 0, kNoMax, &mesh_width),
-                                   GetInt(flags, "pyramid", 1, 1, 8, &config.pyramid_levels),
-                                   GetInt(flags, "stride", 1, 1, kNoMax, &stride),
-                                   GetInt(flags, "max-frames", 0, 1, kNoMax, &max_frames),
-                                   GetInt(flags, "max-samples", 0, 0, kNoMax, &max_samples)})
+  const std::string method = flags.Has("method") ? flags.values.find("method")->second : "default";
+  if (method != "default" && method != "paper")
+    return report.Usage("--method: expected default | paper, got '" + method + "'");
+  core::TrackerConfig config =
+      method == "paper" ? core::PaperTrackerConfig() : core::DefaultTrackerConfig();
+  int mesh_every = 5, mesh_width = 160, max_frames = 0;
+  for (const std::string& error :
+       {GetInt(flags, "mesh-every", 5, 1, kNoMax, &mesh_every),
+        GetInt(flags, "mesh-width", 160, 0, kNoMax, &mesh_width),
+        GetInt(flags, "pyramid", config.pyramid_levels, 1, 8, &config.pyramid_levels),
+        GetInt(flags, "finest-level", config.finest_level, 0, 4, &config.finest_level),
+        GetInt(flags, "stride", config.icp.model_stride, 1, kNoMax, &config.icp.model_stride),
+        GetInt(flags, "max-frames", 0, 1, kNoMax, &max_frames),
+        GetInt(flags, "max-samples", config.icp.max_samples, 0, kNoMax, &config.icp.max_samples)})
     if (!error.empty()) return report.Usage(error);
-  config.icp.model_stride = stride;
-  config.icp.max_samples = max_samples;
-  config.constant_velocity = flags.Has("motion-prior");
-  config.keyframes = flags.Has("keyframes");
+  for (const auto& [name, field] : {std::pair{"motion-prior", &config.constant_velocity},
+                                    std::pair{"keyframes", &config.keyframes},
+                                    std::pair{"freeze-degenerate", &config.icp.freeze_degenerate},
+                                    std::pair{"recovery", &config.recovery}}) {
+    const std::string off = std::string("no-") + name;
+    if (flags.Has(name) && flags.Has(off))
+      return report.Usage(std::string("--") + name + " and --" + off + " contradict each other");
+    if (flags.Has(name)) *field = true;
+    if (flags.Has(off)) *field = false;
+  }
+  if (flags.Has("kernel")) {
+    const std::string& text = flags.values.find("kernel")->second;
+    const std::optional<core::RobustKernel> kernel = ParseKernel(text);
+    if (!kernel)
+      return report.Usage("--kernel: expected none | huber | tukey | cauchy, got '" + text + "'");
+    config.icp.kernel = *kernel;
+  }
+  const FlagNumber kernel_scale = GetDouble(flags, "kernel-scale", config.icp.kernel_scale_sigmas);
+  if (!kernel_scale.ok()) return report.Usage(kernel_scale.error);
+  if (!(kernel_scale.value > 0)) return report.Usage("--kernel-scale must be positive");
+  config.icp.kernel_scale_sigmas = kernel_scale.value;
   if (flags.Has("weighting")) {
     const std::string& text = flags.values.find("weighting")->second;
     const std::optional<core::Weighting> weighting = ParseWeighting(text);
@@ -225,7 +282,7 @@ int RunTrack(std::span<const std::string> args) {
   core::Trajectory estimate;
   estimate.reserve(frames);
   core::TriangleMesh mesh;
-  int tracked = 0, failed = 0, degenerate = 0, aligned = 0, meshed = 0;
+  int tracked = 0, failed = 0, degenerate = 0, aligned = 0, meshed = 0, lost = 0, recovered = 0;
   long long iterations = 0;
   double track_ms = 0;
   std::vector<FrameStats> per_frame;
@@ -242,9 +299,13 @@ int RunTrack(std::span<const std::string> args) {
     const core::TrackedFrame frame = tracker.Track(image);
     const double frame_ms = MsSince(start);
     track_ms += frame_ms;
-    per_frame.push_back({reader.TimestampsS()[i], frame.tracked, frame.icp.iterations,
-                         frame.icp.inliers, frame.icp.rms_residual_m,
-                         frame.icp.degeneracy.degenerate_directions, frame_ms});
+    per_frame.push_back({reader.TimestampsS()[i], frame.tracked, frame.keyframe, frame.lost,
+                         frame.recovered, frame.icp.iterations, frame.icp.inliers,
+                         frame.icp.rms_residual_m, frame.icp.rms_residual_sigmas,
+                         frame.icp.degeneracy.degenerate_directions,
+                         frame.icp.degeneracy.min_eigen_ratio, frame_ms});
+    lost += frame.lost ? 1 : 0;
+    recovered += frame.recovered ? 1 : 0;
 
     if (frame.tracked) ++tracked;
     if (i > 0) {
@@ -286,9 +347,9 @@ int RunTrack(std::span<const std::string> args) {
   }
 
   std::printf(
-      "track: %d frames, %d tracked, %d failed, %d degenerate, %.1f mean iterations, "
-      "%.1f ms/frame\n",
-      frames, tracked, failed, degenerate,
+      "track: %d frames, %d tracked, %d failed, %d degenerate, %d lost (%d recovered), "
+      "%.1f mean iterations, %.1f ms/frame\n",
+      frames, tracked, failed, degenerate, lost, recovered,
       aligned > 0 ? static_cast<double>(iterations) / aligned : 0.0, track_ms / frames);
   std::optional<core::TrajectoryErrors> errors;
   if (has_gt) {
@@ -305,8 +366,9 @@ int RunTrack(std::span<const std::string> args) {
     const std::string& stats_path = flags.values.find("stats-json")->second;
     char counts[256];
     std::snprintf(counts, sizeof counts,
-                  "\"frames\": %d, \"tracked\": %d, \"failed\": %d, \"degenerate\": %d", frames,
-                  tracked, failed, degenerate);
+                  "\"method\": \"%s\", \"frames\": %d, \"tracked\": %d, \"failed\": %d, "
+                  "\"degenerate\": %d, \"lost\": %d, \"recovered\": %d",
+                  method.c_str(), frames, tracked, failed, degenerate, lost, recovered);
     if (!WriteStatsJson(stats_path, per_frame, counts, errors))
       return report.Failure(stats_path + ": cannot write the statistics (trajectory written to " +
                             trajectory_path + ")");

@@ -137,9 +137,11 @@ TEST(LineOfSightIcp, FreezingDegenerateDirectionsKeepsThePriorThere) {
 }
 
 TEST(LineOfSightIcp, BatchedPassMatchesScalarPass) {
-  // The solve pass runs four samples at a time unless a robust kernel needs per-sample weights.
-  // A Huber kernel whose threshold no residual reaches weighs every pair 1, so it runs the
-  // scalar pass on the same arithmetic: both must give the same pose and statistics.
+  // The solve pass runs four samples at a time except in the first iteration of the degeneracy
+  // freeze, which needs per-block sums. A freeze whose threshold no eigenvalue reaches (ratio 0)
+  // solves in all six directions, so its first iteration is the scalar pass on the same
+  // arithmetic: one iteration of each must give the same pose and statistics, with and without
+  // each robust kernel; so must whole runs.
   const sim::Dp200Config sensor = SensorConfig(/*with_noise=*/true, /*seed=*/9, kRoomExposure);
   sim::Dp200Simulator dp200(sensor);
   const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
@@ -152,18 +154,36 @@ TEST(LineOfSightIcp, BatchedPassMatchesScalarPass) {
     }();
     const SurfaceFrame model = PrepareSurface(
         dp200.Capture(room, MakePose({0.03, 0, 0.02}, {0, 0.02, 0})), sensor.camera, sensor.noise);
-    IcpConfig batched;
-    IcpConfig scalar;
-    scalar.kernel = RobustKernel::kHuber;
-    scalar.kernel_scale_sigmas = 1e9;
-    const IcpResult a = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), batched);
-    const IcpResult b = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), scalar);
-    ASSERT_TRUE(a.converged && b.converged);
-    EXPECT_EQ(a.iterations, b.iterations) << "pixel normals " << pixel_normals;
-    EXPECT_EQ(a.inliers, b.inliers);
-    // Float sums in another order: ~1e-7 relative per iteration.
-    ExpectPoseNear(a.T_scene_model, b.T_scene_model, /*max_angle_rad=*/1e-5,
-                   /*max_translation_m=*/1e-5);
+    for (const RobustKernel kernel :
+         {RobustKernel::kNone, RobustKernel::kHuber, RobustKernel::kTukey, RobustKernel::kCauchy}) {
+      IcpConfig batched;
+      batched.kernel = kernel;
+      batched.kernel_scale_sigmas = 2.0;  // low enough that every kernel down-weighs pairs
+      IcpConfig scalar = batched;
+      scalar.freeze_degenerate = true;
+      scalar.degenerate_eigen_ratio = 0;
+      const int k = static_cast<int>(kernel);
+      {
+        IcpConfig batched_once = batched, scalar_once = scalar;
+        batched_once.max_iterations = scalar_once.max_iterations = 1;
+        const IcpResult a1 =
+            AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), batched_once);
+        const IcpResult b1 =
+            AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), scalar_once);
+        EXPECT_EQ(a1.inliers, b1.inliers) << "kernel " << k;
+        ExpectPoseNear(a1.T_scene_model, b1.T_scene_model, /*max_angle_rad=*/1e-6,
+                       /*max_translation_m=*/1e-6);
+      }
+      const IcpResult a = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), batched);
+      const IcpResult b = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), scalar);
+      ASSERT_TRUE(a.converged && b.converged) << "kernel " << k;
+      EXPECT_EQ(b.degeneracy.degenerate_directions, 0);
+      EXPECT_EQ(a.iterations, b.iterations) << "pixel normals " << pixel_normals << " kernel " << k;
+      EXPECT_EQ(a.inliers, b.inliers) << "kernel " << k;
+      // Float sums in another order, kernel weights in float vs double: ~1e-7 relative.
+      ExpectPoseNear(a.T_scene_model, b.T_scene_model, /*max_angle_rad=*/1e-5,
+                     /*max_translation_m=*/1e-5);
+    }
   }
 }
 

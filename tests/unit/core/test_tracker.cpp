@@ -1,0 +1,186 @@
+// The tracker's improvements beyond the paper on simulated sequences with known truth: the
+// degeneracy freeze in front of a flat wall, fast sideways motion, and recovery after dropped
+// frames. Each test also runs with its feature switched off and requires that to be worse.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "core/range_correction.hpp"
+#include "core/sim/dp200_simulator.hpp"
+#include "core/sim/scenes.hpp"
+#include "core/sim/sim_trajectories.hpp"
+#include "core/tracker.hpp"
+#include "core/trajectory_metrics.hpp"
+
+namespace sightline::core {
+namespace {
+
+struct SequenceRun {
+  std::vector<TrackedFrame> frames;
+  Trajectory truth, estimate;
+  int untracked = 0, lost = 0, recovered = 0;
+  double max_translation_error_m = 0;  // over tracked frames, world frame = first frame's
+};
+
+// Captures `truth` in `scene` (DP200, `exposure`, noise seeded, range-corrected as the robot
+// does), stamps frames with the truth's times and tracks them. Frames listed in `dropped` are
+// never captured, as if the link lost them.
+SequenceRun TrackSequence(const sim::Scene& scene, const Trajectory& truth,
+                          const TrackerConfig& config, uint64_t seed,
+                          const std::vector<int>& dropped = {}, double exposure = 3.0) {
+  sim::Dp200Config sensor;
+  sensor.exposure = exposure;
+  sensor.seed = seed;
+  sim::Dp200Simulator dp200(sensor);
+  Tracker tracker(sensor.camera, sensor.noise, config);
+  SequenceRun run;
+  const Eigen::Isometry3d T_first = truth.front().T_world_sensor;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    if (std::find(dropped.begin(), dropped.end(), static_cast<int>(i)) != dropped.end()) continue;
+    RangeImage frame =
+        CorrectRange(dp200.Capture(scene, truth[i].T_world_sensor), sensor.noise).image;
+    frame.t_capture_ns = static_cast<int64_t>(std::llround(truth[i].t_s * 1e9));
+    const TrackedFrame f = tracker.Track(frame);
+    run.frames.push_back(f);
+    run.untracked += f.tracked ? 0 : 1;
+    run.lost += f.lost ? 1 : 0;
+    run.recovered += f.recovered ? 1 : 0;
+    const Eigen::Isometry3d T_true = T_first.inverse() * truth[i].T_world_sensor;
+    if (f.tracked)
+      run.max_translation_error_m =
+          std::max(run.max_translation_error_m,
+                   (f.T_world_sensor.translation() - T_true.translation()).norm());
+    run.truth.push_back({truth[i].t_s, T_true});
+    run.estimate.push_back({truth[i].t_s, f.T_world_sensor});
+  }
+  return run;
+}
+
+double Ate(const SequenceRun& run) {
+  const TrajectoryEvaluation eval = EvaluateTrajectory(run.truth, run.estimate);
+  EXPECT_TRUE(eval.ok()) << eval.error;
+  return eval.errors.ate_rmse_m;
+}
+
+// Sideways (x) from x0_m, the step growing by accel_step_m every frame: a robot speeding up.
+Trajectory AcceleratingSideways(double x0_m, double accel_step_m, int frames, double rate_hz) {
+  Trajectory t;
+  double x = x0_m, step = 0;
+  for (int k = 0; k < frames; ++k) {
+    StampedPose p;
+    p.t_s = k / rate_hz;
+    p.T_world_sensor.translation() = Eigen::Vector3d(x, 0, 0);
+    t.push_back(p);
+    step += accel_step_m;
+    x += step;
+  }
+  return t;
+}
+
+TEST(Tracker, FlatWallDoesNotDriftAlongTheWallBeyondThePrior) {
+  // Driving straight at a wall (1.2 m -> 1.0 m, 1 cm per frame): the wall fixes depth and two
+  // tilts; sideways translation and the roll about its normal are free. With the freeze those
+  // follow the motion prior, which has nothing sideways; without it the normals' noise moves them.
+  const sim::Scene wall = sim::FlatWall(/*distance_m=*/1.2);
+  const Trajectory truth = sim::ForwardTrajectory(/*step_m=*/0.01, /*frames=*/21);
+  TrackerConfig with_freeze = DefaultTrackerConfig();
+  TrackerConfig without = with_freeze;
+  without.icp.freeze_degenerate = false;
+  // Exposure 1: the wall at 1.0-1.2 m returns intensity 170-250, inside the valid window.
+  const SequenceRun frozen = TrackSequence(wall, truth, with_freeze, /*seed=*/3, {}, 1.0);
+  const SequenceRun free = TrackSequence(wall, truth, without, /*seed=*/3, {}, 1.0);
+  auto max_sideways = [](const SequenceRun& r) {
+    double m = 0;
+    for (const TrackedFrame& f : r.frames)
+      m = std::max(m, f.T_world_sensor.translation().head<2>().norm());
+    return m;
+  };
+  auto max_roll = [](const SequenceRun& r) {
+    double m = 0;
+    for (const TrackedFrame& f : r.frames)
+      m = std::max(m, std::abs(LogSO3(f.T_world_sensor.linear()).z()));
+    return m;
+  };
+  std::printf(
+      "wall: sideways drift frozen %.2f mm, free %.2f mm; roll frozen %.4f deg, free %.4f deg\n",
+      1000 * max_sideways(frozen), 1000 * max_sideways(free), max_roll(frozen) * 180 / M_PI,
+      max_roll(free) * 180 / M_PI);
+  EXPECT_EQ(frozen.untracked, 0);
+  for (size_t k = 1; k < frozen.frames.size(); ++k) {
+    // The degeneracy travels with each pose, and a single plane is not a tracking loss.
+    EXPECT_EQ(frozen.frames[k].icp.degeneracy.degenerate_directions, 3) << "frame " << k;
+    EXPECT_FALSE(frozen.frames[k].lost) << "frame " << k;
+    // Depth is still measured: within 2 mm (a 64x64 plane's depth noise averages to ~0.1 mm per
+    // frame; bias correction leaves ~1 mm).
+    EXPECT_NEAR(frozen.frames[k].T_world_sensor.translation().z(),
+                frozen.truth[k].T_world_sensor.translation().z(), 0.002);
+  }
+  // The subspace is estimated from noisy normals, so a little leaks in: 1 mm over 20 frames.
+  EXPECT_LT(max_sideways(frozen), 0.001);
+  EXPECT_GT(max_sideways(free), 2 * max_sideways(frozen));
+}
+
+TEST(Tracker, FastSidewaysSequenceThePaperLosesIsTracked) {
+  // Speeding up sideways by 1.5 cm per frame to 22.5 cm per frame (150 cm/s at 150 ms, the
+  // issue's target; the paper measured 30 cm/s), 15 frames across the room.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const Trajectory truth = AcceleratingSideways(/*x0_m=*/-1.2, /*accel_step_m=*/0.015,
+                                                /*frames=*/15, /*rate_hz=*/1 / 0.15);
+  TrackerConfig no_prior = DefaultTrackerConfig();
+  no_prior.constant_velocity = false;
+  const SequenceRun best = TrackSequence(room, truth, DefaultTrackerConfig(), /*seed=*/4);
+  const SequenceRun paper = TrackSequence(room, truth, PaperTrackerConfig(), /*seed=*/4);
+  const SequenceRun without_prior = TrackSequence(room, truth, no_prior, /*seed=*/4);
+  for (const auto& [name, r] : {std::pair{"default", &best}, std::pair{"paper", &paper},
+                                std::pair{"default without prior", &without_prior}})
+    std::printf("fast sideways, %-22s: %d untracked, max error %.1f mm, ATE %.1f mm\n", name,
+                r->untracked, 1000 * r->max_translation_error_m, 1000 * Ate(*r));
+  EXPECT_EQ(best.untracked, 0);
+  // Each step is predicted to within the 1.5 cm acceleration; what remains is noise, 1-2 mm per
+  // frame, accumulated over 2.4 m: 3 cm.
+  EXPECT_LT(best.max_translation_error_m, 0.03);
+  // Lost = a frame not tracked, or a pose off by more than 10 cm.
+  auto lost = [](const SequenceRun& r) {
+    return r.untracked > 0 || r.max_translation_error_m > 0.10;
+  };
+  EXPECT_TRUE(lost(paper));
+  EXPECT_TRUE(lost(without_prior));
+}
+
+TEST(Tracker, DroppedFramesSequenceRecovers) {
+  // The robot run with six frames lost by the link while the robot starts its first turn (truth
+  // frames 40-45): the next frame arrives 21 deg turned, against a prior that says "standing".
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const std::vector<int> dropped = {40, 41, 42, 43, 44, 45};
+  TrackerConfig no_recovery = DefaultTrackerConfig();
+  no_recovery.recovery = false;
+  const SequenceRun best =
+      TrackSequence(room, sim::RobotRunTrajectory(), DefaultTrackerConfig(), /*seed=*/2, dropped);
+  const SequenceRun without =
+      TrackSequence(room, sim::RobotRunTrajectory(), no_recovery, /*seed=*/2, dropped);
+  for (const auto& [name, r] :
+       {std::pair{"default", &best}, std::pair{"default without recovery", &without}})
+    std::printf(
+        "dropped frames, %-25s: %d untracked, %d lost, %d recovered, max error %.1f mm, "
+        "ATE %.1f mm\n",
+        name, r->untracked, r->lost, r->recovered, 1000 * r->max_translation_error_m,
+        1000 * Ate(*r));
+  // The frame after the gap is detected as lost and re-aligned; every loss is recovered (one
+  // more frame of the turn was measured lost and recovered too).
+  ASSERT_EQ(best.frames.size(), 150u - dropped.size());
+  EXPECT_TRUE(best.frames[40].lost);
+  EXPECT_TRUE(best.frames[40].recovered);
+  EXPECT_EQ(best.untracked, 0);
+  EXPECT_EQ(best.lost, best.recovered);
+  EXPECT_LE(best.lost, 3);
+  // As the run without drops (3.7 mm ATE, 15 mm at most): the gap costs a few millimetres.
+  EXPECT_LT(best.max_translation_error_m, 0.03);
+  EXPECT_LT(Ate(best), 0.02);
+  // Without recovery the turn is missed and the rest of the run is off.
+  EXPECT_GT(Ate(without), 0.05);
+}
+
+}  // namespace
+}  // namespace sightline::core
