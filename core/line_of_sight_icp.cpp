@@ -16,13 +16,21 @@ struct ModelSample {
   Eigen::Vector3f n_model;
   float inv_sigma;    // 1/sigma of the pixel, m^-1
   float base_weight;  // the weighting scheme's weight of the pixel
-  int block;          // kBlockPx x kBlockPx image block of the pixel (degeneracy analysis)
+  int block;          // block of kBlockPx x kBlockPx samples holding the pixel (degeneracy)
 };
 
 // Degeneracy is judged on normals averaged over image blocks: single-pixel normals of a ToF
 // image carry degrees of noise, whose random tangential parts would look like constraints on
-// directions the geometry leaves free (a wall's in-plane motion).
+// directions the geometry leaves free (a wall's in-plane motion). Blocks span kBlockPx samples
+// each way, i.e. kBlockPx * stride pixels: a block must hold enough samples to average (with a
+// budget of 4000 samples of a 640x480 frame, 8-pixel blocks held at most one and every frame
+// came out degenerate in all six directions).
 constexpr int kBlockPx = 8;
+
+struct Samples {
+  std::vector<ModelSample> samples;
+  int blocks = 0;  // block count of the image
+};
 
 double BaseWeight(Weighting weighting, double inv_sigma) {
   switch (weighting) {
@@ -83,9 +91,10 @@ inline bool IntersectRay(const SurfaceFrame& scene, const Eigen::Vector3f& x, Ra
   return true;
 }
 
-std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride, int max_samples,
-                                        Weighting weighting) {
-  std::vector<ModelSample> samples;
+Samples CollectSamples(const SurfaceFrame& model, int stride, int max_samples,
+                       Weighting weighting) {
+  Samples out;
+  std::vector<ModelSample>& samples = out.samples;
   const int w = model.width(), h = model.height();
   stride = std::max(stride, 1);
   if (max_samples > 0) {
@@ -94,17 +103,20 @@ std::vector<ModelSample> CollectSamples(const SurfaceFrame& model, int stride, i
     while (pixels / (static_cast<double>(stride) * stride) > max_samples) ++stride;
   }
   samples.reserve(static_cast<size_t>(w / stride + 1) * (h / stride + 1));
+  const int block_px = kBlockPx * stride;
+  const int blocks_across = (w + block_px - 1) / block_px;
+  out.blocks = blocks_across * ((h + block_px - 1) / block_px);
   for (int v = 0; v < h; v += stride) {
     for (int u = 0; u < w; u += stride) {
       const int k = v * w + u;
       if (!model.normals[k].allFinite() || !std::isfinite(model.sigma_m[k])) continue;
-      const int block = (v / kBlockPx) * ((w + kBlockPx - 1) / kBlockPx) + u / kBlockPx;
+      const int block = (v / block_px) * blocks_across + u / block_px;
       const float inv_sigma = 1.0f / model.sigma_m[k];
       samples.push_back({model.points[k], model.normals[k], inv_sigma,
                          static_cast<float>(BaseWeight(weighting, inv_sigma)), block});
     }
   }
-  return samples;
+  return out;
 }
 
 // IRLS weight of a residual measured in sigmas.
@@ -444,13 +456,13 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   result.T_scene_model = T_scene_model_init;
   if (model.points.empty() || scene.points.empty() || scene.width() < 2 || scene.height() < 2)
     return result;
-  const std::vector<ModelSample> samples =
+  const Samples collected =
       CollectSamples(model, config.model_stride, config.max_samples, config.weighting);
+  const std::vector<ModelSample>& samples = collected.samples;
   if (static_cast<int>(samples.size()) < config.min_inliers) return result;
   const SampleLanes lanes(samples);
 
-  const size_t block_count = static_cast<size_t>((model.width() + kBlockPx - 1) / kBlockPx) *
-                             ((model.height() + kBlockPx - 1) / kBlockPx);
+  const size_t block_count = static_cast<size_t>(collected.blocks);
   Eigen::Isometry3d T = T_scene_model_init;
   bool step_converged = false;
   Vector6d previous_delta = Vector6d::Zero();

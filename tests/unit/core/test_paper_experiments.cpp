@@ -108,6 +108,35 @@ TEST(LineOfSightIcp, SingleFlatWallIsFlaggedDegenerate) {
   EXPECT_NEAR(result.T_scene_model.translation().z(), 0.01, 0.002);
 }
 
+TEST(LineOfSightIcp, DegeneracyHoldsUnderASampleBudget) {
+  // A 320x240 frame with a budget of 2000 samples (every 9th pixel): the blocks the normals are
+  // averaged over must grow with the stride, or they hold one sample each and nothing averages.
+  sim::Dp200Config sensor = SensorConfig(/*with_noise=*/true, /*seed=*/3);
+  sensor.camera.width = 320;
+  sensor.camera.height = 240;
+  sensor.camera.fx = sensor.camera.fy = 0.96 * 320;  // the DP200's ~55 deg field of view
+  sensor.camera.cx = 159.5;
+  sensor.camera.cy = 119.5;
+  IcpConfig config;
+  config.max_samples = 2000;
+  for (const bool wall : {true, false}) {
+    sensor.exposure = wall ? 1.0 : kRoomExposure;
+    sim::Dp200Simulator dp200(sensor);
+    const sim::Scene scene = wall ? sim::FlatWall(/*distance_m=*/1.0) : sim::FurnishedRoom(7);
+    const RangeImage a =
+        Corrected(dp200.Capture(scene, Eigen::Isometry3d::Identity()), sensor.noise);
+    const RangeImage b =
+        Corrected(dp200.Capture(scene, MakePose({0.01, 0, 0.01}, {0, 0.01, 0})), sensor.noise);
+    const IcpResult result = AlignLineOfSight(PrepareSurface(b, sensor.camera, sensor.noise),
+                                              PrepareSurface(a, sensor.camera, sensor.noise),
+                                              Eigen::Isometry3d::Identity(), config);
+    // (A wall alone need not converge: its in-plane directions wander; it still pairs.)
+    ASSERT_GT(result.inliers, 1000) << (wall ? "wall" : "room");
+    ASSERT_LE(result.samples, 2000);
+    EXPECT_EQ(result.degeneracy.degenerate_directions, wall ? 3 : 0) << (wall ? "wall" : "room");
+  }
+}
+
 TEST(LineOfSightIcp, FreezingDegenerateDirectionsKeepsThePriorThere) {
   // A wall fixes depth and two tilts only. The true motion also slides 3 cm along the wall,
   // which no registration can see: with the freeze that direction stays at its prior (zero),
