@@ -16,7 +16,8 @@ if(SIGHTLINE_CLANG_FORMAT AND NOT SIGHTLINE_CORE_ONLY)
        ${PROJECT_SOURCE_DIR}/server/*.cpp ${PROJECT_SOURCE_DIR}/server/*.hpp
        ${PROJECT_SOURCE_DIR}/robot_agent/*.cpp ${PROJECT_SOURCE_DIR}/robot_agent/*.hpp
        ${PROJECT_SOURCE_DIR}/tests/*.cpp ${PROJECT_SOURCE_DIR}/bench/*.cpp
-       ${PROJECT_SOURCE_DIR}/bench/*.hpp)
+       ${PROJECT_SOURCE_DIR}/bench/*.hpp
+       ${PROJECT_SOURCE_DIR}/fuzz/*.cpp ${PROJECT_SOURCE_DIR}/fuzz/*.hpp)
   add_test(NAME format.clang_format
            COMMAND ${SIGHTLINE_CLANG_FORMAT} --dry-run --Werror ${SIGHTLINE_FORMATTED_SOURCES})
   set_tests_properties(format.clang_format PROPERTIES LABELS format)
