@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -77,6 +78,12 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
     return 1;
   }
   Spool& spool = *opened.spool;
+  AckLedger ack_ledger(options.ack_ledger, options.session, spool.epoch(),
+                       spool.Stats().acked_through);
+  if (!ack_ledger.ok()) {
+    LogLine(ack_ledger.error());
+    return 1;
+  }
 
   SourceOptions source_options;
   source_options.spec = options.source;
@@ -114,6 +121,9 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
   uplink_config.tracker.set_method(options.method);
   uplink_config.retention = options.retention;
   uplink_config.log = LogLine;
+  uplink_config.ack_ledger = &ack_ledger;
+  if (const char* every = std::getenv("SIGHTLINE_TEST_DUPLICATE_EVERY"))  // test only
+    uplink_config.test_duplicate_every = std::atoi(every);
   Uplink uplink(uplink_config, &spool);
   uplink.Start();
 

@@ -34,6 +34,7 @@ constexpr FlagSpec kFlags[] = {
     {"shutter-us", "N", "usb: exposure / shutter time, microseconds (default 1000)"},
     {"cmr", "N", "usb: ambient-light cancellations (CMR count) per frame (default 1)"},
     {"retention", "R", "all | keyframes | none: frame payloads the server keeps (default all)"},
+    {"ack-ledger", "FILE", "append 'session epoch seq' for every frame the server acknowledged"},
 };
 
 const FlagSpec* FindFlag(const std::string& name) {
@@ -89,6 +90,7 @@ std::string AgentUsage() {
       "  sim          the simulated DP200 robot run (64x64 with intensity, 150 frames recorded\n"
       "               at 3 Hz, exposure 3: what `sightline simulate --scene room --trajectory\n"
       "               robot-run` writes)\n"
+      "  sim-loop     the same run driven forth and back for --frames N frames (long sessions)\n"
       "  replay:DIR   a TUM-layout dataset folder (depth.txt, PNGs, sensor.json)\n"
       "  usb[:VID:PID] a DP200 on USB, live (docs/dp200-usb.md): the first device with\n"
       "               VID:PID (hex; default the placeholder 1234:5678), or usb:BUS/ADDRESS;\n"
@@ -167,7 +169,7 @@ AgentFlagsResult ParseAgentFlags(std::span<const std::string> args, const std::s
   if (usb_source) {
     if (const usb::UsbSpecResult spec = usb::ParseUsbSpec(options.source); !spec.ok())
       return fail(spec.error);
-  } else if (options.source != "sim" &&
+  } else if (options.source != "sim" && options.source != "sim-loop" &&
              !(options.source.rfind("replay:", 0) == 0 && options.source.size() > 7)) {
     return fail("--source: expected sim, replay:DIR or usb[:VID:PID], got '" + options.source +
                 "'");
@@ -197,7 +199,7 @@ AgentFlagsResult ParseAgentFlags(std::span<const std::string> args, const std::s
     options.dp200.cmr_count = static_cast<uint32_t>(cmr);
   }
   if (values.count("sensor")) {
-    if (options.source == "sim" || usb_source)
+    if (options.source == "sim" || options.source == "sim-loop" || usb_source)
       return fail("--sensor applies to --source replay:DIR only");
     options.sensor = values["sensor"];
   }
@@ -232,6 +234,10 @@ AgentFlagsResult ParseAgentFlags(std::span<const std::string> args, const std::s
     if (std::string error = median->Validate(); !error.empty())
       return fail("--median " + text + ": " + error);
     options.filter.median = median;
+  }
+  if (values.count("ack-ledger")) {
+    options.ack_ledger = values["ack-ledger"];
+    if (options.ack_ledger.empty()) return fail("--ack-ledger: the file name is empty");
   }
   options.filter.validity_window = !values.count("no-window");
   options.filter.bias_correction = !values.count("no-bias");

@@ -26,6 +26,7 @@ struct AgentOptions {
   v1::TrackingMethod method = v1::TRACKING_METHOD_UNSPECIFIED;
   usb::Dp200Settings dp200;  // usb: --modulation-mhz, --shutter-us, --cmr
   v1::FrameRetention retention = v1::FRAME_RETENTION_UNSPECIFIED;  // the server's default: all
+  std::string ack_ledger;  // --ack-ledger FILE: one "session epoch seq" line per acked frame
 };
 
 struct AgentFlagsResult {

@@ -17,9 +17,10 @@ SourceOpenResult OpenFrameSource(const SourceOptions& options) {
     result.usage_error = true;
     return std::move(result);
   };
-  if (options.spec == "sim") {
+  if (options.spec == "sim" || options.spec == "sim-loop") {
     if (options.sensor) return usage("--sensor applies to --source replay:DIR only");
-    result.source = std::make_unique<SimSource>(options.max_frames, options.start_index);
+    result.source = std::make_unique<SimSource>(options.max_frames, options.start_index,
+                                                /*ping_pong=*/options.spec == "sim-loop");
     return result;
   }
   if (usb::IsUsbSpec(options.spec)) {

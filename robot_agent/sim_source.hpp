@@ -20,7 +20,10 @@ class SimSource : public FrameSource {
  public:
   // max_frames > 0 limits the run; start_index > 0 resumes it: the frames before are simulated
   // and discarded, so frame k has the same noise as in an uninterrupted run.
-  SimSource(int max_frames, int start_index);
+  // `ping_pong` (`--source sim-loop`): the run is driven forth and back (frames 0..149, 148..0,
+  // 1..149, ...) at 3 Hz for as many frames as max_frames asks (endless with 0), so long
+  // sessions keep a smooth motion; frame k is captured at k / 3 s.
+  SimSource(int max_frames, int start_index, bool ping_pong = false);
 
   const io::SensorDescription& Sensor() const override { return sensor_; }
   int FrameCount() const override { return frame_count_; }
@@ -33,6 +36,7 @@ class SimSource : public FrameSource {
   core::RangeImage Capture(int index);
 
   std::string spec_ = "sim";
+  bool ping_pong_ = false;
   core::sim::Scene scene_;
   core::Trajectory trajectory_;
   core::sim::Dp200Simulator simulator_;

@@ -201,6 +201,7 @@ void Uplink::ReadResponses(Stream* stream) {
     if (response.has_ack()) {
       const uint64_t through = response.ack().committed_through();
       spool_->Ack(through);
+      if (config_.ack_ledger) config_.ack_ledger->Record(through);
       std::lock_guard lock(mutex_);
       stats_.committed_through = std::max(stats_.committed_through, through);
       while (!in_flight_.empty() && in_flight_.front() <= through) in_flight_.pop_front();
@@ -210,6 +211,7 @@ void Uplink::ReadResponses(Stream* stream) {
       const v1::Rejected& rejected = response.rejected();
       // The seq is consumed: drop it from the spool, count it, say so once.
       spool_->Ack(rejected.committed_through());
+      if (config_.ack_ledger) config_.ack_ledger->Record(rejected.committed_through());
       if (rejected.seq() > rejected.committed_through()) spool_->Forget(rejected.seq());
       Log("uplink: frame " + std::to_string(rejected.seq()) + " rejected by the server (" +
           std::to_string(rejected.code()) + " " + rejected.message() + "); dropped");
@@ -298,6 +300,7 @@ Uplink::StreamEnd Uplink::RunStream(std::string* error) {
     Log("uplink: the server has committed " + std::to_string(committed) +
         ", beyond what this spool numbered; the numbering may have been lost");
   spool_->Ack(committed);
+  if (config_.ack_ledger) config_.ack_ledger->Record(committed);
   {
     std::lock_guard lock(mutex_);
     stats_.committed_through = std::max(stats_.committed_through, committed);
@@ -336,8 +339,12 @@ Uplink::StreamEnd Uplink::RunStream(std::string* error) {
       *request.mutable_frame() = std::move(item->frame);
     }
     if (!stream->Write(request)) break;
+    const bool duplicate = !item->is_gap && config_.test_duplicate_every > 0 &&
+                           item->last_seq % config_.test_duplicate_every == 0;
+    if (duplicate && !stream->Write(request)) break;
     sent_through = item->last_seq;
     std::lock_guard lock(mutex_);
+    if (duplicate) in_flight_.push_back(item->last_seq);
     in_flight_.push_back(item->last_seq);
     if (item->is_gap)
       ++stats_.gaps_sent;

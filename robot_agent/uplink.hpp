@@ -18,6 +18,7 @@
 #include <string>
 #include <thread>
 
+#include "robot_agent/ack_ledger.hpp"
 #include "robot_agent/spool.hpp"
 #include "sightline/v1/ingest.grpc.pb.h"
 #include "sightline/v1/sessions.grpc.pb.h"
@@ -36,7 +37,11 @@ struct UplinkConfig {
   int max_in_flight = 8;  // the server queues <= 8 frames per session
   int initial_backoff_ms = 100;
   int max_backoff_ms = 2000;
-  int create_timeout_ms = 5000;                 // deadline of Sessions.Create
+  int create_timeout_ms = 5000;     // deadline of Sessions.Create
+  AckLedger* ack_ledger = nullptr;  // --ack-ledger; may be null
+  // Test only (SIGHTLINE_TEST_DUPLICATE_EVERY, docs/reliability-tests.md): every frame whose seq
+  // is a multiple of this is written twice in a row, to prove the server's dedupe. 0 = off.
+  int test_duplicate_every = 0;
   std::function<void(const std::string&)> log;  // one line per event; may be empty
 };
 

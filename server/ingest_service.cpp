@@ -1,5 +1,6 @@
 #include "server/ingest_service.hpp"
 
+#include <cstdio>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -115,7 +116,12 @@ class IngestReactor final : public Reactor {
     if (Handle()) StartRead(&request_);
   }
   void OnWriteDone(bool ok) override { link_->WriteDone(ok); }
-  void OnCancel() override { link_->Fail(grpc::StatusCode::CANCELLED, "cancelled"); }
+  void OnCancel() override {
+    // A dead peer (keepalive), a cancelling client or shutdown: the fault tests look for this.
+    std::fprintf(stderr, "sightline-server: ingest stream of session '%s' cancelled\n",
+                 session_ ? session_->name().c_str() : "");
+    link_->Fail(grpc::StatusCode::CANCELLED, "cancelled");
+  }
   void OnDone() override {
     link_->Detach();
     delete this;

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -95,6 +96,16 @@ int main(int argc, char** argv) {
 
   StoreConfig store_config;
   store_config.query_budget = std::chrono::milliseconds(config.query_budget_ms);
+  // Test-only switches for the fault tests' negative controls (docs/reliability-tests.md).
+  const auto test_switch = [](const char* name) {
+    const char* v = std::getenv(name);
+    if (v && *v) std::fprintf(stderr, "sightline-server: TEST SWITCH %s=%s is on\n", name, v);
+    return v ? std::string(v) : std::string();
+  };
+  if (test_switch("SIGHTLINE_TEST_SYNCHRONOUS") == "NORMAL")
+    store_config.db.synchronous_full = false;
+  const bool default_keepalive = test_switch("SIGHTLINE_TEST_DEFAULT_KEEPALIVE") == "1";
+  test_switch("SIGHTLINE_TEST_NO_DEDUPE");
   std::string error;
   std::unique_ptr<Store> store = Store::Open(config.db, store_config, &error);
   if (!store) {
@@ -121,8 +132,10 @@ int main(int argc, char** argv) {
   // Plaintext for now (TLS and tokens are the security issue's); keepalive per reliability §0.
   builder.AddListeningPort(config.listen, grpc::InsecureServerCredentials(), &port);
   builder.SetMaxReceiveMessageSize(config.max_receive_mb * 1024 * 1024);
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 10000);
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 5000);
+  if (!default_keepalive) {
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 10000);
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 5000);
+  }
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 5000);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 2);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 #include "core/range_meshing.hpp"
@@ -13,6 +14,13 @@ namespace sightline::server {
 namespace {
 
 constexpr int kAlreadyExists = 6;
+
+// Test only (docs/reliability-tests.md): SIGHTLINE_TEST_NO_DEDUPE=1 treats a re-sent seq as a
+// new frame, the negative control that shows the fault tests catch a server without dedupe.
+const bool kTestNoDedupe = [] {
+  const char* v = std::getenv("SIGHTLINE_TEST_NO_DEDUPE");
+  return v && std::string(v) == "1";
+}();
 constexpr size_t kRecentFrames = 64;
 constexpr size_t kIcpTimesKept = 1000;
 
@@ -292,7 +300,7 @@ void Session::Process(IngestItem& item) {
   }
 
   const uint64_t seq = item.record.seq;
-  if (seq <= accepted) {
+  if (seq <= accepted && !kTestNoDedupe) {
     for (const Recent& r : recent_)
       if (r.record.epoch == item.epoch && r.record.seq == seq)
         return ProcessDuplicate(item, r.record);
@@ -452,6 +460,8 @@ void Session::OnCommitFailed(const std::shared_ptr<IngestLink>& link, const std:
   // The tracker ran ahead of what is stored: rebuild it from the database before the next frame,
   // and end the stream so that the agent resends from the committed position.
   needs_restore_ = true;
+  std::fprintf(stderr, "sightline-server: session '%s': commit failed, stream ended: %s\n",
+               row_.name.c_str(), error.c_str());
   link->Fail(14, "storage failure, retry later: " + error);
 }
 

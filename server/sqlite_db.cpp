@@ -3,12 +3,13 @@
 namespace sightline::server {
 
 std::unique_ptr<Db> Db::Open(const std::string& path, bool create, bool read_only,
-                             std::string* error) {
+                             std::string* error, const DbOptions& options) {
   sqlite3* raw = nullptr;
   int flags = SQLITE_OPEN_NOMUTEX;
   flags |= read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE;
   if (create && !read_only) flags |= SQLITE_OPEN_CREATE;
-  const int rc = sqlite3_open_v2(path.c_str(), &raw, flags, nullptr);
+  const int rc = sqlite3_open_v2(path.c_str(), &raw, flags,
+                                 options.vfs.empty() ? nullptr : options.vfs.c_str());
   if (rc != SQLITE_OK) {
     *error = path + ": " + (raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc));
     sqlite3_close(raw);
@@ -20,8 +21,10 @@ std::unique_ptr<Db> Db::Open(const std::string& path, bool create, bool read_onl
   // reliability.md §2: WAL, FULL (an ack lets the robot delete its copy), 5 s busy timeout.
   std::string e = db->Exec("PRAGMA busy_timeout=5000; PRAGMA foreign_keys=ON;");
   if (e.empty() && !read_only)
-    e = db->Exec(
-        "PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL; PRAGMA journal_size_limit=67108864;");
+    e = db->Exec(options.synchronous_full ? "PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL; "
+                                            "PRAGMA journal_size_limit=67108864;"
+                                          : "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; "
+                                            "PRAGMA journal_size_limit=67108864;");
   if (!e.empty()) {
     *error = path + ": " + e;
     return nullptr;

@@ -13,12 +13,19 @@ namespace sightline::server {
 
 class Statement;
 
+// How a connection is opened beyond the defaults. Both fields exist for the fault tests
+// (tests/fault, docs/reliability-tests.md); production code leaves them alone.
+struct DbOptions {
+  std::string vfs;               // SQLite VFS by name; "" = the default ("unix")
+  bool synchronous_full = true;  // false = synchronous=NORMAL: the power-loss negative control
+};
+
 class Db {
  public:
   // Opens (creating when `create`) the database file with the connection settings every
   // Sightline connection uses: WAL, synchronous=FULL, busy_timeout 5 s, foreign keys.
   static std::unique_ptr<Db> Open(const std::string& path, bool create, bool read_only,
-                                  std::string* error);
+                                  std::string* error, const DbOptions& options = {});
   ~Db();
   Db(const Db&) = delete;
   Db& operator=(const Db&) = delete;

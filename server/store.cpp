@@ -200,7 +200,7 @@ std::string ApplyRegistered(Db& db, const RegisteredFrame& r) {
 
 std::unique_ptr<Store> Store::Open(const std::string& path, const StoreConfig& config,
                                    std::string* error) {
-  std::unique_ptr<Db> db = Db::Open(path, /*create=*/true, /*read_only=*/false, error);
+  std::unique_ptr<Db> db = Db::Open(path, /*create=*/true, /*read_only=*/false, error, config.db);
   if (!db) return nullptr;
   const std::string e = MigrateSchema(*db);
   if (!e.empty()) {
@@ -365,7 +365,7 @@ std::string Store::CloseSession(int64_t session_id, int64_t now_unix_ns) {
 }
 
 std::unique_ptr<Db> Store::Reader(std::string* error) const {
-  std::unique_ptr<Db> db = Db::Open(path_, /*create=*/false, /*read_only=*/true, error);
+  std::unique_ptr<Db> db = Db::Open(path_, /*create=*/false, /*read_only=*/true, error, config_.db);
   if (db) db->SetDeadline(std::chrono::steady_clock::now() + config_.query_budget);
   return db;
 }

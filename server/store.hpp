@@ -101,6 +101,7 @@ struct StoreConfig {
   int max_group = 32;  // items per transaction
   std::chrono::milliseconds checkpoint_interval{1000};
   std::chrono::milliseconds query_budget{2000};  // a read stops with "interrupted" after this
+  DbOptions db;  // VFS and synchronous mode: test-only knobs (tests/fault)
 };
 
 class Store {

@@ -3,6 +3,7 @@ include(GoogleTest)
 add_subdirectory(unit)
 if(NOT SIGHTLINE_CORE_ONLY)
   add_subdirectory(integration)
+  add_subdirectory(fault)
 endif()
 
 # Formatting is part of the build's contract (STYLE §9): every C++ file as .clang-format says.
