@@ -24,13 +24,14 @@ TrackerConfig DefaultTrackerConfig() {
   config.icp.kernel_scale_sigmas = 3.0;
   config.icp.freeze_degenerate = true;
   config.icp.max_samples = 8000;
+  config.max_width_px = 320;
   return config;
 }
 
 Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config)
     : input_camera_(camera), noise_(noise), config_(config) {
   CameraModel finest = camera;
-  for (int level = 0; level < config_.finest_level; ++level) {
+  while (config_.max_width_px > 0 && finest.width > config_.max_width_px) {
     const CameraModel coarser = finest.Halved();
     if (coarser.width < kMinLevelWidthPx || coarser.height < kMinLevelWidthPx * 3 / 4) break;
     finest = coarser;
@@ -50,7 +51,7 @@ Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame) const {
   pyramid.reserve(cameras_.size());
   const float max_jump_m = static_cast<float>(config_.surface.continuity.noise_margin_m);
   RangeImage image = frame;
-  while (image.width > cameras_[0].width) image = Downsample2x(image, max_jump_m);  // finest_level
+  while (image.width > cameras_[0].width) image = Downsample2x(image, max_jump_m);  // max_width_px
   for (size_t level = 0; level < cameras_.size(); ++level) {
     if (level > 0) image = Downsample2x(image, max_jump_m);
     pyramid.push_back(PrepareSurface(image, cameras_[level], noise_, config_.surface));

@@ -22,11 +22,11 @@ namespace sightline::core {
 struct TrackerConfig {
   IcpConfig icp;  // used at the finest level
   SurfaceConfig surface;
-  int pyramid_levels = 1;                // 1 = the paper (full resolution only); each level halves,
-                                         // down to no less than 32x24 px
-  int finest_level = 0;                  // 0 = the ICP ends at full resolution (the paper); n: at
-                                         // the image halved n times (a 640x480 depth frame holds
-                                         // more pixels than a pose needs; halving is cheap)
+  int pyramid_levels = 1;  // 1 = the paper (full resolution only); each level halves,
+                           // down to no less than 32x24 px
+  int max_width_px = 0;    // 0 = the ICP ends at full resolution (the paper); W: at the image
+                           // halved until at most W px wide (a 640x480 depth frame holds more
+                           // pixels than a pose needs, and preparing them costs most of a frame)
   int coarse_max_iterations = 15;        // ICP iterations allowed at each coarser level
   bool constant_velocity = false;        // false = the paper: start at frame i-1's pose
   bool keyframes = false;                // false = the paper: align to the previous frame; true: to
@@ -88,7 +88,7 @@ class Tracker {
 
   // The newest frame's full-resolution surface (for meshing), valid after a Track() call.
   // The newest frame's surface at the finest level tracked (full resolution unless
-  // finest_level > 0), valid after a Track() call.
+  // max_width_px caps it), valid after a Track() call.
   const SurfaceFrame& LastSurface() const { return levels_last_->front(); }
   const CameraModel& camera() const { return input_camera_; }
 
@@ -100,8 +100,8 @@ class Tracker {
   void Restore(const TrackerMotionState& state, const RangeImage& reference,
                const RangeImage& last);
   int frames() const { return frame_count_; }
-  // Pyramid levels in use (from finest_level down): pyramid_levels, or fewer where the coarsest
-  // would be under 32x24 px.
+  // Pyramid levels in use (from the finest tracked down): pyramid_levels, or fewer where the
+  // coarsest would be under 32x24 px.
   int levels() const { return static_cast<int>(cameras_.size()); }
 
  private:

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <limits>
 #include <optional>
@@ -44,11 +45,14 @@ constexpr FlagSpec kTrackFlags[] = {
     {"kernel-scale", "S", "kernel threshold in noise sigmas of each pixel (default 3)"},
     {"median", "XxYxT", "spatio-temporal median filter, odd sizes, e.g. 3x3x3 (default off)"},
     {"pyramid", "L", "coarse-to-fine levels, 1 = full resolution only as the paper"},
-    {"finest-level", "N", "end the ICP at the image halved N times (0 = full resolution)"},
+    {"max-width", "W", "track the image halved until at most W px wide (0 = full resolution)"},
     {"motion-prior", "", "start each frame at a constant-velocity prediction"},
     {"no-motion-prior", "", "start each frame at the previous pose (the paper)"},
     {"keyframes", "", "align to the last keyframe instead of the previous frame"},
     {"no-keyframes", "", "align to the previous frame (the paper)"},
+    {"keyframe-distance", "M",
+     "new keyframe after moving this far from the last, m (default 0.15)"},
+    {"keyframe-angle", "DEG", "or after turning this much, degrees (default 8.6 = 0.15 rad)"},
     {"freeze-degenerate", "", "directions the geometry does not constrain keep the prior"},
     {"no-freeze-degenerate", "", "solve all six directions (the paper)"},
     {"recovery", "", "detect tracking loss and re-align to recent keyframes"},
@@ -68,9 +72,10 @@ void PrintTrackUsage(std::FILE* out) {
                "                       [--sensor FILE|tum|7scenes] [--method default|paper] "
                "[--weighting none|inv-sigma|inv-var]\n"
                "                       [--kernel none|huber|tukey|cauchy] [--kernel-scale S] "
-               "[--median XxYxT] [--pyramid L] [--finest-level N]\n"
+               "[--median XxYxT] [--pyramid L] [--max-width W]\n"
                "                       [--[no-]motion-prior] [--[no-]keyframes] "
                "[--[no-]freeze-degenerate] [--[no-]recovery]\n"
+               "                       [--keyframe-distance M] [--keyframe-angle DEG]\n"
                "                       [--stride N] [--max-samples N] [--max-frames N] "
                "[--stats-json FILE]\n"
                "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
@@ -118,6 +123,7 @@ struct FrameStats {
   int degenerate_directions;
   double min_eigen_ratio;
   double ms;
+  double cpu_ms;  // this thread's CPU time: what the frame cost, without waiting for a core
 };
 
 // Value at fraction q of the sorted values (nearest rank); 0 for none.
@@ -135,7 +141,9 @@ bool WriteStatsJson(const std::string& path, const std::vector<FrameStats>& per_
   std::FILE* out = std::fopen(path.c_str(), "w");
   if (!out) return false;
   std::vector<double> ms;
+  std::vector<double> cpu_ms;
   for (const FrameStats& f : per_frame) ms.push_back(f.ms);
+  for (const FrameStats& f : per_frame) cpu_ms.push_back(f.cpu_ms);
   auto number = [](double v) {
     char buffer[64];
     if (!std::isfinite(v)) return std::string("null");
@@ -146,6 +154,9 @@ bool WriteStatsJson(const std::string& path, const std::vector<FrameStats>& per_
   std::fprintf(out, "  \"registration_ms\": {\"median\": %s, \"p95\": %s, \"max\": %s},\n",
                number(Quantile(ms, 0.5)).c_str(), number(Quantile(ms, 0.95)).c_str(),
                number(Quantile(ms, 1.0)).c_str());
+  std::fprintf(out, "  \"registration_cpu_ms\": {\"median\": %s, \"p95\": %s, \"max\": %s},\n",
+               number(Quantile(cpu_ms, 0.5)).c_str(), number(Quantile(cpu_ms, 0.95)).c_str(),
+               number(Quantile(cpu_ms, 1.0)).c_str());
   if (errors)
     std::fprintf(out,
                  "  \"ate_rmse_m\": %s, \"rpe_trans_rmse_m_per_s\": %s, "
@@ -172,6 +183,12 @@ bool WriteStatsJson(const std::string& path, const std::vector<FrameStats>& per_
 }
 
 constexpr int kNoMax = std::numeric_limits<int>::max();
+
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
 
 double MsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
@@ -206,7 +223,7 @@ int RunTrack(std::span<const std::string> args) {
        {GetInt(flags, "mesh-every", 5, 1, kNoMax, &mesh_every),
         GetInt(flags, "mesh-width", 160, 0, kNoMax, &mesh_width),
         GetInt(flags, "pyramid", config.pyramid_levels, 1, 8, &config.pyramid_levels),
-        GetInt(flags, "finest-level", config.finest_level, 0, 4, &config.finest_level),
+        GetInt(flags, "max-width", config.max_width_px, 0, kNoMax, &config.max_width_px),
         GetInt(flags, "stride", config.icp.model_stride, 1, kNoMax, &config.icp.model_stride),
         GetInt(flags, "max-frames", 0, 1, kNoMax, &max_frames),
         GetInt(flags, "max-samples", config.icp.max_samples, 0, kNoMax, &config.icp.max_samples)})
@@ -228,6 +245,16 @@ int RunTrack(std::span<const std::string> args) {
       return report.Usage("--kernel: expected none | huber | tukey | cauchy, got '" + text + "'");
     config.icp.kernel = *kernel;
   }
+  const FlagNumber keyframe_m =
+      GetDouble(flags, "keyframe-distance", config.keyframe_translation_m);
+  const FlagNumber keyframe_deg =
+      GetDouble(flags, "keyframe-angle", config.keyframe_rotation_rad * 180 / M_PI);
+  for (const FlagNumber* n : {&keyframe_m, &keyframe_deg})
+    if (!n->ok()) return report.Usage(n->error);
+  if (!(keyframe_m.value > 0) || !(keyframe_deg.value > 0))
+    return report.Usage("--keyframe-distance and --keyframe-angle must be positive");
+  config.keyframe_translation_m = keyframe_m.value;
+  config.keyframe_rotation_rad = keyframe_deg.value * M_PI / 180;
   const FlagNumber kernel_scale = GetDouble(flags, "kernel-scale", config.icp.kernel_scale_sigmas);
   if (!kernel_scale.ok()) return report.Usage(kernel_scale.error);
   if (!(kernel_scale.value > 0)) return report.Usage("--kernel-scale must be positive");
@@ -294,16 +321,18 @@ int RunTrack(std::span<const std::string> args) {
       return report.Failure(loaded.error + " (frame " + std::to_string(i) + " of " +
                             std::to_string(frames) + "; nothing written)");
     const auto start = std::chrono::steady_clock::now();
+    const double cpu_start_ms = ThreadCpuMs();
     core::RangeImage image = core::CorrectRange(loaded.image, sensor_used.noise).image;
     if (median) image = median->Push(image);
     const core::TrackedFrame frame = tracker.Track(image);
     const double frame_ms = MsSince(start);
+    const double frame_cpu_ms = ThreadCpuMs() - cpu_start_ms;
     track_ms += frame_ms;
     per_frame.push_back({reader.TimestampsS()[i], frame.tracked, frame.keyframe, frame.lost,
                          frame.recovered, frame.icp.iterations, frame.icp.inliers,
                          frame.icp.rms_residual_m, frame.icp.rms_residual_sigmas,
                          frame.icp.degeneracy.degenerate_directions,
-                         frame.icp.degeneracy.min_eigen_ratio, frame_ms});
+                         frame.icp.degeneracy.min_eigen_ratio, frame_ms, frame_cpu_ms});
     lost += frame.lost ? 1 : 0;
     recovered += frame.recovered ? 1 : 0;
 

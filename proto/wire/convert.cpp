@@ -119,11 +119,12 @@ std::string ValidateSensor(const v1::SensorDescription& sensor) {
 }
 
 v1::TrackerParameters DefaultTrackerParameters() {
-  // Beyond the paper: coarse-to-fine, constant velocity, keyframes, a per-frame sample budget
-  // (docs/registration.md has the measurements behind this choice).
+  // Beyond the paper: coarse-to-fine, constant velocity, keyframes, a per-frame sample budget,
+  // inverse-variance weights (core::DefaultTrackerConfig; docs/registration.md and
+  // docs/benchmarks.md have the measurements behind this choice).
   v1::TrackerParameters p;
   p.set_method(v1::TRACKING_METHOD_CUSTOM);
-  p.set_weighting(v1::WEIGHTING_INVERSE_SIGMA);
+  p.set_weighting(v1::WEIGHTING_INVERSE_VARIANCE);
   p.set_pyramid_levels(3);
   p.set_motion_prior(true);
   p.set_keyframes(true);
@@ -166,7 +167,11 @@ std::string FromProto(const v1::TrackerParameters& in, core::TrackerConfig* out)
   if (p.max_iterations() > 1000) return "tracker: max_iterations must be 1..1000";
   if (p.max_samples() > 10'000'000) return "tracker: max_samples must be at most 10000000";
   if (p.mesh_width() > 4096) return "tracker: mesh_width must be at most 4096";
-  core::TrackerConfig config;
+  // What the parameters do not name (robust kernel, degeneracy freeze, loss recovery, the
+  // tracked width) is the paper's for PAPER and core::DefaultTrackerConfig()'s otherwise.
+  core::TrackerConfig config = p.method() == v1::TRACKING_METHOD_PAPER
+                                   ? core::PaperTrackerConfig()
+                                   : core::DefaultTrackerConfig();
   switch (p.weighting()) {
     case v1::WEIGHTING_NONE:
       config.icp.weighting = core::Weighting::kNone;

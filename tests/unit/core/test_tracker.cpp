@@ -79,6 +79,32 @@ Trajectory AcceleratingSideways(double x0_m, double accel_step_m, int frames, do
   return t;
 }
 
+TEST(Tracker, MaxWidthTracksTheHalvedImage) {
+  // A 128x128 sensor tracked with max_width_px = 64: the ICP runs on the image halved once, and
+  // still follows a 2 cm/frame sideways run.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  sim::Dp200Config sensor;
+  sensor.exposure = 3.0;
+  sensor.seed = 6;
+  sensor.camera.width = sensor.camera.height = 128;
+  sensor.camera.fx = sensor.camera.fy = 2 * sensor.camera.fx;
+  sensor.camera.cx = sensor.camera.cy = 63.5;
+  sim::Dp200Simulator dp200(sensor);
+  TrackerConfig config = DefaultTrackerConfig();
+  config.max_width_px = 64;
+  Tracker tracker(sensor.camera, sensor.noise, config);
+  const Trajectory truth = sim::LateralTrajectory(/*step_m=*/0.02, /*frames=*/10);
+  for (const StampedPose& pose : truth) {
+    const TrackedFrame f =
+        tracker.Track(CorrectRange(dp200.Capture(room, pose.T_world_sensor), sensor.noise).image);
+    ASSERT_TRUE(f.tracked) << f.index;
+    // 64x64 tracking noise accumulates ~1 mm per frame over 9 steps.
+    EXPECT_LT((f.T_world_sensor.translation() - pose.T_world_sensor.translation()).norm(), 0.01);
+  }
+  EXPECT_EQ(tracker.LastSurface().width(), 64);
+  EXPECT_EQ(tracker.camera().width, 128);
+}
+
 TEST(Tracker, FlatWallDoesNotDriftAlongTheWallBeyondThePrior) {
   // Driving straight at a wall (1.2 m -> 1.0 m, 1 cm per frame): the wall fixes depth and two
   // tilts; sideways translation and the roll about its normal are free. With the freeze those
