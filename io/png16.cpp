@@ -41,6 +41,10 @@ std::string DecodeGray(std::FILE* file, int* width, int* height, std::vector<uin
                   : "colour PNG, expected 8- or 16-bit grayscale";
   } else if (w == 0 || h == 0 || w > 65535 || h > 65535) {
     failure = "image size out of range";
+  } else if (static_cast<int64_t>(w) * h > kMaxPng16Pixels) {
+    // A 60-byte file may claim 65535x65535: refused before the 8 GB it would take (found by
+    // fuzz/fuzz_png16).
+    failure = "image too large (more than 4096x4096 pixels)";
   }
   if (failure) {
     png_destroy_read_struct(&png, &info, nullptr);

@@ -21,8 +21,13 @@ struct Png16ReadResult {
   bool ok() const { return error.empty(); }
 };
 
+// The largest image ReadPng16 accepts, checked on the header before any allocation: as many pixels
+// as the largest camera (4096x4096). A header claiming more is refused, whatever its data.
+inline constexpr int64_t kMaxPng16Pixels = int64_t{4096} * 4096;
+
 // Reads a grayscale PNG: 16-bit values as stored; 1/2/4/8-bit gray keep their raw values
-// (0..255, not rescaled). Colour, palette and gray+alpha images are rejected with an error.
+// (0..255, not rescaled). Colour, palette and gray+alpha images are rejected with an error, and
+// so are images of more than kMaxPng16Pixels pixels.
 Png16ReadResult ReadPng16(const std::string& path);
 
 // Writes a 16-bit grayscale PNG. Returns an empty string on success, otherwise a message

@@ -108,6 +108,31 @@ TEST_F(Png16Test, ColourAndBadFilesAreClearErrorsNamingTheFile) {
   }
 }
 
+// Regression (fuzz/fuzz_png16, fuzz/corpus/fuzz_png16/regression-huge-header): a file of a few
+// bytes whose header claims 65535x65535 (or 9988x61190) pixels made the reader allocate 8 GB
+// (1.2 GB) before libpng found the data missing. Refused now before any allocation.
+TEST_F(Png16Test, HeaderClaimingHugeImageIsRefusedBeforeAllocating) {
+  for (const auto& [w, h] :
+       {std::pair{4097, 4096}, std::pair{9988, 61190}, std::pair{65535, 65535}}) {
+    std::FILE* f = std::fopen(Path("huge.png").c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+    png_infop info = png_create_info_struct(png);
+    png_init_io(png, f);
+    png_set_IHDR(png, info, w, h, 16, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_write_info(png, info);
+    png_byte idat[] = {0x78, 0x9c, 0x03, 0x00};  // a few bytes of zlib stream, no image data
+    png_write_chunk(png, reinterpret_cast<png_const_bytep>("IDAT"), idat, sizeof idat);
+    png_destroy_write_struct(&png, &info);
+    std::fclose(f);
+    const Png16ReadResult read = ReadPng16(Path("huge.png"));
+    ASSERT_FALSE(read.ok()) << w << "x" << h;
+    EXPECT_NE(read.error.find("too large"), std::string::npos) << read.error;
+    EXPECT_TRUE(read.image.pixels.empty());
+  }
+}
+
 TEST_F(Png16Test, WriteErrors) {
   EXPECT_NE(WritePng16(Path("bad.png"), Image16{2, 2, {1, 2, 3}}).find("pixel count"),
             std::string::npos);
