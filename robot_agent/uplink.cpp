@@ -16,6 +16,7 @@ using Stream = grpc::ClientReaderWriter<v1::IngestRequest, v1::IngestResponse>;
 
 constexpr auto kPollInterval = std::chrono::milliseconds(200);  // re-check the spool at least
 constexpr auto kCloseGrace = std::chrono::seconds(5);  // for the server to end a finished stream
+constexpr auto kReaderEndWait = std::chrono::seconds(1);  // for the status of a failed stream
 
 std::string StatusText(const grpc::Status& status) {
   return std::to_string(static_cast<int>(status.error_code())) + " " + status.error_message();
@@ -251,7 +252,16 @@ Uplink::StreamEnd Uplink::RunStream(std::string* error) {
   std::thread reader;
   bool completed = false;
   const auto finish = [&]() {
-    if (!completed) context.TryCancel();
+    if (!completed && reader.joinable()) {
+      // When the server ended the stream, its status says why (UNAVAILABLE on a storage failure,
+      // RESOURCE_EXHAUSTED, ...): let the reader see the end before cancelling, since a cancel
+      // would replace that status with CANCELLED. Without a reader the call is over already.
+      std::unique_lock lock(mutex_);
+      wake_.wait_for(lock, kReaderEndWait, [this] { return reader_done_ || stop_.load(); });
+      const bool ended = reader_done_;
+      lock.unlock();
+      if (!ended) context.TryCancel();
+    }
     if (reader.joinable()) reader.join();
     const grpc::Status status = stream->Finish();
     {
