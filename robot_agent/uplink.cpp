@@ -16,7 +16,8 @@ using Stream = grpc::ClientReaderWriter<v1::IngestRequest, v1::IngestResponse>;
 
 constexpr auto kPollInterval = std::chrono::milliseconds(200);  // re-check the spool at least
 constexpr auto kCloseGrace = std::chrono::seconds(5);  // for the server to end a finished stream
-constexpr auto kReaderEndWait = std::chrono::seconds(1);  // for the status of a failed stream
+// How long a failed stream waits for its reader to see the server's status.
+constexpr auto kReaderEndWait = std::chrono::seconds(1);
 
 std::string StatusText(const grpc::Status& status) {
   return std::to_string(static_cast<int>(status.error_code())) + " " + status.error_message();
