@@ -1,0 +1,28 @@
+#pragma once
+// /metrics in the Prometheus text exposition format (version 0.0.4): per-session counters and
+// gauges, and the server's own (sessions, subscribers, database size, commit latency).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "server/latency_histogram.hpp"
+#include "sightline/v1/types.pb.h"
+
+namespace sightline::server {
+
+struct MetricsSnapshot {
+  std::vector<v1::Session> sessions;  // with statistics
+  size_t pose_subscribers = 0;        // gRPC Poses.Subscribe and HTTP event streams
+  uint64_t database_bytes = 0;        // main file + WAL
+  uint64_t commits = 0;
+  uint64_t failed_commits = 0;
+  LatencySnapshot commit_latency;
+  uint64_t http_requests = 0;
+};
+
+std::string RenderMetrics(const MetricsSnapshot& snapshot);
+
+// A label value escaped as the format requires (backslash, double quote, newline).
+std::string EscapeLabelValue(const std::string& value);
+
+}  // namespace sightline::server
