@@ -466,8 +466,12 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   Eigen::Isometry3d T = T_scene_model_init;
   bool step_converged = false;
   Vector6d previous_delta = Vector6d::Zero();
-  // The freeze's constrained subspace, from the first iteration's pairs (the scalar pass, which
-  // collects block sums); later iterations, a few millimetres away, reuse it in the batched pass.
+  // The freeze's constrained subspace, from the first iteration whose pairs cover at least half
+  // of the samples (the scalar pass, which collects block sums); later iterations reuse it in the
+  // batched pass. Far from the solution few pairs survive the distance test, and those of a room
+  // 20 cm behind in depth are mostly floor and side walls, which leave the depth free: frozen
+  // there, it never moved (measured: forward steps of 17-33 cm failed with the freeze on).
+  constexpr double kMinPairedForFreeze = 0.5;
   std::optional<Degeneracy> freeze;
   for (int iteration = 0; iteration < config.max_iterations; ++iteration) {
     std::optional<BlockSums> blocks;
@@ -480,7 +484,7 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
     if (eq.count < config.min_inliers) break;
     const Matrix6d H = eq.H();
     Vector6d delta;
-    if (blocks) {
+    if (blocks && eq.count >= kMinPairedForFreeze * static_cast<double>(samples.size())) {
       const double length_scale = std::sqrt(eq.sum_sq_range / eq.count);
       freeze =
           AnalyzeDegeneracy(blocks->GeometryMatrix(), length_scale, config.degenerate_eigen_ratio);

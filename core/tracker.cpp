@@ -25,6 +25,7 @@ TrackerConfig DefaultTrackerConfig() {
   config.icp.freeze_degenerate = true;
   config.icp.max_samples = 8000;
   config.max_width_px = 320;
+  config.coarse_budget_scales = true;
   return config;
 }
 
@@ -50,10 +51,16 @@ Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame) const {
   Pyramid pyramid;
   pyramid.reserve(cameras_.size());
   const float max_jump_m = static_cast<float>(config_.surface.continuity.noise_margin_m);
-  RangeImage image = frame;
-  while (image.width > cameras_[0].width) image = Downsample2x(image, max_jump_m);  // max_width_px
-  for (size_t level = 0; level < cameras_.size(); ++level) {
-    if (level > 0) image = Downsample2x(image, max_jump_m);
+  // max_width_px: halve before the finest level (without copying the full-size frame first).
+  RangeImage image;
+  const RangeImage* finest = &frame;
+  while (finest->width > cameras_[0].width) {
+    image = Downsample2x(*finest, max_jump_m);
+    finest = &image;
+  }
+  pyramid.push_back(PrepareSurface(*finest, cameras_[0], noise_, config_.surface));
+  for (size_t level = 1; level < cameras_.size(); ++level) {
+    image = Downsample2x(level == 1 ? *finest : image, max_jump_m);
     pyramid.push_back(PrepareSurface(image, cameras_[level], noise_, config_.surface));
   }
   return pyramid;
@@ -69,6 +76,10 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
     coarse.max_iterations = config_.coarse_max_iterations;
     coarse.max_distance_m *= coarse_distance_scale;
     coarse.model_stride = 1;  // coarse levels are small; max_samples still caps their cost
+    // A coarse level only has to bring the pose into the finer level's basin: a quarter of the
+    // budget per level down (as its pixel count) is enough, and three full budgets cost as much.
+    if (config_.coarse_budget_scales && coarse.max_samples > 0)
+      coarse.max_samples = std::max(500, coarse.max_samples >> (2 * level));
     // Fewer pixels at a coarse level: scale the minimum so the level still counts.
     coarse.min_inliers = std::max(6, config_.icp.min_inliers >> (2 * level));
     const IcpResult r = AlignLineOfSight(model[level], scene[level], T, coarse);

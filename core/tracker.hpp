@@ -28,6 +28,7 @@ struct TrackerConfig {
                            // halved until at most W px wide (a 640x480 depth frame holds more
                            // pixels than a pose needs, and preparing them costs most of a frame)
   int coarse_max_iterations = 15;        // ICP iterations allowed at each coarser level
+  bool coarse_budget_scales = false;     // icp.max_samples / 4^level at coarser levels (min 500)
   bool constant_velocity = false;        // false = the paper: start at frame i-1's pose
   bool keyframes = false;                // false = the paper: align to the previous frame; true: to
                                          // the last keyframe, falling back to the previous frame
