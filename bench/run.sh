@@ -55,12 +55,14 @@ elif ! /usr/bin/python3 -c "import open3d" 2>/dev/null; then
   echo "skipped: needs python3-open3d (apt-get install -y python3-open3d)"
 else
   SEQ_DIR=$(mktemp -d)
-  for flags in "--pyramid 3 --max-samples 8000" "--pyramid 3 --max-samples 8000 --weighting inv-var"; do
+  # The default tracker, the paper's, and the best configuration before issue 5's additions.
+  for flags in "--method default" "--method paper" \
+    "--method paper --pyramid 3 --max-samples 8000 --weighting inv-var"; do
     echo "-- sightline track $flags"
     # shellcheck disable=SC2086
     "${PIN[@]}" "$SL" track "$DATA" --sensor 7scenes -o "$SEQ_DIR/sightline.tum" $flags \
       --stats-json "$SEQ_DIR/stats.json" | grep -E "ATE|frames,"
-    /usr/bin/python3 -c "import json,sys; s=json.load(open(sys.argv[1])); m=s['registration_ms']; print('   registration %.1f ms/frame median, %.1f p95' % (m['median'], m['p95']))" "$SEQ_DIR/stats.json"
+    /usr/bin/python3 -c "import json,sys; s=json.load(open(sys.argv[1])); m=s['registration_ms']; c=s['registration_cpu_ms']; print('   registration %.1f ms/frame median, %.1f p95 (wall); CPU %.1f median, %.1f p95' % (m['median'], m['p95'], c['median'], c['p95']))" "$SEQ_DIR/stats.json"
   done
   echo "-- open3d (bench/peer_open3d_sequence.py: voxel 2 cm, point-to-plane, frame to frame)"
   OMP_NUM_THREADS=1 "${PIN[@]}" /usr/bin/python3 "$(dirname "$0")/peer_open3d_sequence.py" \
