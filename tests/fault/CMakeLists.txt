@@ -7,7 +7,7 @@ target_include_directories(fault_power_loss PRIVATE ${PROJECT_SOURCE_DIR})
 sightline_warnings(fault_power_loss)
 foreach(sync FULL NORMAL)
   add_test(NAME fault.power_loss_${sync}
-           COMMAND fault_power_loss --iterations 50 --synchronous ${sync} --dir ${CMAKE_CURRENT_BINARY_DIR})
+           COMMAND fault_power_loss --synchronous ${sync} --dir ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(fault.power_loss_${sync} PROPERTIES LABELS fault TIMEOUT 300)
 endforeach()
 

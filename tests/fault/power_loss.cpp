@@ -1,5 +1,6 @@
 // Power loss against the server's own storage layer (server/store), reliability plan B3.
-//   fault_power_loss --iterations N --synchronous FULL|NORMAL [--seed S] [--frames F] [--dir D]
+//   fault_power_loss [--iterations N] --synchronous FULL|NORMAL [--seed S] [--frames F] [--dir D]
+// (50 iterations by default, 200 with SIGHTLINE_SOAK=1.)
 // Each iteration runs a child (this program, --child) that writes F frames through Store with
 // group commits on the "crash" VFS (tests/fault/crash_vfs.hpp) and prints "ack SEQ" on stdout
 // after each commit callback, exactly as the server acknowledges only after COMMIT. The cut point
@@ -240,6 +241,8 @@ int RunParent(const char* self, const Options& o) {
 
 int main(int argc, char** argv) {
   Options o;
+  if (const char* soak = std::getenv("SIGHTLINE_SOAK"); soak && std::string(soak) == "1")
+    o.iterations = 200;  // ./dev soak
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const auto next = [&]() -> std::string {
