@@ -124,6 +124,15 @@ void FrameDecode() {
   v1::Frame bad_crc = wire::EncodeFrame(Plane(4, 3, false), 7, false);
   bad_crc.set_crc32c(bad_crc.crc32c() ^ 1);
   put("bad-crc", 4, 3, bad_crc);
+  // The same frames with the harness setting the CRC (flag 0x80 on the first byte).
+  const auto put_fixed = [](const std::string& name, int w, int h, const v1::Frame& frame) {
+    std::string prefix = CameraPrefix(w, h);
+    prefix[0] = static_cast<char>(prefix[0] | 0x80);
+    Put("fuzz_frame_decode", name, prefix + frame.SerializeAsString());
+  };
+  put_fixed("crc-set-raw-8x6-intensity", 8, 6, wire::EncodeFrame(Plane(8, 6, true), 8, false));
+  put_fixed("crc-set-zstd-16x12", 16, 12, wire::EncodeFrame(Plane(16, 12, false), 9, true));
+  put_fixed("crc-set-bad-crc", 4, 3, bad_crc);
 }
 
 void IngestRequest() {
