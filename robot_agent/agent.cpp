@@ -117,6 +117,7 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
   UplinkConfig uplink_config;
   uplink_config.server = options.server;
   uplink_config.session = options.session;
+  uplink_config.security = options.security;
   uplink_config.sensor = sensor;
   uplink_config.tracker.set_method(options.method);
   uplink_config.retention = options.retention;

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <vector>
 
@@ -20,6 +21,13 @@ struct FlagSpec {
 constexpr FlagSpec kFlags[] = {
     {"server", "HOST:PORT", "the sightline-server to send to (required)"},
     {"session", "NAME", "session name [A-Za-z0-9._-]{1,64}, created or reopened (required)"},
+    {"ca", "FILE", "PEM CA of the server's certificate (default $SIGHTLINE_CA, else system's)"},
+    {"cert", "FILE", "PEM client certificate, for mutual TLS (default $SIGHTLINE_CERT)"},
+    {"key", "FILE", "PEM private key of --cert (default $SIGHTLINE_KEY)"},
+    {"token-file", "FILE",
+     "the bearer token (default $SIGHTLINE_TOKEN_FILE, else $SIGHTLINE_TOKEN)"},
+    {"insecure-plaintext", nullptr,
+     "no TLS, for a development server on loopback (also $SIGHTLINE_INSECURE_PLAINTEXT=1)"},
     {"source", "SRC", "sim | replay:DIR | usb[:VID:PID] (required); see above"},
     {"sensor", "FILE|PRESET", "replay: sensor JSON or preset (tum, 7scenes) over DIR/sensor.json"},
     {"frames", "N", "at most N frames in all (default: the whole source)"},
@@ -162,6 +170,31 @@ AgentFlagsResult ParseAgentFlags(std::span<const std::string> args, const std::s
   options.server = values["server"];
   if (std::string error = ValidateServer(options.server); !error.empty()) return fail(error);
   options.session = values["session"];
+  {
+    const auto flag_or_env = [&values](const char* flag, const char* env) {
+      if (values.count(flag)) return values[flag];
+      const char* value = std::getenv(env);
+      return std::string(value ? value : "");
+    };
+    wire::SecuritySources sources;
+    const char* plaintext_env = std::getenv("SIGHTLINE_INSECURE_PLAINTEXT");
+    sources.plaintext = values.count("insecure-plaintext") > 0 ||
+                        (plaintext_env && std::string(plaintext_env) == "1");
+    if (!sources.plaintext) {
+      sources.ca_file = flag_or_env("ca", "SIGHTLINE_CA");
+      sources.cert_file = flag_or_env("cert", "SIGHTLINE_CERT");
+      sources.key_file = flag_or_env("key", "SIGHTLINE_KEY");
+    } else {
+      sources.ca_file = values["ca"];
+      sources.cert_file = values["cert"];
+      sources.key_file = values["key"];
+    }
+    sources.token_file = flag_or_env("token-file", "SIGHTLINE_TOKEN_FILE");
+    const char* token = std::getenv("SIGHTLINE_TOKEN");
+    sources.token_env = token ? token : "";
+    if (std::string error = wire::LoadChannelSecurity(sources, &options.security); !error.empty())
+      return fail(error);
+  }
   if (std::string error = wire::ValidateSessionName(options.session); !error.empty())
     return fail("--session: " + error);
   options.source = values["source"];

@@ -7,6 +7,7 @@
 #include <span>
 #include <string>
 
+#include "proto/wire/channel_security.hpp"
 #include "robot_agent/filter_pipeline.hpp"
 #include "robot_agent/usb/dp200_protocol.hpp"
 #include "sightline/v1/types.pb.h"
@@ -16,6 +17,7 @@ namespace sightline::agent {
 struct AgentOptions {
   std::string server;                 // HOST:PORT
   std::string session;                // session name ([A-Za-z0-9._-]{1,64})
+  wire::ChannelSecurity security;     // --ca/--cert/--key/--token-file (files read) or env
   std::string source;                 // "sim" | "replay:DIR" | "usb[:VID:PID]" (usb_source_spec)
   std::optional<std::string> sensor;  // --sensor FILE|PRESET (replay only)
   int frames = 0;                     // > 0: stop after this many frames in all

@@ -18,6 +18,7 @@
 #include <string>
 #include <thread>
 
+#include "proto/wire/channel_security.hpp"
 #include "robot_agent/ack_ledger.hpp"
 #include "robot_agent/spool.hpp"
 #include "sightline/v1/ingest.grpc.pb.h"
@@ -29,8 +30,9 @@ enum class LinkState { kConnecting, kUp, kDown };
 const char* LinkStateName(LinkState state);  // "connecting" | "up" | "down"
 
 struct UplinkConfig {
-  std::string server;   // HOST:PORT
-  std::string session;  // session name
+  std::string server;              // HOST:PORT
+  std::string session;             // session name
+  wire::ChannelSecurity security;  // TLS, client certificate, token (docs/security.md)
   v1::SensorDescription sensor;
   v1::TrackerParameters tracker;
   v1::FrameRetention retention = v1::FRAME_RETENTION_UNSPECIFIED;

@@ -6,7 +6,8 @@
 
 namespace sightline::agent {
 
-std::shared_ptr<grpc::Channel> MakeUplinkChannel(const std::string& target) {
+std::shared_ptr<grpc::Channel> MakeUplinkChannel(const std::string& target,
+                                                 const wire::ChannelSecurity& security) {
   grpc::ChannelArguments args;
   args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, kKeepaliveTimeMs);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, kKeepaliveTimeoutMs);
@@ -14,7 +15,7 @@ std::shared_ptr<grpc::Channel> MakeUplinkChannel(const std::string& target) {
   args.SetInt(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, kInitialReconnectBackoffMs);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, kMaxReconnectBackoffMs);
-  return grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
+  return wire::MakeSecureChannel(target, security, args);
 }
 
 }  // namespace sightline::agent

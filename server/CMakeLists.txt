@@ -1,11 +1,12 @@
 # sightline-server: gRPC services, session workers, pose hub, SQLite storage.
 find_package(SQLite3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(OpenSSL REQUIRED)  # libcrypto: token hashes and secrets (server/auth.cpp)
 file(GLOB SIGHTLINE_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER SIGHTLINE_SERVER_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(sightline_server_lib ${SIGHTLINE_SERVER_SOURCES})
 target_link_libraries(sightline_server_lib PUBLIC sightline_wire sightline_core SQLite::SQLite3
-                      Threads::Threads)
+                      OpenSSL::Crypto Threads::Threads)
 sightline_warnings(sightline_server_lib)
 add_executable(sightline-server main.cpp)
 target_link_libraries(sightline-server PRIVATE sightline_server_lib)

@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "proto/wire/frame_codec.hpp"
+#include "server/call_auth.hpp"
 #include "server/request_checks.hpp"
 
 namespace sightline::server {
@@ -104,16 +105,50 @@ class StreamLink final : public IngestLink {
   std::optional<grpc::Status> failure_;
 };
 
+// Lets the delay queue start a held-back read, unless the reactor is gone by then.
+struct ReadGate {
+  std::recursive_mutex mutex;  // guards reactor; recursive: a read may complete inline
+  Reactor* reactor = nullptr;
+  v1::IngestRequest* request = nullptr;
+};
+
 class IngestReactor final : public Reactor {
  public:
-  explicit IngestReactor(ServiceContext context)
-      : context_(context), link_(std::make_shared<StreamLink>(this)) {
+  // `auth` is the stream's authentication, decided once when it starts; the stream is
+  // cancelled later with UNAUTHENTICATED if its token is revoked or expires.
+  IngestReactor(ServiceContext context, AuthResult auth)
+      : context_(context),
+        link_(std::make_shared<StreamLink>(this)),
+        principal_(std::move(auth.principal)),
+        gate_(std::make_shared<ReadGate>()) {
+    gate_->reactor = this;
+    gate_->request = &request_;
+    if (!auth.status.ok()) {
+      link_->Fail(auth.status.code, auth.status.message);
+      return;
+    }
+    watch_ = context_.auth->Watch(principal_, [link = link_] {
+      link->Fail(grpc::StatusCode::UNAUTHENTICATED,
+                 "the stream's token was revoked or has expired");
+    });
     StartRead(&request_);
   }
 
   void OnReadDone(bool ok) override {
     if (!ok) return link_->ClientDone();
-    if (Handle()) StartRead(&request_);
+    if (!Handle()) return;
+    // Frames per token (docs/security.md): over the rate, the next read waits, and the agent's
+    // unacknowledged frames stay in its spool: backpressure, not an error.
+    const std::chrono::nanoseconds wait =
+        request_.has_frame() && context_.frame_limiter
+            ? context_.frame_limiter->Take(principal_.token_id, /*reserve=*/true,
+                                           std::chrono::steady_clock::now())
+            : std::chrono::nanoseconds(0);
+    if (wait.count() <= 0 || !context_.delays) return StartRead(&request_);
+    context_.delays->After(wait, [gate = gate_] {
+      std::lock_guard lock(gate->mutex);
+      if (gate->reactor) gate->reactor->StartRead(gate->request);
+    });
   }
   void OnWriteDone(bool ok) override { link_->WriteDone(ok); }
   void OnCancel() override {
@@ -123,6 +158,11 @@ class IngestReactor final : public Reactor {
     link_->Fail(grpc::StatusCode::CANCELLED, "cancelled");
   }
   void OnDone() override {
+    if (watch_) context_.auth->Unwatch(watch_);
+    {
+      std::lock_guard lock(gate_->mutex);
+      gate_->reactor = nullptr;
+    }
     link_->Detach();
     delete this;
   }
@@ -155,6 +195,13 @@ class IngestReactor final : public Reactor {
     if (session_) return Fail(grpc::StatusCode::FAILED_PRECONDITION, "hello sent twice");
     if (const RequestCheck check = CheckHello(hello); !check.ok()) return Fail(check);
     session_ = context_.registry->Find(hello.session());
+    const std::optional<SessionOwnership> ownership = OwnershipOf(session_.get());
+    if (const AuthStatus a = Authorize(principal_, Action::kIngest, hello.session(),
+                                       ownership ? &*ownership : nullptr);
+        !a.ok()) {
+      session_.reset();
+      return Fail(static_cast<grpc::StatusCode>(a.code), a.message);
+    }
     if (!session_)
       return Fail(grpc::StatusCode::NOT_FOUND, "no session named '" + hello.session() + "'");
     if (!session_->open())
@@ -221,13 +268,17 @@ class IngestReactor final : public Reactor {
   v1::IngestRequest request_;
   std::shared_ptr<Session> session_;
   uint64_t epoch_ = 0;
+  const Principal principal_;
+  std::shared_ptr<ReadGate> gate_;
+  uint64_t watch_ = 0;  // the Authenticator's watch on principal_'s token
 };
 
 }  // namespace
 
 grpc::ServerBidiReactor<v1::IngestRequest, v1::IngestResponse>* IngestService::Stream(
-    grpc::CallbackServerContext*) {
-  return new IngestReactor(context_);
+    grpc::CallbackServerContext* context) {
+  return new IngestReactor(context_,
+                           AuthenticateCall(*context_.auth, *context, context_.call_limiter));
 }
 
 }  // namespace sightline::server

@@ -15,11 +15,16 @@
 #include "server/poses_service.hpp"
 #include "server/server_config.hpp"
 #include "server/sessions_service.hpp"
+#include "server/tokens_command.hpp"
+#include "server/transport_security.hpp"
 
 namespace {
 
 constexpr const char* kUsage =
-    R"(usage: sightline-server --db FILE [--listen HOST:PORT] [--config FILE] [options]
+    R"(usage: sightline-server --db FILE --tls-cert FILE --tls-key FILE [--tls-client-ca FILE]
+                        [--listen HOST:PORT] [--config FILE] [options]
+       sightline-server --db FILE --insecure-plaintext [--no-auth] (loopback development only)
+       sightline-server tokens create|list|revoke ...   (sightline-server tokens --help)
 
 Runs the Sightline mapping service: agents stream range frames in (Ingest), the server registers
 them with line-of-sight ICP, one worker per session, and stores frames, poses and meshes in the
@@ -33,11 +38,28 @@ SQLite database FILE; clients query maps (Maps, Sessions) and watch live poses (
   --max-queued-frames N      frames waiting per session before RESOURCE_EXHAUSTED (default 8)
   --query-threads N          threads for map queries and session writes (default 2)
   --max-queued-queries N     queries waiting before RESOURCE_EXHAUSTED (default 256)
-  --max-receive-mb N         largest message accepted, MiB (default 4)
+  --max-receive-mb N         largest message accepted, MiB, after decompression (default 2)
   --query-budget-ms N        map queries are interrupted after this (default 2000)
   --shutdown-grace-ms N      on SIGTERM, open calls are cancelled after this (default 5000)
   --subscriber-stall-ms N    a pose subscriber that reads nothing this long is cancelled
                              (default 30000)
+
+Security (docs/security.md): TLS is required, and every call needs a bearer token
+("authorization: Bearer TOKEN", made with `sightline-server tokens create`).
+  --tls-cert FILE            PEM certificate chain of the server (required unless plaintext)
+  --tls-key FILE             PEM private key of --tls-cert
+  --tls-client-ca FILE       PEM CA: clients must present a certificate it signed (mutual TLS);
+                             a certificate's SAN URI spiffe://TENANT/NAME binds its tokens to
+                             TENANT
+  --insecure-plaintext       no TLS; refused unless --listen is a loopback address
+  --no-auth                  no tokens: every call is admin of tenant "default"; only with
+                             --insecure-plaintext
+  --token-refresh-ms N       new and revoked tokens take effect within this (default 1000)
+  --max-open-sessions-per-tenant N   Sessions.Create beyond: RESOURCE_EXHAUSTED (default 10)
+  --rate-limit-calls N       calls per token per second, burst 2N; beyond: RESOURCE_EXHAUSTED
+                             (default 50; 0 = no limit)
+  --rate-limit-frames N      ingest frames per token per second, burst 2N; beyond, the server
+                             reads the stream more slowly (default 100; 0 = no limit)
   -h, --help                 this text
 
 SIGTERM or SIGINT: stop accepting calls, finish or cancel open ones, commit, checkpoint, exit 0.
@@ -52,6 +74,8 @@ int Usage(const std::string& error) {
 
 int main(int argc, char** argv) {
   using namespace sightline::server;
+  if (argc >= 2 && std::string(argv[1]) == "tokens")
+    return RunTokensCommand(std::vector<std::string>(argv + 2, argv + argc));
   ServerConfig config;
   std::string config_file;
   std::vector<std::pair<std::string, std::string>> flags;
@@ -67,6 +91,8 @@ int main(int argc, char** argv) {
     if (eq != std::string::npos) {
       value = key.substr(eq + 1);
       key = key.substr(0, eq);
+    } else if (key == "insecure-plaintext" || key == "no-auth") {
+      value = "true";  // switches
     } else {
       if (i + 1 >= argc) return Usage("--" + key + " needs a value");
       value = argv[++i];
@@ -120,7 +146,26 @@ int main(int argc, char** argv) {
     return 1;
   }
   auto pool = std::make_unique<QueryPool>(config.query_threads, config.max_queued_queries);
-  const ServiceContext context{store.get(), registry.get(), &hub, pool.get()};
+  registry->set_max_open_per_tenant(config.max_open_sessions_per_tenant);
+  std::shared_ptr<grpc::ServerCredentials> credentials = MakeServerCredentials(config, &error);
+  if (!credentials) return Usage(error);
+  AuthenticatorConfig auth_config;
+  auth_config.db_path = config.db;
+  auth_config.no_auth = config.no_auth;
+  auth_config.refresh = std::chrono::milliseconds(config.token_refresh_ms);
+  std::unique_ptr<Authenticator> auth = Authenticator::Open(auth_config, &error);
+  if (!auth) {
+    std::fprintf(stderr, "sightline-server: %s\n", error.c_str());
+    return 1;
+  }
+  // Rates are per token; with --no-auth there are none, and so no rate limits.
+  const int calls_per_s = config.no_auth ? 0 : config.rate_limit_calls;
+  const int frames_per_s = config.no_auth ? 0 : config.rate_limit_frames;
+  RateLimiter call_limiter(calls_per_s, 2.0 * calls_per_s);
+  RateLimiter frame_limiter(frames_per_s, 2.0 * frames_per_s);
+  DelayQueue delays;
+  const ServiceContext context{store.get(), registry.get(), &hub,           pool.get(),
+                               auth.get(),  &call_limiter,  &frame_limiter, &delays};
   SessionsService sessions(context);
   IngestService ingest(context);
   MapsService maps(context);
@@ -129,8 +174,8 @@ int main(int argc, char** argv) {
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
   int port = 0;
-  // Plaintext for now (TLS and tokens are the security issue's); keepalive per reliability §0.
-  builder.AddListeningPort(config.listen, grpc::InsecureServerCredentials(), &port);
+  // TLS (or loopback plaintext, checked by ValidateConfig); keepalive per reliability §0.
+  builder.AddListeningPort(config.listen, credentials, &port);
   builder.SetMaxReceiveMessageSize(config.max_receive_mb * 1024 * 1024);
   if (!default_keepalive) {
     builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 10000);
@@ -159,6 +204,12 @@ int main(int argc, char** argv) {
   std::fflush(stdout);
   std::fprintf(stderr, "sightline-server: database %s, %zu sessions\n", config.db.c_str(),
                registry->List().size());
+  std::fprintf(stderr, "sightline-server: %s, %s\n",
+               config.insecure_plaintext      ? "PLAINTEXT (development, loopback only)"
+               : config.tls_client_ca.empty() ? "TLS"
+                                              : "mutual TLS (client certificates required)",
+               config.no_auth ? "NO AUTHENTICATION (development: every call is admin of 'default')"
+                              : "bearer tokens required");
 
   int signal_number = 0;
   sigwait(&signals, &signal_number);

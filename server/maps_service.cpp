@@ -6,6 +6,7 @@
 
 #include "core/mesh_decimation.hpp"
 #include "proto/wire/convert.hpp"
+#include "server/call_auth.hpp"
 #include "server/request_checks.hpp"
 
 namespace sightline::server {
@@ -81,9 +82,25 @@ void AppendChunks(const core::TriangleMesh& mesh, size_t max_triangles,
     for (int k = 0; k < 3; ++k) chunk->add_triangles(base + static_cast<uint32_t>(t[k]));
 }
 
+// Authenticates the call and authorises reading the map of session `name`: OK, or the status
+// the call must end with (another tenant's session is NOT_FOUND, as a missing one).
+grpc::Status AdmitRead(const ServiceContext& service, grpc::CallbackServerContext* context,
+                       const std::string& name) {
+  const AuthResult auth = AuthenticateCall(*service.auth, *context, service.call_limiter);
+  if (!auth.status.ok()) return ToStatus(auth.status);
+  const std::optional<SessionOwnership> ownership = OwnershipOf(service.registry->Find(name).get());
+  return ToStatus(
+      Authorize(auth.principal, Action::kReadMap, name, ownership ? &*ownership : nullptr));
+}
+
 class MeshReactor final : public grpc::ServerWriteReactor<v1::MeshChunk> {
  public:
-  MeshReactor(ServiceContext context, const v1::MeshRequest* request) {
+  MeshReactor(ServiceContext context, const v1::MeshRequest* request,
+              const grpc::Status& admitted) {
+    if (!admitted.ok()) {
+      Finish(admitted);
+      return;
+    }
     const std::shared_ptr<Session> session = context.registry->Find(request->session());
     if (!session) {
       Finish(NotFound(request->session()));
@@ -150,6 +167,10 @@ grpc::ServerUnaryReactor* OnQueryThread(grpc::CallbackServerContext* context,
                                         const ServiceContext& service, const std::string& name,
                                         Query query) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  if (const grpc::Status admitted = AdmitRead(service, context, name); !admitted.ok()) {
+    reactor->Finish(admitted);
+    return reactor;
+  }
   const std::shared_ptr<Session> session = service.registry->Find(name);
   if (!session) {
     reactor->Finish(NotFound(name));
@@ -199,15 +220,20 @@ grpc::ServerUnaryReactor* MapsService::GetPoseAt(grpc::CallbackServerContext* co
   });
 }
 
-grpc::ServerWriteReactor<v1::MeshChunk>* MapsService::GetMesh(grpc::CallbackServerContext*,
+grpc::ServerWriteReactor<v1::MeshChunk>* MapsService::GetMesh(grpc::CallbackServerContext* context,
                                                               const v1::MeshRequest* request) {
-  return new MeshReactor(context_, request);
+  return new MeshReactor(context_, request, AdmitRead(context_, context, request->session()));
 }
 
 grpc::ServerUnaryReactor* MapsService::GetStats(grpc::CallbackServerContext* context,
                                                 const v1::StatsRequest* request,
                                                 v1::SessionStats* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  if (const grpc::Status admitted = AdmitRead(context_, context, request->session());
+      !admitted.ok()) {
+    reactor->Finish(admitted);
+    return reactor;
+  }
   const std::shared_ptr<Session> session = context_.registry->Find(request->session());
   if (!session) {
     reactor->Finish(NotFound(request->session()));

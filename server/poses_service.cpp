@@ -5,6 +5,8 @@
 #include <mutex>
 #include <optional>
 
+#include "server/call_auth.hpp"
+
 namespace sightline::server {
 namespace {
 
@@ -102,9 +104,22 @@ class Subscription final : public PoseSubscriber {
 
 class SubscribeReactor final : public Reactor {
  public:
-  SubscribeReactor(ServiceContext context, const std::string& name)
+  // `auth` is the call's authentication; the subscription is cancelled with UNAUTHENTICATED
+  // once its token is revoked or expires.
+  SubscribeReactor(ServiceContext context, const std::string& name, const AuthResult& auth)
       : context_(context), subscription_(std::make_shared<Subscription>(this)) {
+    if (!auth.status.ok()) {
+      subscription_->Fail(ToStatus(auth.status));
+      return;
+    }
     const std::shared_ptr<Session> session = context_.registry->Find(name);
+    const std::optional<SessionOwnership> ownership = OwnershipOf(session.get());
+    if (const AuthStatus a =
+            Authorize(auth.principal, Action::kSubscribe, name, ownership ? &*ownership : nullptr);
+        !a.ok()) {
+      subscription_->Fail(ToStatus(a));
+      return;
+    }
     if (!session) {
       subscription_->Fail(
           grpc::Status(grpc::StatusCode::NOT_FOUND, "no session named '" + name + "'"));
@@ -116,12 +131,17 @@ class SubscribeReactor final : public Reactor {
       return;
     }
     session_id_ = session->id();
+    watch_ = context_.auth->Watch(auth.principal, [subscription = subscription_] {
+      subscription->Fail(grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
+                                      "the stream's token was revoked or has expired"));
+    });
     context_.hub->Subscribe(session_id_, subscription_);
   }
 
   void OnWriteDone(bool ok) override { subscription_->WriteDone(ok); }
   void OnCancel() override { subscription_->Cancel(); }
   void OnDone() override {
+    if (watch_) context_.auth->Unwatch(watch_);
     if (session_id_) context_.hub->Unsubscribe(session_id_, subscription_.get());
     subscription_->Detach();
     delete this;
@@ -131,13 +151,15 @@ class SubscribeReactor final : public Reactor {
   ServiceContext context_;
   std::shared_ptr<Subscription> subscription_;
   int64_t session_id_ = 0;
+  uint64_t watch_ = 0;  // the Authenticator's watch on the subscriber's token
 };
 
 }  // namespace
 
-grpc::ServerWriteReactor<v1::Pose>* PosesService::Subscribe(grpc::CallbackServerContext*,
+grpc::ServerWriteReactor<v1::Pose>* PosesService::Subscribe(grpc::CallbackServerContext* context,
                                                             const v1::SubscribeRequest* request) {
-  return new SubscribeReactor(context_, request->session());
+  return new SubscribeReactor(context_, request->session(),
+                              AuthenticateCall(*context_.auth, *context, context_.call_limiter));
 }
 
 }  // namespace sightline::server

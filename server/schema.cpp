@@ -92,6 +92,23 @@ CREATE TABLE meshes (
 CREATE INDEX meshes_by_session ON meshes(session_id);
 CREATE VIRTUAL TABLE mesh_bounds USING rtree(id, min_x, max_x, min_y, max_y, min_z, max_z);
 )sql",
+    // 1 -> 2: tenants and bearer tokens (docs/security.md). Sessions from before belong to
+    // tenant 'default' with no owner (any ingest principal of that tenant may continue them).
+    R"sql(
+ALTER TABLE sessions ADD COLUMN tenant TEXT NOT NULL DEFAULT 'default';
+ALTER TABLE sessions ADD COLUMN owner TEXT NOT NULL DEFAULT '';
+CREATE INDEX sessions_by_tenant ON sessions(tenant);
+CREATE TABLE tokens (
+  id              INTEGER PRIMARY KEY,
+  sha256          TEXT NOT NULL UNIQUE,
+  tenant          TEXT NOT NULL,
+  scopes          TEXT NOT NULL,
+  name            TEXT NOT NULL,
+  created_unix_ns INTEGER NOT NULL,
+  expires_unix_ns INTEGER NOT NULL,
+  revoked_unix_ns INTEGER
+);
+)sql",
 };
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "server/server_config.hpp"
 
 #include <charconv>
+#include <cstdio>
 #include <fstream>
 
 namespace sightline::server {
@@ -22,7 +23,24 @@ std::string SetInt(const std::string& key, const std::string& value, int lo, int
   return "";
 }
 
+std::string SetBool(const std::string& key, const std::string& value, bool* out) {
+  if (value == "true" || value == "1" || value == "yes") return *out = true, "";
+  if (value == "false" || value == "0" || value == "no") return *out = false, "";
+  return key + ": expected true or false, got '" + value + "'";
+}
+
 }  // namespace
+
+bool IsLoopbackHost(const std::string& host_text) {
+  std::string host = host_text;
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
+  if (host == "localhost" || host == "::1") return true;
+  int a = 0, b = 0, c = 0, d = 0;
+  char tail = 0;
+  return std::sscanf(host.c_str(), "%d.%d.%d.%d%c", &a, &b, &c, &d, &tail) == 4 && a == 127 &&
+         b >= 0 && b <= 255 && c >= 0 && c <= 255 && d >= 0 && d <= 255;
+}
 
 std::string ApplySetting(const std::string& key, const std::string& value, ServerConfig* c) {
   if (key == "listen") return c->listen = value, "";
@@ -35,6 +53,16 @@ std::string ApplySetting(const std::string& key, const std::string& value, Serve
   if (key == "shutdown-grace-ms") return SetInt(key, value, 0, 600000, &c->shutdown_grace_ms);
   if (key == "subscriber-stall-ms")
     return SetInt(key, value, 100, 3600000, &c->subscriber_stall_ms);
+  if (key == "tls-cert") return c->tls_cert = value, "";
+  if (key == "tls-key") return c->tls_key = value, "";
+  if (key == "tls-client-ca") return c->tls_client_ca = value, "";
+  if (key == "insecure-plaintext") return SetBool(key, value, &c->insecure_plaintext);
+  if (key == "no-auth") return SetBool(key, value, &c->no_auth);
+  if (key == "token-refresh-ms") return SetInt(key, value, 100, 60000, &c->token_refresh_ms);
+  if (key == "max-open-sessions-per-tenant")
+    return SetInt(key, value, 1, 100000, &c->max_open_sessions_per_tenant);
+  if (key == "rate-limit-calls") return SetInt(key, value, 0, 1000000, &c->rate_limit_calls);
+  if (key == "rate-limit-frames") return SetInt(key, value, 0, 1000000, &c->rate_limit_frames);
   return "unknown setting '" + key + "'";
 }
 
@@ -60,6 +88,21 @@ std::string ValidateConfig(const ServerConfig& config) {
   const size_t colon = config.listen.rfind(':');
   if (colon == std::string::npos || colon == 0 || colon + 1 == config.listen.size())
     return "--listen: expected HOST:PORT, got '" + config.listen + "'";
+  const std::string host = config.listen.substr(0, colon);
+  if (config.insecure_plaintext) {
+    if (!IsLoopbackHost(host))
+      return "--insecure-plaintext is allowed only on a loopback address (127.0.0.1, ::1, "
+             "localhost), not '" +
+             host + "': give --tls-cert and --tls-key instead";
+    if (!config.tls_cert.empty() || !config.tls_key.empty() || !config.tls_client_ca.empty())
+      return "--insecure-plaintext cannot be combined with --tls-cert, --tls-key or "
+             "--tls-client-ca";
+  } else {
+    if (config.no_auth) return "--no-auth is allowed only together with --insecure-plaintext";
+    if (config.tls_cert.empty() || config.tls_key.empty())
+      return "--tls-cert FILE and --tls-key FILE are required (TLS is on by default; for "
+             "development on a loopback address only: --insecure-plaintext)";
+  }
   return "";
 }
 

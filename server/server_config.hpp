@@ -13,13 +13,29 @@ struct ServerConfig {
   int max_queued_frames = 8;               // per session, waiting for its worker
   int query_threads = 2;                   // threads for map queries and session writes
   int max_queued_queries = 256;            // beyond: RESOURCE_EXHAUSTED
-  int max_receive_mb = 4;                  // largest message accepted (a 640x480 float frame
-                                           // pair is 2.4 MB uncompressed)
+  int max_receive_mb = 2;                  // largest message accepted, after decompression
+                                           // (reliability §0; frames arrive zstd-compressed)
   int query_budget_ms = 2000;              // a map query is interrupted after this
   int shutdown_grace_ms = 5000;            // SIGTERM: calls still open after this are cancelled
   int subscriber_stall_ms = 30000;         // a pose subscriber that reads nothing this long is
                                            // cancelled
+  // Transport security and authentication (docs/security.md).
+  std::string tls_cert;             // PEM server certificate chain (required unless plaintext)
+  std::string tls_key;              // PEM private key of tls_cert
+  std::string tls_client_ca;        // PEM CA: when set, clients must present a certificate
+                                    // it signed (mutual TLS)
+  bool insecure_plaintext = false;  // development only, and only on a loopback address
+  bool no_auth = false;             // development only, with insecure_plaintext: every call is
+                                    // admin of tenant "default"
+  int token_refresh_ms = 1000;      // the tokens table is re-read this often (revocations)
+  int max_open_sessions_per_tenant = 10;  // beyond: Sessions.Create gives RESOURCE_EXHAUSTED
+  int rate_limit_calls = 50;    // calls and stream starts per token per second (burst 2x); 0 = off
+  int rate_limit_frames = 100;  // ingest frames per token per second (burst 2x), by delaying
+                                // reads; 0 = off
 };
+
+// True for 127.0.0.0/8, ::1 and "localhost" (brackets around IPv6 allowed).
+bool IsLoopbackHost(const std::string& host);
 
 // Applies `key = value` lines; "" on success, else "FILE:LINE: problem".
 std::string ApplyConfigFile(const std::string& path, ServerConfig* config);

@@ -204,6 +204,7 @@ v1::Session Session::Describe() const {
   s.set_retention(row_.retention);
   s.set_created_unix_ns(row_.created_unix_ns);
   s.set_updated_unix_ns(updated_unix_ns_);
+  s.set_tenant(row_.tenant);
   *s.mutable_stats() = Stats();
   return s;
 }

@@ -11,6 +11,7 @@ namespace {
 
 constexpr int kNotFound = 5;
 constexpr int kAlreadyExists = 6;
+constexpr int kResourceExhausted = 8;
 constexpr int kInternal = 13;
 
 int64_t NowUnixNs() {
@@ -53,7 +54,8 @@ std::string SessionRegistry::Load() {
   return "";
 }
 
-RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request) {
+RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request,
+                                       const std::string& tenant, const std::string& owner) {
   core::TrackerConfig config;
   if (const RequestCheck check = CheckCreateSession(request, &config); !check.ok())
     return {check.code, check.message, nullptr};
@@ -62,7 +64,7 @@ RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request) 
   auto it = sessions_.find(request.name());
   if (it != sessions_.end()) {
     const std::shared_ptr<Session>& existing = it->second;
-    if (!request.open_existing())
+    if (!request.open_existing() || existing->row().tenant != tenant)
       return {kAlreadyExists, "a session named '" + request.name() + "' exists", nullptr};
     if (!existing->open())
       return {kAlreadyExists, "session '" + request.name() + "' exists and is closed", nullptr};
@@ -72,8 +74,17 @@ RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request) 
               nullptr};
     return {0, "", existing};
   }
+  int open_in_tenant = 0;
+  for (const auto& [name, s] : sessions_) open_in_tenant += s->open() && s->row().tenant == tenant;
+  if (open_in_tenant >= max_open_per_tenant_)
+    return {kResourceExhausted,
+            "tenant '" + tenant + "' already has " + std::to_string(open_in_tenant) +
+                " open sessions, the most allowed: close one first",
+            nullptr};
   SessionRow row;
   row.uuid = NewUuid();
+  row.tenant = tenant;
+  row.owner = owner;
   row.name = request.name();
   row.open = true;
   row.created_unix_ns = row.updated_unix_ns = NowUnixNs();

@@ -27,7 +27,12 @@ class SessionRegistry {
   // Loads every stored session. "" on success.
   std::string Load();
 
-  RegistryResult Create(const v1::CreateSessionRequest& request);
+  // A session of `tenant`, owned by `owner` (the creating principal's subject). Names are one
+  // namespace across tenants: a name another tenant uses gives ALREADY_EXISTS, and only open
+  // sessions of one tenant count against `max_open_per_tenant` (RESOURCE_EXHAUSTED beyond).
+  RegistryResult Create(const v1::CreateSessionRequest& request, const std::string& tenant,
+                        const std::string& owner);
+  void set_max_open_per_tenant(int n) { max_open_per_tenant_ = n; }
   std::shared_ptr<Session> Find(const std::string& name) const;
   std::vector<std::shared_ptr<Session>> List() const;
   RegistryResult Close(const std::string& name);
@@ -39,6 +44,7 @@ class SessionRegistry {
   Store* store_;
   PoseHub* hub_;
   const int max_queued_;
+  int max_open_per_tenant_ = 10;
   mutable std::mutex mutex_;  // guards sessions_ and serialises Create/Close
   std::map<std::string, std::shared_ptr<Session>> sessions_;
 };

@@ -342,13 +342,15 @@ std::string Store::CreateSession(SessionRow* row) {
   return RunSync([row](Db& db) {
     Statement s = db.Prepare(
         "INSERT INTO sessions (uuid, name, state, created_unix_ns, updated_unix_ns, retention, "
-        "sensor, sensor_text, tracker, tracker_text) VALUES (?,?,?,?,?,?,?,?,?,?)");
+        "sensor, sensor_text, tracker, tracker_text, tenant, owner) VALUES "
+        "(?,?,?,?,?,?,?,?,?,?,?,?)");
     s.Bind(1, std::string_view(row->uuid)).Bind(2, std::string_view(row->name));
     s.Bind(3, std::string_view(row->open ? "open" : "closed"));
     s.Bind(4, row->created_unix_ns).Bind(5, row->updated_unix_ns);
     s.Bind(6, std::string_view(RetentionName(row->retention)));
     s.BindBlob(7, row->sensor.SerializeAsString()).Bind(8, row->sensor.DebugString());
     s.BindBlob(9, row->tracker.SerializeAsString()).Bind(10, row->tracker.DebugString());
+    s.Bind(11, std::string_view(row->tenant)).Bind(12, std::string_view(row->owner));
     const std::string e = s.Run();
     row->id = db.LastInsertRowId();
     return e;
@@ -376,7 +378,9 @@ std::string Store::LoadSessions(std::vector<SessionRow>* out) const {
   if (!db) return error;
   Statement q = db->Prepare(
       "SELECT id, uuid, name, state, created_unix_ns, updated_unix_ns, retention, sensor, "
-      "tracker, tracker_state, reference_frame_index, last_frame_index FROM sessions ORDER BY id");
+      "tracker, tracker_state, reference_frame_index, last_frame_index, tenant, owner FROM "
+      "sessions "
+      "ORDER BY id");
   out->clear();
   int rc;
   while ((rc = q.Step()) == SQLITE_ROW) {
@@ -393,6 +397,8 @@ std::string Store::LoadSessions(std::vector<SessionRow>* out) const {
     r.tracker_state = q.Blob(9);
     r.reference_frame_index = q.IsNull(10) ? -1 : q.Int(10);
     r.last_frame_index = q.IsNull(11) ? -1 : q.Int(11);
+    r.tenant = q.Text(12);
+    r.owner = q.Text(13);
     out->push_back(std::move(r));
   }
   return rc == SQLITE_DONE ? "" : db->LastError();

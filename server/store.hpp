@@ -34,6 +34,8 @@ struct SessionRow {
   std::string tracker_state;      // serialized core::TrackerMotionState; empty before frame 1
   int64_t reference_frame_index = -1;
   int64_t last_frame_index = -1;
+  std::string tenant = "default";  // the owning tenant (docs/security.md)
+  std::string owner;               // the creating principal's subject; "" = any of the tenant
 };
 
 // What the tables say of a session, read when the server starts.

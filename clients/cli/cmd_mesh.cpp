@@ -23,6 +23,11 @@ constexpr FlagSpec kMeshFlags[] = {
     {"ascii-ply", "", "write ASCII PLY (default binary little-endian)"},
     kServerFlag,
     kDeadlineFlag,
+    kCaFlag,
+    kCertFlag,
+    kKeyFlag,
+    kTokenFileFlag,
+    kInsecurePlaintextFlag,
 };
 
 void PrintMeshUsage(std::FILE* out) {

@@ -22,6 +22,11 @@ constexpr FlagSpec kPlotFlags[] = {
     {"width", "PX", "image width in pixels, 200..8000 (default 900)"},
     kServerFlag,
     kDeadlineFlag,
+    kCaFlag,
+    kCertFlag,
+    kKeyFlag,
+    kTokenFileFlag,
+    kInsecurePlaintextFlag,
 };
 
 void PrintPlotUsage(std::FILE* out) {

@@ -18,6 +18,11 @@ constexpr FlagSpec kPoseFlags[] = {
     {"at", "T", "capture time, seconds since the epoch (required), e.g. 1765660000.25"},
     kServerFlag,
     kDeadlineFlag,
+    kCaFlag,
+    kCertFlag,
+    kKeyFlag,
+    kTokenFileFlag,
+    kInsecurePlaintextFlag,
 };
 
 void PrintPoseUsage(std::FILE* out) {
@@ -51,7 +56,7 @@ int RunPose(std::span<const std::string> args) {
   if (const std::string error = GetCallOptions(flags, &options); !error.empty())
     return report.Usage(error);
 
-  const auto stub = v1::Maps::NewStub(client::MakeChannel(options.server));
+  const auto stub = v1::Maps::NewStub(client::MakeChannel(options.server, options.security));
   const auto context = client::MakeCallContext(options.deadline_ms);
   v1::PoseAtRequest request;
   request.set_session(name);

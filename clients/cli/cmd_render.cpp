@@ -19,6 +19,11 @@ constexpr FlagSpec kRenderFlags[] = {
     {"decimate", "N", "render about 1/N of the triangles (default 1)"},
     kServerFlag,
     kDeadlineFlag,
+    kCaFlag,
+    kCertFlag,
+    kKeyFlag,
+    kTokenFileFlag,
+    kInsecurePlaintextFlag,
 };
 
 void PrintRenderUsage(std::FILE* out) {

@@ -13,7 +13,9 @@
 namespace sightline::cli {
 namespace {
 
-constexpr FlagSpec kSessionsFlags[] = {kServerFlag, kDeadlineFlag};
+constexpr FlagSpec kSessionsFlags[] = {
+    kServerFlag,    kDeadlineFlag,         kCaFlag, kCertFlag, kKeyFlag,
+    kTokenFileFlag, kInsecurePlaintextFlag};
 
 void PrintSessionsUsage(std::FILE* out) {
   std::fprintf(out,
@@ -29,7 +31,7 @@ void PrintSessionsUsage(std::FILE* out) {
 }
 
 int List(const client::CallOptions& options, const CommandErrors& report) {
-  const auto stub = v1::Sessions::NewStub(client::MakeChannel(options.server));
+  const auto stub = v1::Sessions::NewStub(client::MakeChannel(options.server, options.security));
   const auto context = client::MakeCallContext(options.deadline_ms);
   v1::ListSessionsResponse response;
   const grpc::Status status = stub->List(context.get(), v1::ListSessionsRequest(), &response);
@@ -39,7 +41,7 @@ int List(const client::CallOptions& options, const CommandErrors& report) {
 }
 
 int Show(const client::CallOptions& options, const std::string& name, const CommandErrors& report) {
-  const auto stub = v1::Sessions::NewStub(client::MakeChannel(options.server));
+  const auto stub = v1::Sessions::NewStub(client::MakeChannel(options.server, options.security));
   const auto context = client::MakeCallContext(options.deadline_ms);
   v1::GetSessionRequest request;
   request.set_name(name);
@@ -52,7 +54,7 @@ int Show(const client::CallOptions& options, const std::string& name, const Comm
 
 int Close(const client::CallOptions& options, const std::string& name,
           const CommandErrors& report) {
-  const auto stub = v1::Sessions::NewStub(client::MakeChannel(options.server));
+  const auto stub = v1::Sessions::NewStub(client::MakeChannel(options.server, options.security));
   const auto context = client::MakeCallContext(options.deadline_ms);
   v1::CloseSessionRequest request;
   request.set_name(name);

@@ -25,6 +25,11 @@ constexpr FlagSpec kTrajectoryFlags[] = {
     {"to", "T", "last capture time, seconds since the epoch (default the newest pose)"},
     kServerFlag,
     kDeadlineFlag,
+    kCaFlag,
+    kCertFlag,
+    kKeyFlag,
+    kTokenFileFlag,
+    kInsecurePlaintextFlag,
 };
 
 void PrintTrajectoryUsage(std::FILE* out) {
@@ -78,7 +83,7 @@ int RunTrajectory(std::span<const std::string> args) {
   if (const std::string error = GetCallOptions(flags, &options); !error.empty())
     return report.Usage(error);
 
-  const auto stub = v1::Maps::NewStub(client::MakeChannel(options.server));
+  const auto stub = v1::Maps::NewStub(client::MakeChannel(options.server, options.security));
   const auto context = client::MakeCallContext(options.deadline_ms);
   v1::Trajectory trajectory;
   const grpc::Status status = stub->GetTrajectory(context.get(), request, &trajectory);

@@ -25,6 +25,11 @@ constexpr FlagSpec kWatchFlags[] = {
     {"count", "N", "stop after N poses (default: until Ctrl-C or the server ends the stream)"},
     kServerFlag,
     kDeadlineFlag,
+    kCaFlag,
+    kCertFlag,
+    kKeyFlag,
+    kTokenFileFlag,
+    kInsecurePlaintextFlag,
 };
 
 void PrintWatchUsage(std::FILE* out) {
@@ -70,7 +75,7 @@ int RunWatch(std::span<const std::string> args) {
   sigaddset(&stop_signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
-  const auto channel = client::MakeChannel(options.server);
+  const auto channel = client::MakeChannel(options.server, options.security);
   if (const grpc::Status connected = client::WaitForConnection(*channel, options.deadline_ms);
       !connected.ok())
     return report.Failure(client::DescribeError(connected, options));

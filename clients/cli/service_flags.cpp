@@ -20,6 +20,24 @@ std::string GetCallOptions(const ParsedFlags& flags, client::CallOptions* option
   const client::ServerAddressParse parsed = client::ParseServerAddress(text);
   if (!parsed.ok()) return source + ": " + parsed.error;
   options->server = parsed.address;
+  const auto flag_or_env = [&flags](std::string_view flag, const char* env) {
+    if (auto it = flags.values.find(flag); it != flags.values.end()) return it->second;
+    const char* value = std::getenv(env);
+    return std::string(value ? value : "");
+  };
+  wire::SecuritySources sources;
+  const char* plaintext_env = std::getenv("SIGHTLINE_INSECURE_PLAINTEXT");
+  sources.plaintext =
+      flags.Has("insecure-plaintext") || (plaintext_env && std::string_view(plaintext_env) == "1");
+  sources.ca_file = flag_or_env("ca", "SIGHTLINE_CA");
+  sources.cert_file = flag_or_env("cert", "SIGHTLINE_CERT");
+  sources.key_file = flag_or_env("key", "SIGHTLINE_KEY");
+  sources.token_file = flag_or_env("token-file", "SIGHTLINE_TOKEN_FILE");
+  const char* token = std::getenv("SIGHTLINE_TOKEN");
+  sources.token_env = token ? token : "";
+  if (sources.plaintext) sources.ca_file = sources.cert_file = sources.key_file = "";
+  if (std::string error = wire::LoadChannelSecurity(sources, &options->security); !error.empty())
+    return error;
   return GetInt(flags, "deadline-ms", client::kDefaultDeadlineMs, 1,
                 std::numeric_limits<int>::max(), &options->deadline_ms);
 }

@@ -11,9 +11,25 @@ inline constexpr FlagSpec kServerFlag = {
     "server", "HOST:PORT", "the server (default $SIGHTLINE_SERVER, else 127.0.0.1:50051)"};
 inline constexpr FlagSpec kDeadlineFlag = {
     "deadline-ms", "MS", "give up when the server has not answered within MS ms (default 5000)"};
+// Transport security and the token (docs/security.md): TLS unless --insecure-plaintext.
+inline constexpr FlagSpec kCaFlag = {
+    "ca", "FILE",
+    "PEM CA that signed the server's certificate (default $SIGHTLINE_CA, else the "
+    "system's)"};
+inline constexpr FlagSpec kCertFlag = {
+    "cert", "FILE", "PEM client certificate for mutual TLS (default $SIGHTLINE_CERT)"};
+inline constexpr FlagSpec kKeyFlag = {"key", "FILE",
+                                      "PEM private key of --cert (default $SIGHTLINE_KEY)"};
+inline constexpr FlagSpec kTokenFileFlag = {
+    "token-file", "FILE",
+    "file holding the bearer token (default $SIGHTLINE_TOKEN_FILE, else $SIGHTLINE_TOKEN)"};
+inline constexpr FlagSpec kInsecurePlaintextFlag = {
+    "insecure-plaintext", "",
+    "no TLS, for a development server on loopback (also $SIGHTLINE_INSECURE_PLAINTEXT=1)"};
 
-// --server, else $SIGHTLINE_SERVER when set and non-empty, else client::kDefaultServer; and
-// --deadline-ms (>= 1). Returns a usage error, empty when fine.
+// --server, else $SIGHTLINE_SERVER when set and non-empty, else client::kDefaultServer;
+// --deadline-ms (>= 1); the security flags above (files read here). Returns a usage error,
+// empty when fine.
 std::string GetCallOptions(const ParsedFlags& flags, client::CallOptions* options);
 
 // A usage error for a session NAME the server would refuse (wire::ValidateSessionName), empty

@@ -17,6 +17,7 @@ inline constexpr int kDefaultDeadlineMs = 5000;
 struct CallOptions {
   ServerAddress server;                  // where the calls go (for messages too)
   int deadline_ms = kDefaultDeadlineMs;  // per call, from its start; > 0
+  wire::ChannelSecurity security;        // TLS and the token (docs/security.md)
 };
 
 // A context whose deadline is `deadline_ms` from now. Unary calls and bounded streams

@@ -57,14 +57,15 @@ ServerAddressParse ParseServerAddress(std::string_view text) {
   return result;
 }
 
-std::shared_ptr<grpc::Channel> MakeChannel(const ServerAddress& server) {
+std::shared_ptr<grpc::Channel> MakeChannel(const ServerAddress& server,
+                                           const wire::ChannelSecurity& security) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(kMaxReceiveBytes);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, kKeepaliveTimeMs);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, kKeepaliveTimeoutMs);
   args.SetInt(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   args.SetInt(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
-  return grpc::CreateCustomChannel(server.Target(), grpc::InsecureChannelCredentials(), args);
+  return wire::MakeSecureChannel(server.Target(), security, args);
 }
 
 grpc::Status WaitForConnection(grpc::Channel& channel, int deadline_ms) {

@@ -7,6 +7,8 @@
 #include <string>
 #include <string_view>
 
+#include "proto/wire/channel_security.hpp"
+
 namespace sightline::client {
 
 inline constexpr std::string_view kDefaultServer = "127.0.0.1:50051";
@@ -29,9 +31,10 @@ struct ServerAddressParse {
 // Parses HOST:PORT (the port 1..65535, the host non-empty without spaces).
 ServerAddressParse ParseServerAddress(std::string_view text);
 
-// The channel every call to `server` goes through. Insecure for now; when TLS arrives it is
-// configured here and nowhere else. Keepalive pings detect a vanished server on long streams.
-std::shared_ptr<grpc::Channel> MakeChannel(const ServerAddress& server);
+// The channel every call to `server` goes through: TLS and the bearer token per `security`
+// (plaintext only when it says so). Keepalive pings detect a vanished server on long streams.
+std::shared_ptr<grpc::Channel> MakeChannel(const ServerAddress& server,
+                                           const wire::ChannelSecurity& security);
 
 // Connects `channel` and waits for it to be ready: OK; UNAVAILABLE when a connection attempt
 // failed (nothing listening, refused, unresolvable); DEADLINE_EXCEEDED when neither happened

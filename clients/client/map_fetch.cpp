@@ -8,7 +8,7 @@ namespace sightline::client {
 
 std::string FetchTrajectory(const CallOptions& options, const v1::TrajectoryRequest& request,
                             v1::Trajectory* trajectory) {
-  const auto stub = v1::Maps::NewStub(MakeChannel(options.server));
+  const auto stub = v1::Maps::NewStub(MakeChannel(options.server, options.security));
   const auto context = MakeCallContext(options.deadline_ms);
   const grpc::Status status = stub->GetTrajectory(context.get(), request, trajectory);
   return status.ok() ? "" : DescribeError(status, options);
@@ -16,7 +16,7 @@ std::string FetchTrajectory(const CallOptions& options, const v1::TrajectoryRequ
 
 std::string FetchMesh(const CallOptions& options, const v1::MeshRequest& request,
                       core::TriangleMesh* mesh, int* chunks) {
-  const auto stub = v1::Maps::NewStub(MakeChannel(options.server));
+  const auto stub = v1::Maps::NewStub(MakeChannel(options.server, options.security));
   const auto context = MakeCallContext(options.deadline_ms);
   const auto reader = stub->GetMesh(context.get(), request);
   MeshAssembler assembler;

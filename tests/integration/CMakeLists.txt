@@ -16,7 +16,8 @@ foreach(src ${service_tests})
   target_link_libraries(integration_${name} PRIVATE sightline_wire sightline_sim SQLite::SQLite3
                         GTest::gtest_main)
   target_compile_definitions(integration_${name} PRIVATE
-                             SIGHTLINE_SERVER_BINARY="$<TARGET_FILE:sightline-server>")
+                             SIGHTLINE_SERVER_BINARY="$<TARGET_FILE:sightline-server>"
+                             SIGHTLINE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(integration_${name} sightline-server)
   sightline_warnings(integration_${name})
   gtest_discover_tests(integration_${name} DISCOVERY_TIMEOUT 60

@@ -1,7 +1,9 @@
 #pragma once
 // A real sightline-server process for integration tests: started on 127.0.0.1 port 0 with a
 // database in a temporary folder, its address read from its "listening on" line; killed
-// (SIGKILL) or stopped (SIGTERM) on request, and always reaped.
+// (SIGKILL) or stopped (SIGTERM) on request, and always reaped. By default it runs in the
+// development mode (--insecure-plaintext --no-auth); extra arguments with --tls-cert, or the
+// pseudo-flag --auth (plaintext with tokens), turn that off.
 #include <grpcpp/grpcpp.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -72,7 +74,16 @@ class ServerProcess {
       // open, even an idle one, and the tests keep theirs open across a SIGTERM.
       std::vector<std::string> args = {SIGHTLINE_SERVER_BINARY, "--listen", listen, "--db", db_,
                                        "--shutdown-grace-ms",   "1000"};
-      args.insert(args.end(), extra_args_.begin(), extra_args_.end());
+      // Development mode (loopback plaintext, no tokens) unless the test asks for TLS or
+      // tokens itself (test_security.cpp does; docs/security.md).
+      bool secured = false;
+      for (const std::string& a : extra_args_) secured |= a == "--tls-cert" || a == "--auth";
+      if (!secured) {
+        args.push_back("--insecure-plaintext");
+        args.push_back("--no-auth");
+      }
+      for (const std::string& a : extra_args_)
+        if (a != "--auth") args.push_back(a);
       std::vector<char*> argv;
       for (std::string& a : args) argv.push_back(a.data());
       argv.push_back(nullptr);

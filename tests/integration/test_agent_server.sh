@@ -5,6 +5,9 @@
 # overflows while the server is down reaches the server as one explicit gap.
 # Usage: bash test_agent_server.sh <path-to-sightline> <project-root>
 set -euo pipefail
+# The server here runs in the development mode (loopback plaintext, no tokens: docs/security.md);
+# the agent and the CLI are told so. tests/integration/test_security.sh covers TLS and tokens.
+export SIGHTLINE_INSECURE_PLAINTEXT=1
 SL=$1
 BUILD=$(cd "$(dirname "$SL")/../.." && pwd)
 AGENT=$BUILD/robot_agent/sightline-agent
@@ -36,7 +39,7 @@ PORT=0
 # Starts the server on $PORT (0: any) and sets PORT to the one it listens on.
 start_server() {
   : >"$tmp/server.out"
-  "$SERVER" --listen "127.0.0.1:$PORT" --db "$DB" </dev/null >"$tmp/server.out" \
+  "$SERVER" --insecure-plaintext --no-auth --listen "127.0.0.1:$PORT" --db "$DB" </dev/null >"$tmp/server.out" \
     2>>"$tmp/server.err" &
   server_pid=$!
   for _ in $(seq 100); do

@@ -10,6 +10,9 @@
 # Parts 2 and 3 say SKIPPED when their binaries are not built.
 # Usage: bash test_cli_errors.sh <path-to-sightline> <project-root>
 set -euo pipefail
+# The server here runs in the development mode (loopback plaintext, no tokens: docs/security.md);
+# the agent and the CLI are told so. tests/integration/test_security.sh covers TLS and tokens.
+export SIGHTLINE_INSECURE_PLAINTEXT=1
 SL=$1
 BUILD=$(cd "$(dirname "$SL")/../.." && pwd)
 SERVER=$BUILD/server/sightline-server
@@ -153,7 +156,7 @@ if [ ! -x "$SERVER" ]; then
 fi
 
 echo "== part 2: an empty server"
-"$SERVER" --listen 127.0.0.1:0 --db "$tmp/db.sqlite" >"$tmp/server.out" 2>"$tmp/server.err" &
+"$SERVER" --insecure-plaintext --no-auth --listen 127.0.0.1:0 --db "$tmp/db.sqlite" >"$tmp/server.out" 2>"$tmp/server.err" &
 server_pid=$!
 pids+=("$server_pid")
 for _ in $(seq 100); do
@@ -339,7 +342,7 @@ echo "       exit $rc: $(cat "$tmp/watch.err")"
 
 echo "check: a restarted server has s1; sessions close s1 makes it closed, and it stays queryable"
 : >"$tmp/server.out"
-"$SERVER" --listen 127.0.0.1:0 --db "$tmp/db.sqlite" >"$tmp/server.out" 2>"$tmp/server.err" &
+"$SERVER" --insecure-plaintext --no-auth --listen 127.0.0.1:0 --db "$tmp/db.sqlite" >"$tmp/server.out" 2>"$tmp/server.err" &
 server_pid=$!
 pids+=("$server_pid")
 for _ in $(seq 100); do

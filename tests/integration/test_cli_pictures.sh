@@ -3,6 +3,9 @@
 # the stated size that are not blank, with the trajectory's colour in the plot.
 # Usage: bash test_cli_pictures.sh <path-to-sightline> <project-root>
 set -euo pipefail
+# The server here runs in the development mode (loopback plaintext, no tokens: docs/security.md);
+# the agent and the CLI are told so. tests/integration/test_security.sh covers TLS and tokens.
+export SIGHTLINE_INSECURE_PLAINTEXT=1
 SL=$1
 BIN=$(dirname "$SL")/../..
 SERVER="$BIN/server/sightline-server"
@@ -16,7 +19,7 @@ cleanup() {
 trap cleanup EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-"$SERVER" --listen 127.0.0.1:0 --db "$tmp/s.db" --shutdown-grace-ms 500 >"$tmp/out" 2>"$tmp/log" &
+"$SERVER" --insecure-plaintext --no-auth --listen 127.0.0.1:0 --db "$tmp/s.db" --shutdown-grace-ms 500 >"$tmp/out" 2>"$tmp/log" &
 server_pid=$!
 for _ in $(seq 100); do grep -q "^listening on" "$tmp/out" && break; sleep 0.1; done
 addr=$(sed -n 's/^listening on //p' "$tmp/out")

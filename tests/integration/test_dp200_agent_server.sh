@@ -8,6 +8,9 @@
 # sensor is unplugged stops the agent at once, and its next run continues the session.
 # Usage: bash test_dp200_agent_server.sh <path-to-sightline> <project-root>
 set -euo pipefail
+# The server here runs in the development mode (loopback plaintext, no tokens: docs/security.md);
+# the agent and the CLI are told so. tests/integration/test_security.sh covers TLS and tokens.
+export SIGHTLINE_INSECURE_PLAINTEXT=1
 SL=$1
 BUILD=$(cd "$(dirname "$SL")/../.." && pwd)
 AGENT=$BUILD/robot_agent/sightline-agent
@@ -35,7 +38,7 @@ command -v umockdev-wrapper >/dev/null || fail "umockdev-wrapper missing (./dev 
 command -v sqlite3 >/dev/null || fail "sqlite3 is needed to read the database"
 
 DB=$tmp/server.db
-"$SERVER" --listen 127.0.0.1:0 --db "$DB" </dev/null >"$tmp/server.out" 2>"$tmp/server.err" &
+"$SERVER" --insecure-plaintext --no-auth --listen 127.0.0.1:0 --db "$DB" </dev/null >"$tmp/server.out" 2>"$tmp/server.err" &
 server_pid=$!
 for _ in $(seq 100); do
   grep -q '^listening on ' "$tmp/server.out" && break

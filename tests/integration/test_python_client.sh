@@ -7,6 +7,9 @@
 # the temporary folder, with Debian's protoc and grpc_python_plugin. Installs nothing: ./dev does.
 # Usage: bash test_python_client.sh <path-to-sightline> <project-root>
 set -euo pipefail
+# The server here runs in the development mode (loopback plaintext, no tokens: docs/security.md);
+# the agent and the CLI are told so. tests/integration/test_security.sh covers TLS and tokens.
+export SIGHTLINE_INSECURE_PLAINTEXT=1
 SL=$1
 ROOT=$(cd "$2" && pwd)
 BUILD=$(cd "$(dirname "$SL")/../.." && pwd)
@@ -42,7 +45,7 @@ echo "== stubs: protoc + grpc_python_plugin -> $tmp/stubs"
   fail "generating the stubs"
 export SIGHTLINE_STUBS=$tmp/stubs
 
-"$SERVER" --listen 127.0.0.1:0 --db "$tmp/server.db" </dev/null >"$tmp/server.out" \
+"$SERVER" --insecure-plaintext --no-auth --listen 127.0.0.1:0 --db "$tmp/server.db" </dev/null >"$tmp/server.out" \
   2>"$tmp/server.err" &
 server_pid=$!
 ADDR=""

@@ -56,7 +56,8 @@ server_unit=$UNITS/sightline-server.service
 agent_unit=$UNITS/sightline-agent@.service
 for setting in 'Restart=on-failure' 'StateDirectory=sightline' 'KillSignal=SIGTERM' \
   'NoNewPrivileges=yes' 'ProtectSystem=strict' 'ProtectHome=yes' 'PrivateTmp=yes' \
-  'ExecStart=/usr/local/bin/sightline-server --config /etc/sightline/sightline-server.conf'; do
+  'ExecStart=/usr/local/bin/sightline-server --config /etc/sightline/sightline-server.conf --tls-key ${CREDENTIALS_DIRECTORY}/server.key' \
+  'LoadCredential=server.key:/etc/sightline/tls/server.key'; do
   grep -qx "$setting" "$server_unit" || fail "sightline-server.service lacks '$setting'"
 done
 for setting in 'Restart=on-failure' 'StateDirectory=sightline-agent/%i' 'KillSignal=SIGTERM' \
@@ -73,9 +74,22 @@ echo "       TimeoutStopSec ${stop_s:-?} s, shutdown-grace-ms ${grace_ms:-?}"
   fail "TimeoutStopSec (${stop_s:-unset} s) must exceed shutdown-grace-ms (${grace_ms:-unset})"
 
 echo "== sightline-server --config (the example config, db in a temporary folder)"
-sed "s#^db *=.*#db = $tmp/server.db#" "$CONFIG/sightline-server.conf" >"$tmp/server.conf"
+# With the deployment's TLS: certificates from deploy/make-dev-certs.sh where the units expect
+# them (here $tmp/creds, the credentials directory), and a token made by `tokens create`.
+bash "$ROOT/deploy/make-dev-certs.sh" "$tmp/pki" default/robot1 >/dev/null
+mkdir "$tmp/creds"
+cp "$tmp/pki/ca.pem" "$tmp/creds/ca.pem"
+cp "$tmp/pki/client-default-robot1.pem" "$tmp/creds/client.pem"
+cp "$tmp/pki/client-default-robot1.key" "$tmp/creds/client.key"
+cp "$tmp/pki/server.key" "$tmp/creds/server.key"
+sed -e "s#^db *=.*#db = $tmp/server.db#" -e "s#/etc/sightline/tls/#$tmp/pki/#" \
+  "$CONFIG/sightline-server.conf" >"$tmp/server.conf"
 grep -q "^db = $tmp/server.db\$" "$tmp/server.conf" || fail "the example config has no db line"
-"$SERVER" --config "$tmp/server.conf" --listen 127.0.0.1:0 >"$tmp/server.out" 2>"$tmp/server.err" &
+grep -q "^tls-cert = $tmp/pki/server.pem\$" "$tmp/server.conf" || fail "no tls-cert line"
+"$SERVER" tokens create --db "$tmp/server.db" --tenant default --scope ingest --name robot1 \
+  >"$tmp/creds/token" 2>/dev/null || fail "tokens create"
+"$SERVER" --config "$tmp/server.conf" --listen 127.0.0.1:0 --tls-key "$tmp/creds/server.key" \
+  >"$tmp/server.out" 2>"$tmp/server.err" &
 server_pid=$!
 line=""
 for _ in $(seq 200); do  # up to 20 s
@@ -96,14 +110,14 @@ echo "== the agent unit's ExecStart, expanded as systemd would with the example 
 # Environment= defaults, then the EnvironmentFile (which overrides them), then specifiers,
 # "${VAR}" as one argument and "$VAR" split at whitespace (systemd.service, "Command lines").
 # The test points the server at ours, the spool at a temporary folder, and caps the run.
-sed -e "s#^SIGHTLINE_SERVER=.*#SIGHTLINE_SERVER=$addr#" -e 's#^SIGHTLINE_RATE=.*#SIGHTLINE_RATE=max#' \
+sed -e "s#^SIGHTLINE_SERVER=.*#SIGHTLINE_SERVER=localhost:${addr##*:}#" -e 's#^SIGHTLINE_RATE=.*#SIGHTLINE_RATE=max#' \
   -e 's#^SIGHTLINE_FRAMES=.*#SIGHTLINE_FRAMES=--frames=5#' "$CONFIG/sightline-agent@.env" \
   >"$tmp/agent.env"
-/usr/bin/python3 - "$tmp/units/sightline-agent@.service" "$tmp/agent.env" robot1 \
+CREDENTIALS_DIRECTORY=$tmp/creds /usr/bin/python3 - "$tmp/units/sightline-agent@.service" "$tmp/agent.env" robot1 \
   >"$tmp/agent.args" <<'PY' || fail "cannot expand the agent unit's ExecStart"
-import re, sys
+import os, re, sys
 unit, env_file, instance = sys.argv[1:]
-env, exec_start = {}, None
+env, exec_start = {"CREDENTIALS_DIRECTORY": os.environ["CREDENTIALS_DIRECTORY"]}, None
 for line in open(unit):
     line = line.strip()
     if line.startswith("Environment="):
@@ -126,6 +140,7 @@ for word in exec_start.replace("%i", instance).split():
     elif bare:
         args.extend(env.get(bare.group(1), "").split())
     else:
+        word = re.sub(r"\$\{(\w+)\}", lambda m: env.get(m.group(1), ""), word)
         assert "$" not in word, "unexpanded " + word
         args.append(word)
 sys.stdout.write("\0".join(args))

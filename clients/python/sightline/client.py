@@ -1,5 +1,6 @@
 """The Sightline gRPC client: sessions, trajectories, poses, meshes and live poses."""
 
+import os
 import threading
 
 import grpc
@@ -22,8 +23,45 @@ _CHANNEL_OPTIONS = [
 ]
 
 
-def _channel(address):
-    return grpc.insecure_channel(address, options=_CHANNEL_OPTIONS)
+def _read(path, what):
+    try:
+        with open(path, "rb") as f:
+            return f.read()
+    except OSError as e:
+        raise ValueError(f"{what}: cannot read {path!r}: {e.strerror}") from None
+
+
+class _Security:
+    """TLS material and the bearer token (docs/security.md), each from its argument or else the
+    environment variable the CLI and the agent read: $SIGHTLINE_CA, $SIGHTLINE_CERT,
+    $SIGHTLINE_KEY, $SIGHTLINE_TOKEN_FILE, $SIGHTLINE_TOKEN, $SIGHTLINE_INSECURE_PLAINTEXT=1."""
+
+    def __init__(self, ca, cert, key, token_file, insecure_plaintext):
+        env = os.environ.get
+        self.plaintext = bool(insecure_plaintext) or env("SIGHTLINE_INSECURE_PLAINTEXT") == "1"
+        ca = ca or env("SIGHTLINE_CA")
+        cert = cert or env("SIGHTLINE_CERT")
+        key = key or env("SIGHTLINE_KEY")
+        token_file = token_file or env("SIGHTLINE_TOKEN_FILE")
+        if bool(cert) != bool(key):
+            raise ValueError("cert and key go together (a client certificate and its key)")
+        self.ca = _read(ca, "ca") if ca and not self.plaintext else None
+        self.cert = _read(cert, "cert") if cert and not self.plaintext else None
+        self.key = _read(key, "key") if key and not self.plaintext else None
+        if token_file:
+            self.token = _read(token_file, "token_file").decode().strip()
+        else:
+            self.token = env("SIGHTLINE_TOKEN", "").strip()
+
+    def metadata(self):
+        return [("authorization", "Bearer " + self.token)] if self.token else None
+
+    def channel(self, address):
+        if self.plaintext:
+            return grpc.insecure_channel(address, options=_CHANNEL_OPTIONS)
+        credentials = grpc.ssl_channel_credentials(
+            root_certificates=self.ca, private_key=self.key, certificate_chain=self.cert)
+        return grpc.secure_channel(address, credentials, options=_CHANNEL_OPTIONS)
 
 
 def _ns(t_s):
@@ -38,11 +76,17 @@ class Client:
     ``NotFound``, ``Unavailable``, ``DeadlineExceeded``, ... with the server's message.
     """
 
-    def __init__(self, address, deadline_s=5):
+    def __init__(self, address, deadline_s=5, ca=None, cert=None, key=None, token_file=None,
+                 insecure_plaintext=False):
+        """TLS by default: ``ca`` (PEM file) verifies the server, ``cert``/``key`` are a client
+        certificate for mutual TLS, ``token_file`` holds the bearer token. Each falls back to
+        its environment variable (see ``_Security``); ``insecure_plaintext`` only for a
+        development server on loopback."""
         self.address = address
         self.deadline_s = deadline_s
         self._pb = stubs.load()
-        self._channel = _channel(address)
+        self._security = _Security(ca, cert, key, token_file, insecure_plaintext)
+        self._channel = self._security.channel(address)
         self._sessions = self._pb.sessions_pb2_grpc.SessionsStub(self._channel)
         self._maps = self._pb.maps_pb2_grpc.MapsStub(self._channel)
 
@@ -57,7 +101,7 @@ class Client:
 
     def _call(self, rpc, method, request):
         try:
-            return method(request, timeout=self.deadline_s)
+            return method(request, timeout=self.deadline_s, metadata=self._security.metadata())
         except grpc.RpcError as e:
             raise from_rpc_error(rpc, e, self.address) from None
 
@@ -132,7 +176,8 @@ class Client:
         expected = 0
         last = False
         try:
-            for chunk in self._maps.GetMesh(request, timeout=self.deadline_s):
+            for chunk in self._maps.GetMesh(request, timeout=self.deadline_s,
+                                            metadata=self._security.metadata()):
                 if last:
                     raise ProtocolError(rpc, "a chunk after the last one")
                 if chunk.chunk_index != expected:
@@ -192,10 +237,10 @@ class Subscription:
         self._address = client.address
         self.session = name
         self._closed = threading.Event()
-        self._channel = _channel(client.address)
+        self._channel = client._security.channel(client.address)
         stub = client._pb.poses_pb2_grpc.PosesStub(self._channel)
         self._call = stub.Subscribe(client._pb.poses_pb2.SubscribeRequest(session=name),
-                                    timeout=timeout_s)
+                                    timeout=timeout_s, metadata=client._security.metadata())
 
     def __iter__(self):
         return self

@@ -17,8 +17,15 @@
 namespace sightline::client {
 namespace {
 
+// The test servers here listen in plaintext on loopback.
+wire::ChannelSecurity Plaintext() {
+  wire::ChannelSecurity security;
+  security.plaintext = true;
+  return security;
+}
+
 CallOptions Options(int port, int deadline_ms) {
-  return {ServerAddress{"127.0.0.1", port}, deadline_ms};
+  return {ServerAddress{"127.0.0.1", port}, deadline_ms, Plaintext()};
 }
 
 TEST(ParseServerAddress, ReadsHostAndPort) {
@@ -96,7 +103,7 @@ class LiveServer : public ::testing::Test {
     if (server_) server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
   }
   grpc::Status Get(const CallOptions& options, const std::string& name) {
-    const auto stub = v1::Sessions::NewStub(MakeChannel(options.server));
+    const auto stub = v1::Sessions::NewStub(MakeChannel(options.server, options.security));
     const auto context = MakeCallContext(options.deadline_ms);
     v1::GetSessionRequest request;
     request.set_name(name);
@@ -128,7 +135,7 @@ TEST_F(LiveServer, TheDeadlineEndsASlowCall) {
 }
 
 TEST_F(LiveServer, WaitForConnectionSucceeds) {
-  EXPECT_TRUE(WaitForConnection(*MakeChannel({"127.0.0.1", port_}), 2000).ok());
+  EXPECT_TRUE(WaitForConnection(*MakeChannel({"127.0.0.1", port_}, Plaintext()), 2000).ok());
 }
 
 // A port nothing listens on: bound, never listened, then closed (another process could take it
@@ -152,7 +159,7 @@ TEST(NoServer, CallsFailFastAsUnavailable) {
   const int port = UnusedPort();
   ASSERT_GT(port, 0);
   const CallOptions options = Options(port, 5000);
-  const auto stub = v1::Sessions::NewStub(MakeChannel(options.server));
+  const auto stub = v1::Sessions::NewStub(MakeChannel(options.server, options.security));
   const auto context = MakeCallContext(options.deadline_ms);
   v1::ListSessionsResponse response;
   const auto start = std::chrono::steady_clock::now();
@@ -164,7 +171,7 @@ TEST(NoServer, CallsFailFastAsUnavailable) {
             "cannot reach the server at 127.0.0.1:" + std::to_string(port) +
                 " (is sightline-server running?)");
   EXPECT_LT(waited_s, 2.0);  // refused on loopback: immediate, well inside the 5 s deadline
-  EXPECT_EQ(WaitForConnection(*MakeChannel(options.server), 5000).error_code(),
+  EXPECT_EQ(WaitForConnection(*MakeChannel(options.server, options.security), 5000).error_code(),
             grpc::StatusCode::UNAVAILABLE);
 }
 
@@ -180,7 +187,8 @@ TEST(SilentServer, WaitForConnectionTimesOut) {
   ASSERT_EQ(getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length), 0);
   const int port = ntohs(address.sin_port);
   const auto start = std::chrono::steady_clock::now();
-  const grpc::Status status = WaitForConnection(*MakeChannel({"127.0.0.1", port}), 300);
+  const grpc::Status status =
+      WaitForConnection(*MakeChannel({"127.0.0.1", port}, Plaintext()), 300);
   const double waited_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   close(fd);
