@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <future>
 
 #include "core/range_meshing.hpp"
 #include "proto/wire/convert.hpp"
@@ -220,13 +221,25 @@ void Session::WorkerLoop() {
       queue_.pop_front();
     }
     if (item.link && item.link->failed()) continue;  // its stream ended; the agent resends
-    if (needs_restore_.exchange(false)) Restore();
+    if (needs_restore_.exchange(false)) {
+      Restore();
+      // The failed commit that asked for the restore may be an earlier frame of this item's own
+      // stream, reported after the check above: taking the item now would make the frames
+      // between a server-declared gap, acknowledged with it (found by the disk-full fault test).
+      if (item.link && item.link->failed()) continue;
+    }
     Process(item);
   }
 }
 
 void Session::Restore() {
   // From what is committed: after a restart, or after a failed commit left the tracker ahead.
+  // First let the store finish what this worker submitted (commit or fail): frames of a newer
+  // stream may be queued behind the failed one, and the position read below must include them.
+  std::promise<void> drained;
+  store_->AfterCommitted([&drained](const std::string&) { drained.set_value(); });
+  drained.get_future().wait();
+  needs_restore_ = false;  // failures reported while draining are covered by this restore
   tracker_ = std::make_unique<core::Tracker>(camera_, noise_, tracker_config_);
   SessionCounts counts;
   if (store_->LoadResumeState(row_.id, &row_).empty() &&
@@ -460,10 +473,11 @@ void Session::ProcessFrame(IngestItem& item) {
 void Session::OnCommitFailed(const std::shared_ptr<IngestLink>& link, const std::string& error) {
   // The tracker ran ahead of what is stored: rebuild it from the database before the next frame,
   // and end the stream so that the agent resends from the committed position.
-  needs_restore_ = true;
+  // The link fails first: a worker that sees needs_restore_ then also sees the link failed.
+  link->Fail(14, "storage failure, retry later: " + error);
   std::fprintf(stderr, "sightline-server: session '%s': commit failed, stream ended: %s\n",
                row_.name.c_str(), error.c_str());
-  link->Fail(14, "storage failure, retry later: " + error);
+  needs_restore_ = true;
 }
 
 }  // namespace sightline::server
