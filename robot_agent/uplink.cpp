@@ -202,8 +202,8 @@ void Uplink::ReadResponses(Stream* stream) {
   while (stream->Read(&response)) {
     if (response.has_ack()) {
       const uint64_t through = response.ack().committed_through();
+      if (config_.ack_ledger) config_.ack_ledger->Record(through);  // before the spool drops it
       spool_->Ack(through);
-      if (config_.ack_ledger) config_.ack_ledger->Record(through);
       std::lock_guard lock(mutex_);
       stats_.committed_through = std::max(stats_.committed_through, through);
       while (!in_flight_.empty() && in_flight_.front() <= through) in_flight_.pop_front();
@@ -212,8 +212,8 @@ void Uplink::ReadResponses(Stream* stream) {
     } else if (response.has_rejected()) {
       const v1::Rejected& rejected = response.rejected();
       // The seq is consumed: drop it from the spool, count it, say so once.
-      spool_->Ack(rejected.committed_through());
       if (config_.ack_ledger) config_.ack_ledger->Record(rejected.committed_through());
+      spool_->Ack(rejected.committed_through());
       if (rejected.seq() > rejected.committed_through()) spool_->Forget(rejected.seq());
       Log("uplink: frame " + std::to_string(rejected.seq()) + " rejected by the server (" +
           std::to_string(rejected.code()) + " " + rejected.message() + "); dropped");
@@ -310,8 +310,8 @@ Uplink::StreamEnd Uplink::RunStream(std::string* error) {
   if (committed >= spool_->Stats().next_seq)
     Log("uplink: the server has committed " + std::to_string(committed) +
         ", beyond what this spool numbered; the numbering may have been lost");
-  spool_->Ack(committed);
   if (config_.ack_ledger) config_.ack_ledger->Record(committed);
+  spool_->Ack(committed);
   {
     std::lock_guard lock(mutex_);
     stats_.committed_through = std::max(stats_.committed_through, committed);
