@@ -1,2 +1,3 @@
 add_subdirectory(client)
 add_subdirectory(cli)
+add_subdirectory(web)

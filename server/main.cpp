@@ -7,9 +7,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 #include <string>
 
+#include "server/http_gateway.hpp"
 #include "server/ingest_service.hpp"
 #include "server/maps_service.hpp"
 #include "server/poses_service.hpp"
@@ -33,6 +35,11 @@ SQLite database FILE; clients query maps (Maps, Sessions) and watch live poses (
   --db FILE                  SQLite database, created when missing (required)
   --listen HOST:PORT         address to serve gRPC on (default 127.0.0.1:50051; port 0 = any
                              free port). Prints "listening on HOST:PORT" once ready.
+  --http HOST:PORT           also serve HTTP there: the web viewer, JSON, PLY, live poses as
+                             server-sent events and /metrics (docs/http.md); HTTPS with the
+                             --tls-cert/--tls-key of gRPC. Prints "http on HOST:PORT".
+  --web-root DIR             the web viewer's files (default: BUILD/web beside the binary, or
+                             /usr/share/sightline/web)
   --config FILE              settings file: "key = value" lines with the option names below
                              (flags given on the command line win)
   --max-queued-frames N      frames waiting per session before RESOURCE_EXHAUSTED (default 8)
@@ -64,6 +71,19 @@ Security (docs/security.md): TLS is required, and every call needs a bearer toke
 
 SIGTERM or SIGINT: stop accepting calls, finish or cancel open ones, commit, checkpoint, exit 0.
 )";
+
+// The viewer's files: beside the build tree's binary (BUILD/web) or installed
+// (/usr/share/sightline/web); "" when neither exists.
+std::string DefaultWebRoot() {
+  std::vector<std::filesystem::path> dirs;
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) dirs.push_back(exe.parent_path().parent_path() / "web");
+  dirs.emplace_back("/usr/share/sightline/web");
+  for (const std::filesystem::path& dir : dirs)
+    if (std::filesystem::is_regular_file(dir / "index.html", ec)) return dir.string();
+  return "";
+}
 
 int Usage(const std::string& error) {
   std::fprintf(stderr, "sightline-server: %s\n(try sightline-server --help)\n", error.c_str());
@@ -210,10 +230,32 @@ int main(int argc, char** argv) {
                                               : "mutual TLS (client certificates required)",
                config.no_auth ? "NO AUTHENTICATION (development: every call is admin of 'default')"
                               : "bearer tokens required");
+  std::unique_ptr<HttpGateway> http;
+  if (!config.http.empty()) {
+    HttpGatewayConfig http_config;
+    http_config.web_root = config.web_root.empty() ? DefaultWebRoot() : config.web_root;
+    http_config.tls_cert = config.tls_cert;
+    http_config.tls_key = config.tls_key;
+    http = std::make_unique<HttpGateway>(context, http_config);
+    const size_t colon = config.http.rfind(':');
+    const std::string http_host = config.http.substr(0, colon);
+    const int http_port =
+        http->Start(http_host, std::atoi(config.http.c_str() + colon + 1), &error);
+    if (http_port == 0) {
+      std::fprintf(stderr, "sightline-server: %s\n", error.c_str());
+      server->Shutdown(std::chrono::system_clock::now());
+      return 1;
+    }
+    std::printf("http on %s:%d\n", http_host.c_str(), http_port);
+    std::fflush(stdout);
+    if (http_config.web_root.empty())
+      std::fprintf(stderr, "sightline-server: no web viewer files found; the HTTP API only\n");
+  }
 
   int signal_number = 0;
   sigwait(&signals, &signal_number);
   std::fprintf(stderr, "sightline-server: %s, shutting down\n", strsignal(signal_number));
+  if (http) http->Stop();  // ends event streams; no new HTTP requests
   server->Shutdown(std::chrono::system_clock::now() +
                    std::chrono::milliseconds(config.shutdown_grace_ms));
   server->Wait();

@@ -4,9 +4,10 @@
 #include <mutex>
 #include <vector>
 
-#include "core/mesh_decimation.hpp"
 #include "proto/wire/convert.hpp"
 #include "server/call_auth.hpp"
+#include "server/map_mesh.hpp"
+#include "server/pose_at.hpp"
 #include "server/request_checks.hpp"
 
 namespace sightline::server {
@@ -23,43 +24,6 @@ grpc::Status StorageError(const std::string& error) {
     return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
                         "the query took longer than the server allows");
   return grpc::Status(grpc::StatusCode::INTERNAL, "storage: " + error);
-}
-
-v1::Pose Interpolate(const v1::Pose& a, const v1::Pose& b, int64_t t_ns) {
-  const double span = static_cast<double>(b.capture_time_ns() - a.capture_time_ns());
-  const double s = span > 0 ? static_cast<double>(t_ns - a.capture_time_ns()) / span : 0.0;
-  const Eigen::Isometry3d Ta = wire::FromPose(a), Tb = wire::FromPose(b);
-  const Eigen::Quaterniond q =
-      Eigen::Quaterniond(Ta.rotation()).slerp(s, Eigen::Quaterniond(Tb.rotation()));
-  const Eigen::Vector3d t = (1 - s) * Ta.translation() + s * Tb.translation();
-  v1::Pose out = s < 0.5 ? a : b;  // health and keys of the nearer pose
-  out.set_capture_time_ns(t_ns);
-  out.set_tx(t.x());
-  out.set_ty(t.y());
-  out.set_tz(t.z());
-  out.set_qw(q.w());
-  out.set_qx(q.x());
-  out.set_qy(q.y());
-  out.set_qz(q.z());
-  return out;
-}
-
-core::TriangleMesh ToMesh(const MeshPiece& piece) {
-  core::TriangleMesh mesh;
-  const size_t n = piece.positions.size() / 3;
-  mesh.vertices.reserve(n);
-  for (size_t i = 0; i < n; ++i)
-    mesh.vertices.emplace_back(piece.positions[3 * i], piece.positions[3 * i + 1],
-                               piece.positions[3 * i + 2]);
-  if (piece.normals.size() == piece.positions.size())
-    for (size_t i = 0; i < n; ++i)
-      mesh.normals.emplace_back(piece.normals[3 * i], piece.normals[3 * i + 1],
-                                piece.normals[3 * i + 2]);
-  for (size_t i = 0; i + 2 < piece.triangles.size(); i += 3)
-    mesh.triangles.emplace_back(static_cast<int>(piece.triangles[i]),
-                                static_cast<int>(piece.triangles[i + 1]),
-                                static_cast<int>(piece.triangles[i + 2]));
-  return mesh;
 }
 
 // Appends `mesh` to the chunk list, starting a new chunk when the current one would exceed
@@ -117,17 +81,11 @@ class MeshReactor final : public grpc::ServerWriteReactor<v1::MeshChunk> {
     Store* store = context.store;
     const int64_t session_id = session->id();
     if (!context.pool->Post([this, store, session_id, box, decimate, max_triangles] {
-          std::vector<MeshPiece> pieces;
-          const std::string error = store->LoadMeshes(session_id, box, &pieces);
+          std::vector<core::TriangleMesh> pieces;
+          const std::string error = LoadMapMesh(*store, session_id, box, decimate, &pieces);
           if (!error.empty()) return Finish(StorageError(error));
           std::vector<v1::MeshChunk> chunks;
-          for (const MeshPiece& piece : pieces) {
-            core::TriangleMesh mesh = ToMesh(piece);
-            if (box) mesh = core::CropToBox(mesh, *box);
-            if (decimate > 1)
-              mesh = core::DecimateByClustering(mesh, core::ClusterCellForFactor(mesh, decimate));
-            AppendChunks(mesh, max_triangles, &chunks);
-          }
+          for (const core::TriangleMesh& mesh : pieces) AppendChunks(mesh, max_triangles, &chunks);
           if (chunks.empty()) chunks.emplace_back();  // an empty map is one empty, last chunk
           for (size_t i = 0; i < chunks.size(); ++i) {
             chunks[i].set_chunk_index(static_cast<uint32_t>(i));
@@ -203,19 +161,12 @@ grpc::ServerUnaryReactor* MapsService::GetPoseAt(grpc::CallbackServerContext* co
                                                  v1::PoseAtResponse* response) {
   Store* store = context_.store;
   return OnQueryThread(context, context_, request->session(), [=](int64_t id) {
-    std::optional<v1::Pose> before, after;
-    const std::string error = store->LoadPosesAround(id, request->time_ns(), &before, &after);
-    if (!error.empty()) return StorageError(error);
-    if (!before && !after)
-      return grpc::Status(grpc::StatusCode::OUT_OF_RANGE, "the session has no poses yet");
-    if (!before || !after)
-      return grpc::Status(
-          grpc::StatusCode::OUT_OF_RANGE,
-          std::string("t is ") + (before ? "after the newest" : "before the first") + " pose (" +
-              std::to_string((before ? before : after)->capture_time_ns() * 1e-9) + " s)");
-    *response->mutable_pose() = Interpolate(*before, *after, request->time_ns());
-    response->set_before_seq(before->seq());
-    response->set_after_seq(after->seq());
+    PoseAt found = FindPoseAt(*store, id, request->time_ns());
+    if (found.code == 13) return StorageError(found.message);
+    if (!found.ok()) return grpc::Status(static_cast<grpc::StatusCode>(found.code), found.message);
+    *response->mutable_pose() = std::move(found.pose);
+    response->set_before_seq(found.before_seq);
+    response->set_after_seq(found.after_seq);
     return grpc::Status::OK;
   });
 }

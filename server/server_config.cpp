@@ -45,6 +45,8 @@ bool IsLoopbackHost(const std::string& host_text) {
 std::string ApplySetting(const std::string& key, const std::string& value, ServerConfig* c) {
   if (key == "listen") return c->listen = value, "";
   if (key == "db") return c->db = value, "";
+  if (key == "http") return c->http = value, "";
+  if (key == "web-root") return c->web_root = value, "";
   if (key == "max-queued-frames") return SetInt(key, value, 1, 1024, &c->max_queued_frames);
   if (key == "query-threads") return SetInt(key, value, 1, 64, &c->query_threads);
   if (key == "max-queued-queries") return SetInt(key, value, 1, 100000, &c->max_queued_queries);
@@ -102,6 +104,15 @@ std::string ValidateConfig(const ServerConfig& config) {
     if (config.tls_cert.empty() || config.tls_key.empty())
       return "--tls-cert FILE and --tls-key FILE are required (TLS is on by default; for "
              "development on a loopback address only: --insecure-plaintext)";
+  }
+  if (!config.http.empty()) {
+    const size_t c = config.http.rfind(':');
+    if (c == std::string::npos || c == 0 || c + 1 == config.http.size() ||
+        config.http.find_first_not_of("0123456789", c + 1) != std::string::npos)
+      return "--http: expected HOST:PORT, got '" + config.http + "'";
+    if (config.insecure_plaintext && !IsLoopbackHost(config.http.substr(0, c)))
+      return "--insecure-plaintext is allowed only on a loopback address: --http " + config.http +
+             " would serve plain HTTP beyond this machine";
   }
   return "";
 }

@@ -172,7 +172,10 @@ uint64_t Session::CommittedThrough(uint64_t epoch) const {
 bool Session::Enqueue(IngestItem item) {
   {
     std::lock_guard lock(mutex_);
-    if (static_cast<int>(queue_.size()) >= max_queued_) return false;
+    if (static_cast<int>(queue_.size()) >= max_queued_) {
+      stats_.set_frames_refused_busy(stats_.frames_refused_busy() + 1);
+      return false;
+    }
     queue_.push_back(std::move(item));
   }
   wake_.notify_one();
@@ -464,6 +467,8 @@ void Session::ProcessFrame(IngestItem& item) {
       stats_.set_last_capture_time_ns(pose.capture_time_ns());
       icp_ms_.push_back(pose.health().icp_ms());
       if (icp_ms_.size() > kIcpTimesKept) icp_ms_.pop_front();
+      *stats_.mutable_last_health() = pose.health();
+      stats_.set_icp_iterations_total(stats_.icp_iterations_total() + pose.health().iterations());
     }
     link->Send(AckOf(seq, &pose));
     hub_->Publish(row_.id, pose);

@@ -230,6 +230,11 @@ uint64_t Store::commits() const {
   return commits_;
 }
 
+uint64_t Store::failed_commits() const {
+  std::lock_guard lock(mutex_);
+  return failed_commits_;
+}
+
 void Store::Enqueue(Job job) {
   {
     std::lock_guard lock(mutex_);
@@ -255,12 +260,15 @@ void Store::WriterLoop() {
     }
     if (!group.empty()) {
       std::string error;
+      const auto begin = std::chrono::steady_clock::now();
       {
         Transaction tx(*writer_);
         error = tx.error();
         for (size_t i = 0; error.empty() && i < group.size(); ++i) error = group[i].apply(*writer_);
         if (error.empty()) error = tx.Commit();
       }
+      commit_latency_.Record(
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count());
       if (error.empty()) {
         {
           std::lock_guard lock(mutex_);
@@ -268,6 +276,10 @@ void Store::WriterLoop() {
         }
         for (Job& job : group) job.done("");
       } else {
+        {
+          std::lock_guard lock(mutex_);
+          ++failed_commits_;
+        }
         // One bad item must not fail the others: retry each in a transaction of its own.
         for (Job& job : group) {
           Transaction tx(*writer_);

@@ -16,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "server/latency_histogram.hpp"
 #include "server/sqlite_db.hpp"
 #include "sightline/v1/types.pb.h"
 
@@ -152,6 +153,10 @@ class Store {
   const std::string& path() const { return path_; }
   // Write transactions committed and their mean latency (for the logs and metrics).
   uint64_t commits() const;
+  // How long each group commit took, BEGIN to the return of COMMIT (fsync included).
+  LatencySnapshot CommitLatency() const { return commit_latency_.Snapshot(); }
+  // Transactions that failed (each item was then retried on its own).
+  uint64_t failed_commits() const;
 
  private:
   struct Job {
@@ -173,6 +178,8 @@ class Store {
   std::deque<Job> queue_;
   bool stopping_ = false;
   uint64_t commits_ = 0;
+  uint64_t failed_commits_ = 0;
+  LatencyHistogram commit_latency_;
   std::thread writer_thread_;
 };
 

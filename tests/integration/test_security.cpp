@@ -473,8 +473,9 @@ TEST_F(Security, ScopeMatrix) {
     v1::GetSessionRequest get;
     get.set_name(other);
     const grpc::Status cross = sessions->Get(Call(who).get(), get, &s);
-    if (cross.error_code() == grpc::StatusCode::NOT_FOUND)
+    if (cross.error_code() == grpc::StatusCode::NOT_FOUND) {
       EXPECT_EQ(cross.error_message(), "no session named '" + other + "'");
+    }
   }
   // Refused either as NOT_FOUND (the scope allows the call: the session is hidden) or, before
   // any look-up, as PERMISSION_DENIED (the scope does not allow the call at all).
