@@ -57,13 +57,13 @@ TEST(FieldLines, ListsEveryLeafFieldWithDottedKeys) {
   EXPECT_EQ(by_key["stats.duplicates"], "0");
   EXPECT_EQ(by_key["stats.last_capture_time_ns"], "1765660000500000000 (2025-12-13T21:06:40.500Z)");
   EXPECT_EQ(by_key["created_unix_ns"], "0");
-  // Every field of the messages involved, counted from types.proto: Session 9 (3 of them
+  // Every field of the messages involved, counted from types.proto: Session 10 (3 of them
   // messages), SensorDescription 3 (2 messages), Camera 7, NoiseModel 11, TrackerParameters 9,
-  // SessionStats 15: 6 + 1 + 7 + 11 + 9 + 15 leaves.
-  EXPECT_EQ(lines.size(), 49u);
-  // Declaration order: id first, stats last.
+  // SessionStats 15: 7 + 1 + 7 + 11 + 9 + 15 leaves.
+  EXPECT_EQ(lines.size(), 50u);
+  // Declaration order: id first, tenant (after stats) last.
   EXPECT_EQ(lines.front().first, "id");
-  EXPECT_EQ(lines.back().first, "stats.last_capture_time_ns");
+  EXPECT_EQ(lines.back().first, "tenant");
 }
 
 TEST(FieldText, AlignsValues) {
