@@ -481,9 +481,9 @@ TEST_F(Security, ScopeMatrix) {
   // any look-up, as PERMISSION_DENIED (the scope does not allow the call at all).
   std::printf(
       "scope matrix: %zu cells, %d cross-tenant attempts, %d refused (%d NOT_FOUND, %d "
-      "PERMISSION_DENIED by scope), 0 allowed\n",
+      "PERMISSION_DENIED by scope), %d allowed\n",
       principals.size() * 21, cross_attempts, cross_refused, cross_not_found,
-      cross_refused - cross_not_found);
+      cross_refused - cross_not_found, cross_attempts - cross_refused);
   EXPECT_EQ(cross_refused, cross_attempts);
   const std::string expected =
       ReadText(std::string(SIGHTLINE_SOURCE_DIR) + "/tests/integration/security_scope_matrix.txt");
