@@ -64,7 +64,7 @@ agent_pid=$!
 SIGHTLINE_HTTP="http://$HTTP" SIGHTLINE_GRPC="$GRPC" SIGHTLINE_CLI="$SL" \
   SIGHTLINE_AGENT_PID="$agent_pid" SIGHTLINE_SERVER_PID="$server_pid" SIGHTLINE_DB="$tmp/server.db" \
   SIGHTLINE_WEB_ROOT="$BUILD/web" SIGHTLINE_TMP="$tmp" \
-  "$PY" -m unittest -v "$ROOT/tests/integration/http/test_gateway.py" 2>&1 | tee "$tmp/unittest.log" |
+  "$PY" "$ROOT/tests/integration/http/test_gateway.py" -v 2>&1 | tee "$tmp/unittest.log" |
   grep -E '^(test_|Ran |OK|FAILED)' || true
 grep -q '^OK' "$tmp/unittest.log" || { cat "$tmp/unittest.log" >&2; fail "tests/integration/http/test_gateway.py failed"; }
 wait "$agent_pid" || fail "the agent failed"

@@ -63,7 +63,7 @@ done
 SIGHTLINE_HTTPS="https://localhost:${HTTP##*:}" SIGHTLINE_CA="$tmp/certs/ca.pem" \
   SIGHTLINE_TOKENS="$tmp" SIGHTLINE_SERVER="$SERVER" SIGHTLINE_DB="$DB" \
   SIGHTLINE_HTTP_PORT="${HTTP##*:}" \
-  "$PY" -m unittest -v "$ROOT/tests/integration/http/test_gateway_security.py" 2>&1 |
+  "$PY" "$ROOT/tests/integration/http/test_gateway_security.py" -v 2>&1 |
   tee "$tmp/unittest.log" | grep -E '^(test_|Ran |OK|FAILED)' || true
 grep -q '^OK' "$tmp/unittest.log" || { cat "$tmp/unittest.log" >&2; fail "test_gateway_security.py failed"; }
 
