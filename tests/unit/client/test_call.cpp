@@ -70,8 +70,9 @@ TEST(DescribeError, OneLinePerCode) {
                           options),
             "FAILED_PRECONDITION: session 's1' is closed since 12:00");
   EXPECT_EQ(DescribeError(grpc::Status(grpc::StatusCode::INTERNAL, ""), options), "INTERNAL");
-  EXPECT_EQ(DescribeError(grpc::Status(static_cast<grpc::StatusCode>(42), "odd"), options),
-            "CODE_42: odd");
+  // An unnamed code (within the enum's range: 42 would be undefined behaviour, UBSan says).
+  EXPECT_EQ(DescribeError(grpc::Status(static_cast<grpc::StatusCode>(20), "odd"), options),
+            "CODE_20: odd");
 }
 
 // A Sessions service that knows no session, and answers "slow" only after 2 s.
