@@ -235,7 +235,7 @@ int HttpGateway::Start(const std::string& host, int port, std::string* error) {
   }
   const size_t threads = static_cast<size_t>(config_.threads + config_.max_event_streams);
   http_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
-  http_->set_payload_max_length(64 * 1024);  // the API takes no bodies
+  http_->set_payload_max_length(64 * 1024);  // only the sign-in takes a body, a few bytes
   http_->set_keep_alive_timeout(5);
   Routes();
   const int bound = port == 0 ? http_->bind_to_any_port(host) : port;
@@ -249,6 +249,10 @@ int HttpGateway::Start(const std::string& host, int port, std::string* error) {
 
 void HttpGateway::Stop() {
   if (stopping_.exchange(true)) return;
+  // A stop() before the listening thread is running would be lost, and the join would hang.
+  if (thread_.joinable())
+    for (int i = 0; i < 2000 && !http_->is_running(); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
   http_->stop();
   if (thread_.joinable()) thread_.join();
 }
