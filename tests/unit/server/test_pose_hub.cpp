@@ -80,12 +80,15 @@ TEST(PoseHub, SubscribeAndUnsubscribeWhilePublishing) {
     hub.Subscribe(session, kept.back());
   }
   std::atomic<bool> publishing{true};
+  std::atomic<int> churned{0};
   std::vector<std::thread> threads;
   for (int64_t session = 1; session <= 2; ++session)
-    threads.emplace_back([&hub, session] {
+    threads.emplace_back([&hub, &churned, session] {
+      // Publish only once the churn runs: on a busy machine the publishers could otherwise be
+      // done before a churn thread was ever scheduled (seen in CI: churned == 0).
+      while (churned.load() == 0) std::this_thread::yield();
       for (uint64_t seq = 1; seq <= kPoses; ++seq) hub.Publish(session, PoseWithSeq(seq));
     });
-  std::atomic<int> churned{0};
   for (int64_t session = 1; session <= 2; ++session)
     threads.emplace_back([&, session] {
       while (publishing) {
