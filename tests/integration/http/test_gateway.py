@@ -111,7 +111,8 @@ class T1LiveEvents(unittest.TestCase):
             self.assertEqual(len(p["position"]), 3)
             self.assertAlmostEqual(sum(q * q for q in p["quaternion"]), 1.0, places=9)
             self.assertIn("inlier_ratio", p["health"])
-            self.assertGreater(p["health"]["samples"], 0)
+            if p["seq"] > 1:  # the first frame is the reference: nothing was registered
+                self.assertGreater(p["health"]["samples"], 0)
 
 
 class T2Queries(unittest.TestCase):
