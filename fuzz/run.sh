@@ -28,8 +28,8 @@ failed=()
 for t in $targets; do
   bin="$build/fuzz/$t"
   [ -x "$bin" ] || { echo "fuzz/run.sh: $bin is not built" >&2; exit 1; }
-  # New inputs go to a work folder (first); the checked-in seeds (second) are only read.
-  work="$build/fuzz/work/$t"
+  # New inputs go to a folder in the build (first); the checked-in seeds (second) are only read.
+  work="$build/fuzz/corpus-new/$t"
   [ "$mode" = smoke ] && rm -rf "$work"
   mkdir -p "$work"
   log="$build/fuzz/$t.log"
