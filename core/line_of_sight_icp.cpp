@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/point_to_plane.hpp"
+#include "core/simd4.hpp"
 
 namespace sightline::core {
 
@@ -261,8 +262,6 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
 // every case but the degeneracy freeze (which needs per-block sums). The same arithmetic as
 // Accumulate() in the same order per sample, with rejections as lane masks; scene look-ups are per
 // lane. A test checks it against the scalar pass (LineOfSightIcp.BatchedPassMatchesScalarPass).
-using Float4 = float __attribute__((vector_size(16)));
-using Int4 = int __attribute__((vector_size(16)));
 
 struct SampleLanes {  // structure of arrays, padded to a multiple of 4 with weight-0 samples
   std::vector<float> px, py, pz, nx, ny, nz, weight, inv_sigma;
@@ -283,11 +282,7 @@ struct SampleLanes {  // structure of arrays, padded to a multiple of 4 with wei
   }
 };
 
-inline Float4 Load4(const std::vector<float>& v, size_t k) {
-  Float4 out;
-  __builtin_memcpy(&out, v.data() + k, sizeof out);
-  return out;
-}
+inline Float4 Load4(const std::vector<float>& v, size_t k) { return core::Load4(v.data() + k); }
 
 // KernelWeight() per lane, in float (residual r, 1/sigma, threshold `scale` in sigmas).
 inline Float4 KernelWeight4(RobustKernel kernel, Float4 r, Float4 inv_sigma, float scale) {

@@ -1,7 +1,10 @@
 #include "core/normals.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <optional>
+
+#include "core/simd4.hpp"
 
 namespace sightline::core {
 
@@ -28,25 +31,81 @@ std::vector<Eigen::Vector3f> EstimateNormals(const VertexMap& vertices,
   const int w = vertices.width, h = vertices.height;
   const float nan = kInvalidRange;
   std::vector<Eigen::Vector3f> normals(vertices.points.size(), Eigen::Vector3f(nan, nan, nan));
+  const auto& p = vertices.points;
+  const int R = radius_px, Rw = radius_px * w;
+
+  // The general case: per axis the widest baseline whose neighbours are on the surface, central
+  // where both are, one-sided where one is; narrower ones where the wide neighbours are missing
+  // or across an edge.
+  auto general = [&](int u, int v) {
+    const int k = v * w + u;
+    std::optional<Eigen::Vector3f> du, dv;
+    for (int r = R; r >= 1 && !du; --r)
+      du = Tangent(vertices, range_m, continuous, k, r, r, u >= r, u + r < w);
+    if (!du) return;
+    for (int r = R; r >= 1 && !dv; --r)
+      dv = Tangent(vertices, range_m, continuous, k, r * w, r, v >= r, v + r < h);
+    if (!dv) return;
+    Eigen::Vector3f n = du->cross(*dv);
+    const float norm = n.norm();
+    if (!(norm > 0)) return;
+    n /= norm;
+    if (n.dot(p[k]) > 0) n = -n;  // face the sensor at the origin
+    normals[k] = n;
+  };
+
+  // Most pixels have all four neighbours at the full radius on their surface: their normal is the
+  // cross product of the central differences, the general case's first choice. Four such pixels
+  // at a time, the same arithmetic in the same order (bit-identical); the others go to general().
+  const float margin = continuous.margin_m(), slope = continuous.slope_per_m();
+  const Float4 zero{};
+  auto continuous4 = [&](Float4 a, Float4 b) {
+    // As ContinuityTest::Continuous(a, b, R): (slope * max) * R, then + margin.
+    const Float4 allowed = margin + slope * Max4(a, b) * static_cast<float>(R);
+    return Abs4(a - b) <= allowed;
+  };
+  const float* range = range_m.data();
+  const float* points = p.data()->data();
   for (int v = 0; v < h; ++v) {
-    for (int u = 0; u < w; ++u) {
-      const int k = v * w + u;
-      if (!std::isfinite(range_m[k])) continue;
-      // Widest baseline first, narrower ones where the wide neighbours are missing or an edge.
-      std::optional<Eigen::Vector3f> du, dv;
-      for (int r = radius_px; r >= 1 && !du; --r)
-        du = Tangent(vertices, range_m, continuous, k, r, r, u >= r, u + r < w);
-      if (!du) continue;
-      for (int r = radius_px; r >= 1 && !dv; --r)
-        dv = Tangent(vertices, range_m, continuous, k, r * w, r, v >= r, v + r < h);
-      if (!dv) continue;
-      Eigen::Vector3f n = du->cross(*dv);
-      const float norm = n.norm();
-      if (!(norm > 0)) continue;
-      n /= norm;
-      if (n.dot(vertices.points[k]) > 0) n = -n;  // face the sensor at the origin
-      normals[k] = n;
+    const int row = v * w;
+    int u = 0;
+    if (v >= R && v + R < h) {
+      for (; u < R; ++u)
+        if (std::isfinite(range[row + u])) general(u, v);
+      for (; u + 4 <= w - R; u += 4) {
+        const int k = row + u;
+        const Float4 r = Load4(range + k);
+        const Int4 finite = r - r == zero;
+        if (!(finite[0] | finite[1] | finite[2] | finite[3])) continue;
+        const Int4 surface =
+            continuous4(r, Load4(range + k - R)) & continuous4(r, Load4(range + k + R)) &
+            continuous4(r, Load4(range + k - Rw)) & continuous4(r, Load4(range + k + Rw));
+        Float4 lx, ly, lz, rx, ry, rz, ux, uy, uz, dx, dy, dz, px, py, pz;
+        LoadPoints4(points + 3 * (k - R), lx, ly, lz);
+        LoadPoints4(points + 3 * (k + R), rx, ry, rz);
+        LoadPoints4(points + 3 * (k - Rw), ux, uy, uz);
+        LoadPoints4(points + 3 * (k + Rw), dx, dy, dz);
+        LoadPoints4(points + 3 * k, px, py, pz);
+        const Float4 ax = rx - lx, ay = ry - ly, az = rz - lz;
+        const Float4 bx = dx - ux, by = dy - uy, bz = dz - uz;
+        Float4 cx = ay * bz - az * by, cy = az * bx - ax * bz, cz = ax * by - ay * bx;
+        const Float4 norm_sq = cx * cx + cy * cy + cz * cz;
+        Float4 norm{};
+        for (int l = 0; l < 4; ++l) norm[l] = std::sqrt(norm_sq[l]);
+        cx /= norm, cy /= norm, cz /= norm;
+        const Int4 away = cx * px + cy * py + cz * pz > zero;  // face the sensor at the origin
+        cx = away ? -cx : cx, cy = away ? -cy : cy, cz = away ? -cz : cz;
+        const Int4 ok = surface & (norm > zero);
+        for (int l = 0; l < 4; ++l) {
+          if (ok[l])
+            normals[k + l] = Eigen::Vector3f(cx[l], cy[l], cz[l]);
+          else if (finite[l] && !surface[l])
+            general(u + l, v);
+        }
+      }
     }
+    for (; u < w; ++u)
+      if (std::isfinite(range[row + u])) general(u, v);
   }
   return normals;
 }

@@ -1,6 +1,9 @@
 #include "core/range_image.hpp"
 
 #include <algorithm>
+#include <limits>
+
+#include "core/simd4.hpp"
 
 namespace sightline::core {
 
@@ -36,37 +39,93 @@ VertexMap ComputeVertexMap(const RangeImage& image, const CameraModel& camera) {
   return map;
 }
 
+namespace {
+
+// One output row of Downsample2x, branch-free per 2x2 block (holes and edges are scattered:
+// branches on them mispredict): an invalid pixel counts as infinitely far, which the nearest
+// pixel never keeps, and a dropped pixel adds 0, which leaves the sums exact. Four blocks at a
+// time, then the same arithmetic per block for the rest of the row.
+template <bool kWithIntensity>
+void DownsampleRow(const float* r0, const float* r1, const float* i0, const float* i1,
+                   float max_jump_m, int out_width, float* out_r, float* out_i) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  const Float4 inf = Splat4(kInf), zero{}, jump = Splat4(max_jump_m);
+  // x - x == 0 is false exactly for NaN and infinity.
+  const auto finite_or_inf = [&](Float4 x) { return x - x == zero ? x : inf; };
+  int u = 0;
+  for (; u + 4 <= out_width; u += 4) {
+    Float4 a, b, c, d;
+    LoadDeinterleaved(r0 + 2 * u, a, b);
+    LoadDeinterleaved(r1 + 2 * u, c, d);
+    a = finite_or_inf(a), b = finite_or_inf(b), c = finite_or_inf(c), d = finite_or_inf(d);
+    const Float4 ab = b < a ? b : a, cd = d < c ? d : c;
+    const Float4 nearest = cd < ab ? cd : ab;
+    // inf - x and inf - inf are not <= max_jump: invalid pixels are never kept.
+    const Int4 ka = a - nearest <= jump, kb = b - nearest <= jump;
+    const Int4 kc = c - nearest <= jump, kd = d - nearest <= jump;
+    Float4 sum_r = zero;
+    sum_r += ka ? a : zero;
+    sum_r += kb ? b : zero;
+    sum_r += kc ? c : zero;
+    sum_r += kd ? d : zero;
+    const Int4 kept = -(ka + kb + kc + kd);  // masks are -1
+    // Need at least 3 of 4 agreeing pixels: a half-empty block is an edge, not a surface.
+    const Int4 surface = kept >= 3;
+    const Float4 kept_f = __builtin_convertvector(kept, Float4);
+    Store4(out_r + u, surface ? sum_r / kept_f : Splat4(kInvalidRange));
+    if constexpr (kWithIntensity) {
+      Float4 ia, ib, ic, id;
+      LoadDeinterleaved(i0 + 2 * u, ia, ib);
+      LoadDeinterleaved(i1 + 2 * u, ic, id);
+      Float4 sum_i = zero;
+      sum_i += ka ? ia : zero;
+      sum_i += kb ? ib : zero;
+      sum_i += kc ? ic : zero;
+      sum_i += kd ? id : zero;
+      Store4(out_i + u, surface ? sum_i / kept_f : zero);
+    }
+  }
+  for (; u < out_width; ++u) {
+    const auto finite = [&](float x) { return x - x == 0.0f ? x : kInf; };
+    const float a = finite(r0[2 * u]), b = finite(r0[2 * u + 1]);
+    const float c = finite(r1[2 * u]), d = finite(r1[2 * u + 1]);
+    const float nearest = std::min(std::min(a, b), std::min(c, d));
+    const bool ka = a - nearest <= max_jump_m, kb = b - nearest <= max_jump_m;
+    const bool kc = c - nearest <= max_jump_m, kd = d - nearest <= max_jump_m;
+    float sum_r = 0;
+    sum_r += ka ? a : 0.0f;
+    sum_r += kb ? b : 0.0f;
+    sum_r += kc ? c : 0.0f;
+    sum_r += kd ? d : 0.0f;
+    const int kept = ka + kb + kc + kd;
+    out_r[u] = kept >= 3 ? sum_r / static_cast<float>(kept) : kInvalidRange;
+    if constexpr (kWithIntensity) {
+      float sum_i = 0;
+      sum_i += ka ? i0[2 * u] : 0.0f;
+      sum_i += kb ? i0[2 * u + 1] : 0.0f;
+      sum_i += kc ? i1[2 * u] : 0.0f;
+      sum_i += kd ? i1[2 * u + 1] : 0.0f;
+      out_i[u] = kept >= 3 ? sum_i / static_cast<float>(kept) : 0.0f;
+    }
+  }
+}
+
+}  // namespace
+
 RangeImage Downsample2x(const RangeImage& image, float max_jump_m) {
   RangeImage out(image.width / 2, image.height / 2, image.HasIntensity());
   out.t_capture_ns = image.t_capture_ns;
   for (int v = 0; v < out.height; ++v) {
-    for (int u = 0; u < out.width; ++u) {
-      float rs[4], is[4];
-      int n = 0;
-      float nearest = 1e30f;
-      for (int dv = 0; dv < 2; ++dv)
-        for (int du = 0; du < 2; ++du) {
-          const int idx = image.Index(2 * u + du, 2 * v + dv);
-          const float r = image.range_m[idx];
-          if (!std::isfinite(r)) continue;
-          rs[n] = r;
-          is[n] = image.HasIntensity() ? image.intensity[idx] : 0.0f;
-          nearest = std::min(nearest, r);
-          ++n;
-        }
-      // Need at least 3 of 4 agreeing pixels: a half-empty block is an edge, not a surface.
-      float sum_r = 0, sum_i = 0;
-      int kept = 0;
-      for (int k = 0; k < n; ++k)
-        if (rs[k] - nearest <= max_jump_m) {
-          sum_r += rs[k];
-          sum_i += is[k];
-          ++kept;
-        }
-      if (kept < 3) continue;
-      const int o = out.Index(u, v);
-      out.range_m[o] = sum_r / kept;
-      if (out.HasIntensity()) out.intensity[o] = sum_i / kept;
+    const size_t in_row = static_cast<size_t>(2 * v) * image.width;
+    const size_t out_row = static_cast<size_t>(v) * out.width;
+    const float* r0 = image.range_m.data() + in_row;
+    if (image.HasIntensity()) {
+      const float* i0 = image.intensity.data() + in_row;
+      DownsampleRow<true>(r0, r0 + image.width, i0, i0 + image.width, max_jump_m, out.width,
+                          out.range_m.data() + out_row, out.intensity.data() + out_row);
+    } else {
+      DownsampleRow<false>(r0, r0 + image.width, nullptr, nullptr, max_jump_m, out.width,
+                           out.range_m.data() + out_row, nullptr);
     }
   }
   return out;

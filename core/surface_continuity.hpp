@@ -27,6 +27,8 @@ class ContinuityTest {
     const float r = std::max(range_a_m, range_b_m);
     return std::abs(range_a_m - range_b_m) <= margin_m_ + slope_per_m_ * r * pixels;
   }
+  float margin_m() const { return margin_m_; }
+  float slope_per_m() const { return slope_per_m_; }
 
  private:
   float margin_m_;

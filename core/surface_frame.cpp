@@ -86,18 +86,31 @@ SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
 
   const size_t quads = static_cast<size_t>(std::max(w - 1, 0)) * std::max(h - 1, 0);
   frame.triangles.assign(quads, 0);
-  const auto& range = frame.range_m;
-  auto ok = [&](int a, int b) { return continuous.Continuous(range[a], range[b]); };
+  if (w < 2 || h < 2) return frame;
+  // Each grid edge is tested once (a quad's 5 edges are shared with its neighbours): the
+  // horizontal edges of rows j and j+1, the vertical and diagonal edges between them. NaN
+  // compares false, so Continuous() is false for any invalid pixel.
+  const float* range = frame.range_m.data();
+  std::vector<uint8_t> across_top(w - 1), across_bottom(w - 1), down(w);
+  auto horizontal = [&](int j, std::vector<uint8_t>& out) {
+    const float* row = range + static_cast<size_t>(j) * w;
+    for (int i = 0; i + 1 < w; ++i) out[i] = continuous.Continuous(row[i], row[i + 1]);
+  };
+  horizontal(0, across_top);
   for (int j = 0; j + 1 < h; ++j) {
+    horizontal(j + 1, across_bottom);
+    const float* top = range + static_cast<size_t>(j) * w;
+    const float* bottom = top + w;
+    for (int i = 0; i < w; ++i) down[i] = continuous.Continuous(top[i], bottom[i]);
+    uint8_t* bits = frame.triangles.data() + frame.QuadIndex(0, j);
     for (int i = 0; i + 1 < w; ++i) {
-      const int p00 = j * w + i, p10 = p00 + 1, p01 = p00 + w, p11 = p01 + 1;
-      // NaN compares false, so Continuous() is false for any invalid pixel.
-      if (!ok(p00, p11)) continue;
-      uint8_t bits = 0;
-      if (ok(p00, p10) && ok(p10, p11)) bits |= kTriangleA;
-      if (ok(p00, p01) && ok(p01, p11)) bits |= kTriangleB;
-      frame.triangles[frame.QuadIndex(i, j)] = bits;
+      // & rather than &&: no branches, so the row vectorises.
+      const bool diagonal = continuous.Continuous(top[i], bottom[i + 1]);
+      const bool a = diagonal & across_top[i] & down[i + 1];  // (i,j) (i+1,j) (i+1,j+1)
+      const bool b = diagonal & down[i] & across_bottom[i];   // (i,j) (i+1,j+1) (i,j+1)
+      bits[i] = static_cast<uint8_t>((a ? kTriangleA : 0) | (b ? kTriangleB : 0));
     }
+    across_top.swap(across_bottom);
   }
   return frame;
 }
