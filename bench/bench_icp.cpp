@@ -48,6 +48,7 @@ const PreparedPair& Pair(const Resolution& r) {
   std::vector<core::RangeImage> frames =
       RenderRoom(sensor, {Translation(0, 0, 0), Translation(kPairStepM, 0, 0)});
   p.scene = core::PrepareSurface(frames[0], p.camera, sensor.noise);
+  p.scene.planes = core::TrianglePlanes(p.scene);  // as the tracker gives its reference frames
   p.model = core::PrepareSurface(frames[1], p.camera, sensor.noise);
   p.scene_image = std::move(frames[0]);
   for (size_t k = 0; k < p.model.normals.size(); ++k)

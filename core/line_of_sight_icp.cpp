@@ -55,8 +55,10 @@ struct RayHit {
   float normal_sq;         // |normal|^2, so angles are tested without a square root
 };
 
-// The line-of-sight intersection (see IntersectLineOfSight), inlined into the ICP loop.
-inline bool IntersectRay(const SurfaceFrame& scene, const Eigen::Vector3f& x, RayHit& hit) {
+// The line-of-sight intersection (see IntersectLineOfSight), inlined into the ICP loop. `planes`:
+// the scene's TrianglePlanes(), or null to compute the one hit triangle's.
+inline bool IntersectRay(const SurfaceFrame& scene, const TrianglePlane* planes,
+                         const Eigen::Vector3f& x, RayHit& hit) {
   if (!(x.z() > 0)) return false;
   const CameraModel& cam = scene.camera;
   const float inv_z = 1.0f / x.z();
@@ -67,13 +69,12 @@ inline bool IntersectRay(const SurfaceFrame& scene, const Eigen::Vector3f& x, Ra
   if (i >= cam.width - 1 || j >= cam.height - 1) return false;
   // The grid triangle containing (u, v): A above the diagonal (frac u >= frac v), B below.
   const bool in_a = (u - i) >= (v - j);
-  if (!(scene.triangles[scene.QuadIndex(i, j)] & (in_a ? kTriangleA : kTriangleB))) return false;
+  const int quad = scene.QuadIndex(i, j);
+  if (!(scene.triangles[quad] & (in_a ? kTriangleA : kTriangleB))) return false;
   const int w = cam.width;
-  const int p00 = j * w + i;
-  const Eigen::Vector3f& a = scene.points[p00];
-  const Eigen::Vector3f& b = scene.points[in_a ? p00 + 1 : p00 + w + 1];
-  const Eigen::Vector3f& c = scene.points[in_a ? p00 + w + 1 : p00 + w];
-  const Eigen::Vector3f m = (b - a).cross(c - a);
+  const TrianglePlane plane =
+      planes ? planes[2 * quad + (in_a ? 0 : 1)] : TrianglePlaneOf(scene, quad, in_a);
+  const Eigen::Vector3f m(plane.m[0], plane.m[1], plane.m[2]);
   const float denom = m.dot(x);
   // The triangle's vertices lie on the rays of its pixels, so the ray through (u, v) meets it
   // inside; only a ray nearly parallel to the plane is rejected (< ~2.5 deg of grazing).
@@ -88,7 +89,7 @@ inline bool IntersectRay(const SurfaceFrame& scene, const Eigen::Vector3f& x, Ra
     hit.normal = denom > 0 ? -m : m;  // facing the sensor
     hit.normal_sq = m.squaredNorm();
   }
-  hit.y = x * (m.dot(a) / denom);
+  hit.y = x * (plane.d / denom);
   return true;
 }
 
@@ -211,8 +212,8 @@ enum class Pass { kSolve, kStatistics };
 // One association pass over all samples at pose T_scene_model; `blocks` (optional) collects the
 // block sums for the degeneracy analysis.
 NormalEquations Accumulate(const std::vector<ModelSample>& samples, const SurfaceFrame& scene,
-                           const Eigen::Isometry3d& T_scene_model, const IcpConfig& config,
-                           Pass pass, BlockSums* blocks) {
+                           const TrianglePlane* planes, const Eigen::Isometry3d& T_scene_model,
+                           const IcpConfig& config, Pass pass, BlockSums* blocks) {
   NormalEquations eq;
   const Eigen::Matrix3f R = T_scene_model.linear().cast<float>();
   const Eigen::Vector3f t = T_scene_model.translation().cast<float>();
@@ -223,7 +224,7 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
   RayHit hit;
   for (const ModelSample& s : samples) {
     const Eigen::Vector3f x = R * s.x_model + t;
-    if (!IntersectRay(scene, x, hit)) continue;
+    if (!IntersectRay(scene, planes, x, hit)) continue;
     const Eigen::Vector3f n = R * s.n_model;
     // Normals disagree by more than acos(min_cos): a false match (n.m >= min_cos |m|, squared).
     const float n_dot_m = n.dot(hit.normal);
@@ -304,8 +305,12 @@ inline Float4 KernelWeight4(RobustKernel kernel, Float4 r, Float4 inv_sigma, flo
   return one;
 }
 
-NormalEquations AccumulateBatched(const SampleLanes& lanes, const SurfaceFrame& scene,
-                                  const Eigen::Isometry3d& T_scene_model, const IcpConfig& config) {
+// Built twice, for AVX2 and for baseline x86-64, chosen at load time: the same 4-lane arithmetic,
+// with AVX2's 3-operand encoding (fewer register moves: ~15 % faster here). Not FMA: contracted
+// products round differently from the scalar pass, and results must not depend on the CPU.
+__attribute__((target_clones("avx2", "default"))) NormalEquations AccumulateBatched(
+    const SampleLanes& lanes, const SurfaceFrame& scene, const TrianglePlane* planes,
+    const Eigen::Isometry3d& T_scene_model, const IcpConfig& config) {
   NormalEquations eq;
   const Eigen::Matrix3f R = T_scene_model.linear().cast<float>();
   const Eigen::Vector3f t = T_scene_model.translation().cast<float>();
@@ -344,33 +349,25 @@ NormalEquations AccumulateBatched(const SampleLanes& lanes, const SurfaceFrame& 
     // Lane masks are all-ones (-1) where true; NaN compares false.
     Int4 ok = (x2 > 0) & (u >= 0) & (v >= 0) & (u < u_max) & (v < v_max);
     // Scene look-ups without branches: indices in vector arithmetic (rejected lanes read pixel
-    // 0, harmlessly), then one load per lane and value; the triangle bit becomes a lane mask.
+    // 0, harmlessly), then one load per lane and value.
     const Float4 zero4{};
     const Float4 u_safe = ok ? u : zero4, v_safe = ok ? v : zero4;
     const Int4 i = __builtin_convertvector(u_safe, Int4), j = __builtin_convertvector(v_safe, Int4);
     const Int4 in_a = (u_safe - __builtin_convertvector(i, Float4)) >=
                       (v_safe - __builtin_convertvector(j, Float4));
-    const Int4 quad = j * (w - 1) + i;
-    const Int4 p00 = j * w + i;
-    const Int4 pb = in_a ? p00 + 1 : p00 + w + 1;
-    const Int4 pc = in_a ? p00 + w + 1 : p00 + w;
-    const Int4 wanted = in_a ? Int4{kTriangleA, kTriangleA, kTriangleA, kTriangleA}
-                             : Int4{kTriangleB, kTriangleB, kTriangleB, kTriangleB};
-    Int4 bits;
-    Float4 ax, ay, az, bx, by, bz, qx, qy, qz;
-    const Eigen::Vector3f* points = scene.points.data();
-    for (int l = 0; l < 4; ++l) {
-      bits[l] = scene.triangles[quad[l]];
-      const Eigen::Vector3f& a = points[p00[l]];
-      const Eigen::Vector3f& b = points[pb[l]];
-      const Eigen::Vector3f& c = points[pc[l]];
-      ax[l] = a.x(), ay[l] = a.y(), az[l] = a.z();
-      bx[l] = b.x(), by[l] = b.y(), bz[l] = b.z();
-      qx[l] = c.x(), qy[l] = c.y(), qz[l] = c.z();
-    }
-    ok &= (bits & wanted) != 0;
-    bx -= ax, by -= ay, bz -= az;
-    qx -= ax, qy -= ay, qz -= az;
+    // The hit triangle's plane, one 16-byte load per lane, transposed into m0, m1, m2 and d
+    // lanes. A triangle that is not surface has m = 0, which the grazing test below rejects.
+    const Int4 plane_index = 2 * (j * (w - 1) + i) + (in_a ? Int4{} : Int4{1, 1, 1, 1});
+    Float4 p[4];
+    for (int l = 0; l < 4; ++l) p[l] = core::Load4(planes[plane_index[l]].m);
+    const Float4 t0 = __builtin_shuffle(p[0], p[1], Int4{0, 4, 1, 5});
+    const Float4 t1 = __builtin_shuffle(p[2], p[3], Int4{0, 4, 1, 5});
+    const Float4 t2 = __builtin_shuffle(p[0], p[1], Int4{2, 6, 3, 7});
+    const Float4 t3 = __builtin_shuffle(p[2], p[3], Int4{2, 6, 3, 7});
+    const Float4 m0 = __builtin_shuffle(t0, t1, Int4{0, 1, 4, 5});
+    const Float4 m1 = __builtin_shuffle(t0, t1, Int4{2, 3, 6, 7});
+    const Float4 m2 = __builtin_shuffle(t2, t3, Int4{0, 1, 4, 5});
+    const Float4 plane_d = __builtin_shuffle(t2, t3, Int4{2, 3, 6, 7});
     Float4 pnx{}, pny{}, pnz{};
     if (scene.match_pixel_normals) {
       const Int4 nearest = __builtin_convertvector(v_safe + 0.5f, Int4) * w +
@@ -381,13 +378,12 @@ NormalEquations AccumulateBatched(const SampleLanes& lanes, const SurfaceFrame& 
       }
       ok &= (pnx == pnx) & (pny == pny) & (pnz == pnz);  // NaN: no normal there
     }
-    // m = (b - a) x (c - a), the ray-plane intersection y = x (m.a / m.x), grazing rejection.
-    const Float4 m0 = by * qz - bz * qy, m1 = bz * qx - bx * qz, m2 = bx * qy - by * qx;
+    // The ray-plane intersection y = x (d / m.x), grazing rejection.
     const Float4 denom = m0 * x0 + m1 * x1 + m2 * x2;
     const Float4 m_sq = m0 * m0 + m1 * m1 + m2 * m2;
     const Float4 x_sq = x0 * x0 + x1 * x1 + x2 * x2;
     ok &= denom * denom > kMinCosGrazingSq * m_sq * x_sq;
-    const Float4 s = (m0 * ax + m1 * ay + m2 * az) / denom;
+    const Float4 s = plane_d / denom;
     const Float4 y0 = x0 * s, y1 = x1 * s, y2 = x2 * s;
     Float4 dot_normal, normal_sq;
     if (scene.match_pixel_normals) {
@@ -441,7 +437,8 @@ NormalEquations AccumulateBatched(const SampleLanes& lanes, const SurfaceFrame& 
 std::optional<LineOfSightMatch> IntersectLineOfSight(const SurfaceFrame& scene,
                                                      const Eigen::Vector3f& x_scene) {
   RayHit hit;
-  if (!IntersectRay(scene, x_scene, hit)) return std::nullopt;
+  if (!IntersectRay(scene, scene.planes.empty() ? nullptr : scene.planes.data(), x_scene, hit))
+    return std::nullopt;
   return LineOfSightMatch{hit.y, hit.normal / std::sqrt(hit.normal_sq)};
 }
 
@@ -456,6 +453,10 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   const std::vector<ModelSample>& samples = collected.samples;
   if (static_cast<int>(samples.size()) < config.min_inliers) return result;
   const SampleLanes lanes(samples);
+  // A scene whose planes were not built (TrianglePlanes) gets them for this call only.
+  std::vector<TrianglePlane> own_planes;
+  if (scene.planes.empty()) own_planes = TrianglePlanes(scene);
+  const TrianglePlane* planes = scene.planes.empty() ? own_planes.data() : scene.planes.data();
 
   const size_t block_count = static_cast<size_t>(collected.blocks);
   Eigen::Isometry3d T = T_scene_model_init;
@@ -472,9 +473,9 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
     std::optional<BlockSums> blocks;
     if (config.freeze_degenerate && !freeze) blocks.emplace(block_count);
     const bool batched = !blocks;
-    const NormalEquations eq =
-        batched ? AccumulateBatched(lanes, scene, T, config)
-                : Accumulate(samples, scene, T, config, Pass::kSolve, blocks ? &*blocks : nullptr);
+    const NormalEquations eq = batched ? AccumulateBatched(lanes, scene, planes, T, config)
+                                       : Accumulate(samples, scene, planes, T, config, Pass::kSolve,
+                                                    blocks ? &*blocks : nullptr);
     result.iterations = iteration + 1;
     if (eq.count < config.min_inliers) break;
     const Matrix6d H = eq.H();
@@ -510,7 +511,8 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   }
 
   BlockSums blocks(block_count);
-  const NormalEquations stats = Accumulate(samples, scene, T, config, Pass::kStatistics, &blocks);
+  const NormalEquations stats =
+      Accumulate(samples, scene, planes, T, config, Pass::kStatistics, &blocks);
   result.T_scene_model = T;
   result.samples = static_cast<int>(samples.size());
   result.inliers = stats.count;

@@ -46,6 +46,27 @@ int SurfaceFrame::ValidNormalCount() const {
                                         [](const Eigen::Vector3f& n) { return n.allFinite(); }));
 }
 
+TrianglePlane TrianglePlaneOf(const SurfaceFrame& frame, int quad, bool triangle_a) {
+  if (!(frame.triangles[quad] & (triangle_a ? kTriangleA : kTriangleB)))
+    return TrianglePlane{{0, 0, 0}, 0};
+  const int w = frame.width();
+  const int p00 = quad / (w - 1) * w + quad % (w - 1);
+  const Eigen::Vector3f& a = frame.points[p00];
+  const Eigen::Vector3f& b = frame.points[triangle_a ? p00 + 1 : p00 + w + 1];
+  const Eigen::Vector3f& c = frame.points[triangle_a ? p00 + w + 1 : p00 + w];
+  const Eigen::Vector3f m = (b - a).cross(c - a);
+  return TrianglePlane{{m.x(), m.y(), m.z()}, m.dot(a)};
+}
+
+std::vector<TrianglePlane> TrianglePlanes(const SurfaceFrame& frame) {
+  std::vector<TrianglePlane> planes(2 * frame.triangles.size());
+  for (size_t quad = 0; quad < frame.triangles.size(); ++quad) {
+    planes[2 * quad] = TrianglePlaneOf(frame, static_cast<int>(quad), true);
+    planes[2 * quad + 1] = TrianglePlaneOf(frame, static_cast<int>(quad), false);
+  }
+  return planes;
+}
+
 int NormalRadiusPx(const SurfaceConfig& config, int width_px) {
   if (config.normal_radius_px > 0) return config.normal_radius_px;
   return std::max(2, (width_px + 16) / 32);
@@ -112,6 +133,7 @@ SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
     }
     across_top.swap(across_bottom);
   }
+
   return frame;
 }
 

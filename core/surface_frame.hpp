@@ -19,6 +19,14 @@ namespace sightline::core {
 inline constexpr uint8_t kTriangleA = 1;
 inline constexpr uint8_t kTriangleB = 2;
 
+// The plane of a grid triangle with vertices a, b, c: m = (b - a) x (c - a), unnormalised, and
+// d = m . a, so the ray x meets it at x (d / m . x). All zero for a triangle that is not surface
+// (a ray then never meets it). The ICP reads one of these per pair instead of three vertices.
+struct TrianglePlane {
+  float m[3];
+  float d;
+};
+
 struct SurfaceFrame {
   CameraModel camera;
   std::vector<float> range_m;            // the (bias-corrected) range image; NaN = invalid
@@ -26,6 +34,11 @@ struct SurfaceFrame {
   std::vector<Eigen::Vector3f> normals;  // unit, facing the sensor; NaN where not estimable
   std::vector<float> sigma_m;            // range noise sigma per pixel from the noise model
   std::vector<uint8_t> triangles;        // (width-1)*(height-1) quads, kTriangleA | kTriangleB bits
+  // 2 per quad, triangle A at 2 * quad and B at 2 * quad + 1; empty until TrianglePlanes() fills
+  // it for a frame that registrations use as their scene (AlignLineOfSight builds its own
+  // otherwise). Not built by PrepareSurface: with keyframes most frames are only ever a model,
+  // and a 320x240 frame's planes (2.4 MB) cost more to write than its registrations would save.
+  std::vector<TrianglePlane> planes;
   // Which normal the ICP compares a match against: the hit triangle's own (exact for planar
   // pieces) or the nearest pixel's estimated one. A triangle spans one pixel pitch, so when the
   // range noise approaches the pitch its normal is mostly noise (SurfaceConfig below).
@@ -46,6 +59,10 @@ struct SurfaceConfig {
   // the median pixel pitch (range / focal length): 64x64 DP200 frames have ~0.25, 640x480 ~2.5.
   double max_sigma_per_pitch_for_triangle_normals = 0.5;
 };
+
+// The plane of triangle A or B of `quad` (zero when it is not surface), and all of them.
+TrianglePlane TrianglePlaneOf(const SurfaceFrame& frame, int quad, bool triangle_a);
+std::vector<TrianglePlane> TrianglePlanes(const SurfaceFrame& frame);
 
 // The normal radius PrepareSurface uses for an image `width_px` wide.
 int NormalRadiusPx(const SurfaceConfig& config, int width_px);

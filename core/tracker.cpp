@@ -66,6 +66,11 @@ Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame) const {
   return pyramid;
 }
 
+void Tracker::MakeScene(Pyramid& pyramid) {
+  for (SurfaceFrame& level : pyramid)
+    if (level.planes.empty()) level.planes = TrianglePlanes(level);
+}
+
 IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
                                 const Eigen::Isometry3d& T_scene_model_init,
                                 double coarse_distance_scale) const {
@@ -116,7 +121,7 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
   TrackedFrame out;
   out.index = frame_count_++;
   out.t_capture_ns = frame.t_capture_ns;
-  auto pyramid = std::make_shared<const Pyramid>(BuildPyramid(frame));
+  auto pyramid = std::make_shared<Pyramid>(BuildPyramid(frame));
   const int64_t interval_ns = frame_count_ > 1 ? frame.t_capture_ns - t_last_ns_ : 0;
 
   if (!reference_) {
@@ -126,6 +131,7 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
     if (out.tracked) {
       out.icp.converged = true;
       out.keyframe = true;
+      MakeScene(*pyramid);
       reference_ = pyramid;
       T_world_reference_ = T_world_last_;
       if (config_.recovery) recent_keyframes_.assign(1, {pyramid, T_world_last_});
@@ -145,6 +151,7 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
   if (!out.tracked && config_.keyframes && !reference_is_last_ && last_tracked_) {
     // The keyframe is too far behind: fall back to the previous frame, which overlaps more (not
     // when that frame was itself lost: its pose is only a prediction).
+    MakeScene(*levels_last_);
     const IcpResult to_last = AlignPyramid(
         *pyramid, *levels_last_, Orthonormalized(T_world_last_.inverse() * T_world_predicted));
     attempts_iterations += to_last.iterations;
@@ -211,6 +218,7 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
     }
     if (new_reference) {
       out.keyframe = true;
+      MakeScene(*pyramid);
       reference_ = pyramid;
       T_world_reference_ = out.T_world_sensor;
       if (config_.recovery) {
@@ -251,12 +259,13 @@ void Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   last_interval_ns_ = state.last_interval_ns;
   last_tracked_ = state.last_tracked;
   t_last_ns_ = last.t_capture_ns;
-  levels_last_ = std::make_shared<const Pyramid>(BuildPyramid(last));
+  levels_last_ = std::make_shared<Pyramid>(BuildPyramid(last));
   reference_.reset();
   recent_keyframes_.clear();
   if (state.has_reference) {
-    reference_ = state.reference_is_last ? levels_last_
-                                         : std::make_shared<const Pyramid>(BuildPyramid(reference));
+    reference_ =
+        state.reference_is_last ? levels_last_ : std::make_shared<Pyramid>(BuildPyramid(reference));
+    MakeScene(*reference_);
     // Older keyframes are not part of the state: recovery restarts from the reference alone.
     if (config_.recovery) recent_keyframes_.push_back({reference_, T_world_reference_});
   }

@@ -106,11 +106,13 @@ class Tracker {
   int levels() const { return static_cast<int>(cameras_.size()); }
 
  private:
-  // Shared, never modified after building: a frame that becomes the reference or a recent
-  // keyframe is not copied (a 640x480 level is ~10 MB).
+  // Shared, not copied, when a frame becomes the reference or a recent keyframe (a 640x480 level
+  // is ~10 MB); modified only once, by MakeScene, before its first use as a scene.
   using Pyramid = std::vector<SurfaceFrame>;
-  using PyramidPtr = std::shared_ptr<const Pyramid>;
+  using PyramidPtr = std::shared_ptr<Pyramid>;
   Pyramid BuildPyramid(const RangeImage& frame) const;
+  // Adds the triangle planes a scene needs (SurfaceFrame::planes) to every level, once.
+  static void MakeScene(Pyramid& pyramid);
   IcpResult AlignPyramid(const Pyramid& model, const Pyramid& scene,
                          const Eigen::Isometry3d& T_scene_model_init,
                          double coarse_distance_scale = 1.0) const;
