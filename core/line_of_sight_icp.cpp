@@ -360,14 +360,14 @@ __attribute__((target_clones("avx2", "default"))) NormalEquations AccumulateBatc
     const Int4 plane_index = 2 * (j * (w - 1) + i) + (in_a ? Int4{} : Int4{1, 1, 1, 1});
     Float4 p[4];
     for (int l = 0; l < 4; ++l) p[l] = core::Load4(planes[plane_index[l]].m);
-    const Float4 t0 = __builtin_shuffle(p[0], p[1], Int4{0, 4, 1, 5});
-    const Float4 t1 = __builtin_shuffle(p[2], p[3], Int4{0, 4, 1, 5});
-    const Float4 t2 = __builtin_shuffle(p[0], p[1], Int4{2, 6, 3, 7});
-    const Float4 t3 = __builtin_shuffle(p[2], p[3], Int4{2, 6, 3, 7});
-    const Float4 m0 = __builtin_shuffle(t0, t1, Int4{0, 1, 4, 5});
-    const Float4 m1 = __builtin_shuffle(t0, t1, Int4{2, 3, 6, 7});
-    const Float4 m2 = __builtin_shuffle(t2, t3, Int4{0, 1, 4, 5});
-    const Float4 plane_d = __builtin_shuffle(t2, t3, Int4{2, 3, 6, 7});
+    const Float4 t0 = __builtin_shufflevector(p[0], p[1], 0, 4, 1, 5);
+    const Float4 t1 = __builtin_shufflevector(p[2], p[3], 0, 4, 1, 5);
+    const Float4 t2 = __builtin_shufflevector(p[0], p[1], 2, 6, 3, 7);
+    const Float4 t3 = __builtin_shufflevector(p[2], p[3], 2, 6, 3, 7);
+    const Float4 m0 = __builtin_shufflevector(t0, t1, 0, 1, 4, 5);
+    const Float4 m1 = __builtin_shufflevector(t0, t1, 2, 3, 6, 7);
+    const Float4 m2 = __builtin_shufflevector(t2, t3, 0, 1, 4, 5);
+    const Float4 plane_d = __builtin_shufflevector(t2, t3, 2, 3, 6, 7);
     Float4 pnx{}, pny{}, pnz{};
     if (scene.match_pixel_normals) {
       const Int4 nearest = __builtin_convertvector(v_safe + 0.5f, Int4) * w +
