@@ -15,6 +15,7 @@
 #include "core/sim/dp200_noise_model.hpp"
 #include "core/surface_frame.hpp"
 #include "core/tracker.hpp"
+#include "io/frame_memory.hpp"
 
 namespace sightline::bench {
 namespace {
@@ -183,6 +184,7 @@ void Register() {
 }  // namespace sightline::bench
 
 int main(int argc, char** argv) {
+  sightline::io::KeepFrameBuffersMapped();  // as the programs that track
   sightline::bench::Register();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

@@ -10,6 +10,7 @@
 
 #include "bench/bench_frames.hpp"
 #include "core/tracker.hpp"
+#include "io/frame_memory.hpp"
 
 namespace sightline::bench {
 namespace {
@@ -89,6 +90,7 @@ struct Variant {
 }  // namespace sightline::bench
 
 int main() {
+  sightline::io::KeepFrameBuffersMapped();
   using namespace sightline;
   using namespace sightline::bench;
   std::vector<double> sideways_cm, forward_cm;

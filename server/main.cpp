@@ -11,6 +11,7 @@
 #include <memory>
 #include <string>
 
+#include "io/frame_memory.hpp"
 #include "server/http_gateway.hpp"
 #include "server/ingest_service.hpp"
 #include "server/maps_service.hpp"
@@ -93,6 +94,7 @@ int Usage(const std::string& error) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  sightline::io::KeepFrameBuffersMapped();
   using namespace sightline::server;
   if (argc >= 2 && std::string(argv[1]) == "tokens")
     return RunTokensCommand(std::vector<std::string>(argv + 2, argv + argc));

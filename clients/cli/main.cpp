@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "clients/cli/commands.hpp"
+#include "io/frame_memory.hpp"
 
 namespace {
 
@@ -19,6 +20,7 @@ void PrintUsage(std::FILE* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  sightline::io::KeepFrameBuffersMapped();
   using namespace sightline::cli;
   const std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty()) {
