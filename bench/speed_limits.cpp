@@ -2,7 +2,8 @@
 // furnished room a sideways or forward step apart, 150 ms sampling (speed = step / 0.15 s),
 // registered by the tracker; per step, the mean ICP iterations and the translation error over five
 // noise seeds. The speed limit is the largest speed up to which every seed of every step converged
-// with an error below 1 cm. Prints tables; takes no arguments.
+// with an error below 1 cm. Then the same speeds in motion: sequences that accelerate to the speed
+// (RunSequence), where the motion prior carries it. Prints tables.
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -80,6 +81,89 @@ Limit RunDirection(const char* label, const core::CameraModel& camera,
   return limit;
 }
 
+// In motion: the robot accelerates from rest at kAccelerationMs2 along `direction` up to
+// `speed_m_s`, then cruises for kCruiseFrames frames, one frame every 150 ms. The tracker sees the
+// whole sequence, so its motion prior can carry the speed. A speed passes when, for every seed,
+// every frame is tracked and its frame-to-frame motion is within 1 cm of the truth.
+constexpr double kAccelerationMs2 = 2.0;  // brisk for a wheeled robot: 0.3 m/s more per frame
+constexpr int kCruiseFrames = 3;
+constexpr int kSequenceSeeds = 3;
+
+struct SequenceResult {
+  int frames = 0;
+  int good_seeds = 0;
+  double max_step_error_m = 0;  // worst frame-to-frame translation error over frames and seeds
+  double mean_iterations = 0;
+};
+
+SequenceResult RunSequence(const core::CameraModel& camera, const core::TrackerConfig& config,
+                           const Eigen::Vector3d& start_m, const Eigen::Vector3d& direction,
+                           double speed_m_s) {
+  std::vector<double> along_m = {0};  // distance travelled at each frame
+  for (int cruising = 0; cruising < kCruiseFrames;) {
+    const double t = static_cast<double>(along_m.size()) * kSamplingS;
+    const double t_top = speed_m_s / kAccelerationMs2;  // when the speed is reached
+    along_m.push_back(t <= t_top ? 0.5 * kAccelerationMs2 * t * t
+                                 : 0.5 * speed_m_s * t_top + speed_m_s * (t - t_top));
+    if (t > t_top) ++cruising;
+  }
+  std::vector<Eigen::Isometry3d> truth;
+  for (double d : along_m) {
+    const Eigen::Vector3d p = start_m + d * direction;
+    truth.push_back(Translation(p.x(), p.y(), p.z()));
+  }
+  SequenceResult out;
+  out.frames = static_cast<int>(truth.size());
+  int tracked_frames = 0;
+  for (int seed = 1; seed <= kSequenceSeeds; ++seed) {
+    const core::sim::Dp200Config sensor = SensorConfig(camera, static_cast<uint64_t>(100 + seed));
+    const std::vector<core::RangeImage> frames = RenderRoom(sensor, truth);
+    core::Tracker tracker(camera, sensor.noise, config);
+    Eigen::Isometry3d previous = Eigen::Isometry3d::Identity();
+    bool good = true;
+    for (size_t k = 0; k < frames.size(); ++k) {
+      core::RangeImage frame = frames[k];
+      frame.t_capture_ns = static_cast<int64_t>(k) * static_cast<int64_t>(kSamplingS * 1e9);
+      const core::TrackedFrame f = tracker.Track(frame);
+      if (k > 0) {
+        const Eigen::Vector3d step_est = f.T_world_sensor.translation() - previous.translation();
+        const Eigen::Vector3d step_true = truth[k].translation() - truth[k - 1].translation();
+        const double error_m = (step_est - step_true).norm();
+        out.max_step_error_m = std::max(out.max_step_error_m, error_m);
+        good = good && f.tracked && error_m < kMaxErrorM;
+        out.mean_iterations += f.icp.iterations;
+        ++tracked_frames;
+      }
+      previous = f.T_world_sensor;
+    }
+    out.good_seeds += good ? 1 : 0;
+  }
+  out.mean_iterations /= std::max(tracked_frames, 1);
+  return out;
+}
+
+// The in-motion sweep along one direction; returns the largest speed up to which all passed.
+double RunMotionDirection(const char* label, const core::CameraModel& camera,
+                          const core::TrackerConfig& config, const Eigen::Vector3d& start_m,
+                          const Eigen::Vector3d& direction,
+                          const std::vector<double>& speeds_cm_s) {
+  std::printf("  %s\n", label);
+  std::printf("  %10s %7s %10s %9s %15s\n", "speed cm/s", "frames", "iterations", "passed",
+              "max step err cm");
+  double limit = 0;
+  bool contiguous = true;
+  for (double speed_cm_s : speeds_cm_s) {
+    const SequenceResult r = RunSequence(camera, config, start_m, direction, speed_cm_s / 100);
+    const bool pass = r.good_seeds == kSequenceSeeds;
+    if (pass && contiguous) limit = speed_cm_s;
+    if (!pass) contiguous = false;
+    std::printf("  %10.1f %7d %10.1f %7d/%d %15.2f%s\n", speed_cm_s, r.frames, r.mean_iterations,
+                r.good_seeds, kSequenceSeeds, 100 * r.max_step_error_m, pass ? "" : "  x");
+    std::fflush(stdout);
+  }
+  return limit;
+}
+
 struct Variant {
   std::string name;
   int width, height;
@@ -89,8 +173,16 @@ struct Variant {
 }  // namespace
 }  // namespace sightline::bench
 
-int main() {
+int main(int argc, char** argv) {
   sightline::io::KeepFrameBuffersMapped();
+  const std::string mode = argc > 1 ? argv[1] : "";
+  if (argc > 2 || (!mode.empty() && mode != "--from-rest" && mode != "--in-motion")) {
+    std::fprintf(stderr,
+                 "usage: sightline_bench_speed [--from-rest | --in-motion]\n"
+                 "  the speed-limit sweeps (docs/benchmarks.md); both when no option is given\n");
+    return 2;
+  }
+  const bool from_rest = mode != "--in-motion", in_motion = mode != "--from-rest";
   using namespace sightline;
   using namespace sightline::bench;
   std::vector<double> sideways_cm, forward_cm;
@@ -118,48 +210,87 @@ int main() {
       {"default", 160, 120, best},
   };
 
+  if (from_rest) {
+    std::printf(
+        "Speed limits on the DP200 simulator: FurnishedRoom, exposure 3, noise on, %d seeds,"
+        " %.0f ms sampling;\n'x' = not every seed converged with error < %.0f cm\n\n",
+        kSeeds, 1000 * kSamplingS, 100 * kMaxErrorM);
+    struct Row {
+      std::string name;
+      int width, height;
+      Limit sideways, forward;
+    };
+    std::vector<Row> rows;
+    for (const Variant& v : variants) {
+      const core::CameraModel camera = ScaledCamera(v.width, v.height);
+      std::printf("== %s, %dx%d\n", v.name.c_str(), v.width, v.height);
+      Row row{v.name, v.width, v.height, {}, {}};
+      row.sideways =
+          RunDirection("sideways (x)", camera, v.config, Eigen::Vector3d::UnitX(), sideways_cm);
+      row.forward =
+          RunDirection("forward (z)", camera, v.config, Eigen::Vector3d::UnitZ(), forward_cm);
+      rows.push_back(row);
+      std::printf("\n");
+    }
+    std::printf(
+        "Summary: speed limit, cm/s (every step up to it passed; in brackets the largest"
+        " passing step if a failure came first; '>=' = no failure within the range)\n");
+    std::printf("%-18s %9s %14s %14s\n", "config", "res", "sideways", "forward");
+    std::printf("%-18s %9s %14s %14s\n", "paper (DP200)", "64x64", "30", "140");
+    const double max_sideways_cm_s = sideways_cm.back() / kSamplingS;
+    const double max_forward_cm_s = forward_cm.back() / kSamplingS;
+    for (Row& r : rows) {
+      char res[32], side[48], fwd[48];
+      std::snprintf(res, sizeof res, "%dx%d", r.width, r.height);
+      std::snprintf(side, sizeof side,
+                    r.sideways.largest_pass_cm_s > r.sideways.contiguous_speed_cm_s ? "%.1f [%.1f]"
+                    : r.sideways.contiguous_speed_cm_s >= max_sideways_cm_s - 1e-6  ? ">=%.1f"
+                                                                                    : "%.1f",
+                    r.sideways.contiguous_speed_cm_s, r.sideways.largest_pass_cm_s);
+      std::snprintf(fwd, sizeof fwd,
+                    r.forward.largest_pass_cm_s > r.forward.contiguous_speed_cm_s ? "%.1f [%.1f]"
+                    : r.forward.contiguous_speed_cm_s >= max_forward_cm_s - 1e-6  ? ">=%.1f"
+                                                                                  : "%.1f",
+                    r.forward.contiguous_speed_cm_s, r.forward.largest_pass_cm_s);
+      std::printf("%-18s %9s %14s %14s\n", r.name.c_str(), res, side, fwd);
+    }
+  }
+  if (!in_motion) return 0;
+
+  // In motion (sequences; see RunSequence). Sideways from x = -1.1 m, forward from z = -1.3 m of
+  // the room, so the fastest runs still end 1 m short of the furniture and walls.
+  const std::vector<double> motion_sideways = {30, 60, 90, 120, 150, 180, 210, 240};
+  // Forward beyond 280 cm/s the run reaches the far wall of the room (too near for the sensor).
+  const std::vector<double> motion_forward = {70, 140, 210, 280};
   std::printf(
-      "Speed limits on the DP200 simulator: FurnishedRoom, exposure 3, noise on, %d seeds,"
-      " %.0f ms sampling;\n'x' = not every seed converged with error < %.0f cm\n\n",
-      kSeeds, 1000 * kSamplingS, 100 * kMaxErrorM);
-  struct Row {
+      "\nIn motion: accelerating from rest at %.1f m/s^2 to the speed, then %d frames at it,"
+      " %.0f ms sampling, %d seeds;\n'x' = some frame's motion was off by >= %.0f cm or not"
+      " tracked\n\n",
+      kAccelerationMs2, kCruiseFrames, 1000 * kSamplingS, kSequenceSeeds, 100 * kMaxErrorM);
+  struct MotionRow {
     std::string name;
     int width, height;
-    Limit sideways, forward;
+    double sideways, forward;
   };
-  std::vector<Row> rows;
+  std::vector<MotionRow> motion_rows;
   for (const Variant& v : variants) {
+    if (v.name == "pyramid_levels=3") continue;  // the paper's variant and the default suffice
     const core::CameraModel camera = ScaledCamera(v.width, v.height);
     std::printf("== %s, %dx%d\n", v.name.c_str(), v.width, v.height);
-    Row row{v.name, v.width, v.height, {}, {}};
-    row.sideways =
-        RunDirection("sideways (x)", camera, v.config, Eigen::Vector3d::UnitX(), sideways_cm);
-    row.forward =
-        RunDirection("forward (z)", camera, v.config, Eigen::Vector3d::UnitZ(), forward_cm);
-    rows.push_back(row);
+    MotionRow row{v.name, v.width, v.height, 0, 0};
+    row.sideways = RunMotionDirection("sideways (x)", camera, v.config, {-1.1, 0, 0},
+                                      Eigen::Vector3d::UnitX(), motion_sideways);
+    row.forward = RunMotionDirection("forward (z)", camera, v.config, {0, 0, -1.3},
+                                     Eigen::Vector3d::UnitZ(), motion_forward);
+    motion_rows.push_back(row);
     std::printf("\n");
   }
-  std::printf(
-      "Summary: speed limit, cm/s (every step up to it passed; in brackets the largest"
-      " passing step if a failure came first; '>=' = no failure within the range)\n");
+  std::printf("Summary in motion: speed limit, cm/s (every speed up to it passed)\n");
   std::printf("%-18s %9s %14s %14s\n", "config", "res", "sideways", "forward");
-  std::printf("%-18s %9s %14s %14s\n", "paper (DP200)", "64x64", "30", "140");
-  const double max_sideways_cm_s = sideways_cm.back() / kSamplingS;
-  const double max_forward_cm_s = forward_cm.back() / kSamplingS;
-  for (Row& r : rows) {
-    char res[32], side[48], fwd[48];
+  for (const MotionRow& r : motion_rows) {
+    char res[32];
     std::snprintf(res, sizeof res, "%dx%d", r.width, r.height);
-    std::snprintf(side, sizeof side,
-                  r.sideways.largest_pass_cm_s > r.sideways.contiguous_speed_cm_s ? "%.1f [%.1f]"
-                  : r.sideways.contiguous_speed_cm_s >= max_sideways_cm_s - 1e-6  ? ">=%.1f"
-                                                                                  : "%.1f",
-                  r.sideways.contiguous_speed_cm_s, r.sideways.largest_pass_cm_s);
-    std::snprintf(fwd, sizeof fwd,
-                  r.forward.largest_pass_cm_s > r.forward.contiguous_speed_cm_s ? "%.1f [%.1f]"
-                  : r.forward.contiguous_speed_cm_s >= max_forward_cm_s - 1e-6  ? ">=%.1f"
-                                                                                : "%.1f",
-                  r.forward.contiguous_speed_cm_s, r.forward.largest_pass_cm_s);
-    std::printf("%-18s %9s %14s %14s\n", r.name.c_str(), res, side, fwd);
+    std::printf("%-18s %9s %14.0f %14.0f\n", r.name.c_str(), res, r.sideways, r.forward);
   }
   return 0;
 }
