@@ -23,3 +23,26 @@ target_compile_definitions(sightline_bench_service PRIVATE
                            SIGHTLINE_SERVER_BINARY="$<TARGET_FILE:sightline-server>")
 add_dependencies(sightline_bench_service sightline-server)
 sightline_warnings(sightline_bench_service)
+
+# The PCL peer for bench/peers.sh (projective point-to-plane ICP from PCL 1.13 parts), built when
+# Debian's libpcl-dev is installed. PCL's CMake config is broken on Debian 12 (VTK/MPI), so its
+# headers and libraries are used directly; no -march=native here (PCL is built without it, and
+# mixing the two crashes in Eigen).
+find_path(SIGHTLINE_PCL_INCLUDE_DIR pcl/registration/correspondence_estimation_organized_projection.h
+          PATH_SUFFIXES pcl-1.13)
+find_library(SIGHTLINE_PCL_REGISTRATION pcl_registration)
+find_library(SIGHTLINE_PCL_FEATURES pcl_features)
+find_library(SIGHTLINE_PCL_SEARCH pcl_search)
+find_library(SIGHTLINE_PCL_KDTREE pcl_kdtree)
+find_library(SIGHTLINE_PCL_COMMON pcl_common)
+if(SIGHTLINE_PCL_INCLUDE_DIR AND SIGHTLINE_PCL_REGISTRATION AND SIGHTLINE_PCL_FEATURES
+   AND SIGHTLINE_PCL_SEARCH AND SIGHTLINE_PCL_KDTREE AND SIGHTLINE_PCL_COMMON)
+  add_executable(sightline_peer_pcl peer_pcl.cpp)
+  target_include_directories(sightline_peer_pcl SYSTEM PRIVATE ${SIGHTLINE_PCL_INCLUDE_DIR})
+  target_link_libraries(sightline_peer_pcl PRIVATE sightline_core sightline_io
+    ${SIGHTLINE_PCL_REGISTRATION} ${SIGHTLINE_PCL_FEATURES} ${SIGHTLINE_PCL_SEARCH}
+    ${SIGHTLINE_PCL_KDTREE} ${SIGHTLINE_PCL_COMMON})
+  sightline_warnings(sightline_peer_pcl)
+else()
+  message(STATUS "libpcl-dev not found: sightline_peer_pcl (bench/peers.sh's PCL peer) not built")
+endif()

@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# Sightline against its peers on the same frames, alternating runs (issue 5, docs/benchmarks.md):
+#   - Sightline's default tracker and the paper's variant (`sightline track`);
+#   - a projective point-to-plane ICP from PCL 1.13 parts (bench/peer_pcl.cpp; needs libpcl-dev);
+#   - Open3D's point-to-plane ICP (bench/peer_open3d_sequence.py; needs python3-open3d; its
+#     reader takes 7-Scenes-style millimetre z-depth only, so it runs on 7-Scenes alone).
+# Datasets: ../shared/data/7scenes-redkitchen-300 when present, and simulated 64x64 DP200
+# sequences written by `sightline simulate`: the robot run, sideways steps, a flat wall seen
+# while moving sideways, a corridor walked forward.
+#   bash bench/peers.sh BUILD_DIR [ROUNDS]      (ROUNDS alternating runs per tracker, default 3)
+# Prints, per dataset, each tracker's ms/frame (median of the rounds' medians, min-max; loading
+# excluded), ATE and RPE per 1 s from `sightline evaluate`, and the ratios to the default.
+# Every run is pinned to CPU 0 and single-threaded.
+set -euo pipefail
+BUILD=${1:?usage: bash bench/peers.sh BUILD_DIR [ROUNDS]}
+ROUNDS=${2:-3}
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+SL="$BUILD/clients/cli/sightline"
+PCL="$BUILD/bench/sightline_peer_pcl"
+[ -x "$SL" ] || { echo "peers.sh: $SL not built" >&2; exit 1; }
+PIN=()
+command -v taskset >/dev/null && PIN=(taskset -c 0)
+export OMP_NUM_THREADS=1
+HAVE_PCL=0; [ -x "$PCL" ] && HAVE_PCL=1
+HAVE_O3D=0; /usr/bin/python3 -c "import open3d" 2>/dev/null && HAVE_O3D=1
+WORK=$(mktemp -d)
+trap 'rm -rf "$WORK"' EXIT
+
+echo "== machine: $(nproc) CPUs, $(lscpu | sed -n 's/Model name: *//p'), load $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "== commit $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown), $ROUNDS rounds"
+[ $HAVE_PCL = 1 ] || echo "note: PCL peer skipped ($PCL not built: apt-get install -y libpcl-dev, then rebuild)"
+[ $HAVE_O3D = 1 ] || echo "note: Open3D peer skipped (apt-get install -y python3-open3d)"
+
+# name|folder|--sensor value or ''|open3d (1 = the Open3D peer can read it)
+DATASETS=()
+SEVEN="$ROOT/../shared/data/7scenes-redkitchen-300"
+if [ -d "$SEVEN" ]; then
+  DATASETS+=("7scenes-redkitchen-300|$SEVEN|7scenes|1")
+else
+  echo "note: $SEVEN absent: 7-Scenes skipped"
+fi
+for spec in "robot-run:room:robot-run" "sideways:room:lateral" "flat-wall:wall:lateral" \
+  "corridor:corridor:forward"; do
+  IFS=: read -r name scene trajectory <<<"$spec"
+  "$SL" simulate "$WORK/$name" --scene "$scene" --trajectory "$trajectory" --seed 3 >/dev/null
+  DATASETS+=("sim-$name|$WORK/$name||0")
+done
+
+RESULTS="$WORK/results.tsv"  # dataset tracker round ms ate rpe_m rpe_deg
+: >"$RESULTS"
+evaluate() {  # GROUND_TRUTH ESTIMATE -> "ate rpe_m rpe_deg"
+  "$SL" evaluate "$1" "$2" | awk -F': ' '/^ate_rmse_m/{a=$2} /^rpe_trans_rmse_m_per_delta/{t=$2}
+    /^rpe_rot_rmse_deg_per_delta/{r=$2} END {print a, t, r}'
+}
+for entry in "${DATASETS[@]}"; do
+  IFS='|' read -r name folder sensor o3d <<<"$entry"
+  sensor_flag=(); [ -n "$sensor" ] && sensor_flag=(--sensor "$sensor")
+  echo "-- $name"
+  for round in $(seq "$ROUNDS"); do
+    for tracker in default paper pcl open3d; do
+      out="$WORK/$name.$tracker.$round.tum"
+      case $tracker in
+        default | paper)
+          "${PIN[@]}" "$SL" track "$folder" "${sensor_flag[@]}" --method "$tracker" -o "$out" \
+            --stats-json "$out.json" >/dev/null 2>&1
+          ms=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["registration_ms"]["median"])' "$out.json") ;;
+        pcl)
+          [ $HAVE_PCL = 1 ] || continue
+          ms=$("${PIN[@]}" "$PCL" "$folder" "$out" "${sensor_flag[@]}" | sed -n 's/.* \([0-9.]*\) ms\/frame median.*/\1/p') ;;
+        open3d)
+          [ $HAVE_O3D = 1 ] && [ "$o3d" = 1 ] || continue
+          ms=$("${PIN[@]}" /usr/bin/python3 "$ROOT/bench/peer_open3d_sequence.py" "$folder" "$out" | sed -n 's/.* \([0-9.]*\) ms\/frame median.*/\1/p') ;;
+      esac
+      read -r ate rpe_m rpe_deg <<<"$(evaluate "$folder/groundtruth.txt" "$out")"
+      printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$tracker" "$round" "$ms" "$ate" "$rpe_m" "$rpe_deg" >>"$RESULTS"
+      printf '   round %s %-8s %8.2f ms/frame  ATE %.2f cm\n' "$round" "$tracker" "$ms" "$(awk -v a="$ate" 'BEGIN{print 100*a}')"
+    done
+  done
+done
+
+echo
+echo "== summary (ms/frame: median of the rounds' medians [min-max]; ATE and RPE: median of the rounds)"
+/usr/bin/python3 - "$RESULTS" <<'EOF'
+import collections, statistics, sys
+rows = collections.defaultdict(list)
+order = []
+for line in open(sys.argv[1]):
+    d, t, _, ms, ate, rpe_m, rpe_deg = line.split("\t")
+    if (d, t) not in rows:
+        order.append((d, t))
+    rows[(d, t)].append((float(ms), float(ate), float(rpe_m), float(rpe_deg)))
+print(f"{'dataset':24} {'tracker':8} {'ms/frame':>20} {'ATE cm':>8} {'RPE cm, deg /1 s':>18}"
+      f" {'ms vs default':>14} {'ATE vs default':>15}")
+base = {}
+for d, t in order:
+    r = rows[(d, t)]
+    ms = statistics.median(x[0] for x in r)
+    ate = statistics.median(x[1] for x in r)
+    rpe_m = statistics.median(x[2] for x in r)
+    rpe_deg = statistics.median(x[3] for x in r)
+    if t == "default":
+        base[d] = (ms, ate)
+    b_ms, b_ate = base.get(d, (ms, ate))
+    spread = f"{ms:7.2f} [{min(x[0] for x in r):.2f}-{max(x[0] for x in r):.2f}]"
+    print(f"{d:24} {t:8} {spread:>20} {100 * ate:8.2f} {100 * rpe_m:8.2f}, {rpe_deg:6.2f}"
+          f" {ms / b_ms:13.1f}x {ate / b_ate:14.2f}x")
+EOF
