@@ -117,12 +117,20 @@ Eigen::Isometry3d Tracker::Predict(int64_t t_capture_ns) const {
   return T_world_last_ * T_last_motion_;
 }
 
-TrackedFrame Tracker::Track(const RangeImage& frame) {
+PreparedFrame Tracker::Prepare(const RangeImage& frame) const {
+  PreparedFrame prepared;
+  prepared.pyramid_ = std::make_shared<Pyramid>(BuildPyramid(frame));
+  prepared.t_capture_ns_ = frame.t_capture_ns;
+  return prepared;
+}
+
+TrackedFrame Tracker::Track(PreparedFrame prepared) {
+  const int64_t t_capture_ns = prepared.t_capture_ns_;
   TrackedFrame out;
   out.index = frame_count_++;
-  out.t_capture_ns = frame.t_capture_ns;
-  auto pyramid = std::make_shared<Pyramid>(BuildPyramid(frame));
-  const int64_t interval_ns = frame_count_ > 1 ? frame.t_capture_ns - t_last_ns_ : 0;
+  out.t_capture_ns = t_capture_ns;
+  PyramidPtr pyramid = std::move(prepared.pyramid_);
+  const int64_t interval_ns = frame_count_ > 1 ? t_capture_ns - t_last_ns_ : 0;
 
   if (!reference_) {
     // The first usable frame defines the world frame.
@@ -138,12 +146,12 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
     }
     reference_is_last_ = out.keyframe;
     levels_last_ = std::move(pyramid);
-    t_last_ns_ = frame.t_capture_ns;
+    t_last_ns_ = t_capture_ns;
     last_tracked_ = out.tracked;
     return out;
   }
 
-  const Eigen::Isometry3d T_world_predicted = Predict(frame.t_capture_ns);
+  const Eigen::Isometry3d T_world_predicted = Predict(t_capture_ns);
   out.icp = AlignPyramid(*pyramid, *reference_,
                          Orthonormalized(T_world_reference_.inverse() * T_world_predicted));
   out.tracked = Healthy(out.icp);
@@ -232,7 +240,7 @@ TrackedFrame Tracker::Track(const RangeImage& frame) {
   }
   reference_is_last_ = out.keyframe;
   levels_last_ = std::move(pyramid);
-  t_last_ns_ = frame.t_capture_ns;
+  t_last_ns_ = t_capture_ns;
   return out;
 }
 

@@ -80,12 +80,28 @@ struct TrackerMotionState {
   bool last_tracked = true;        // the newest frame registered (false: its pose is predicted)
 };
 
+// A frame made ready for Tracker::Track by Tracker::Prepare: its image pyramid with surfaces.
+class PreparedFrame {
+ public:
+  int64_t t_capture_ns() const { return t_capture_ns_; }
+
+ private:
+  friend class Tracker;
+  std::shared_ptr<std::vector<SurfaceFrame>> pyramid_;
+  int64_t t_capture_ns_ = 0;
+};
+
 class Tracker {
  public:
   Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config);
 
   // Registers the next frame. Precondition: frame size equals the camera's.
-  TrackedFrame Track(const RangeImage& frame);
+  TrackedFrame Track(const RangeImage& frame) { return Track(Prepare(frame)); }
+  // The same in two steps. Prepare() depends on the frame and the configuration only (it reads no
+  // tracking state and may run on another thread, e.g. for frame i+1 while frame i is being
+  // registered); Track() takes prepared frames in capture order. Results are identical.
+  PreparedFrame Prepare(const RangeImage& frame) const;
+  TrackedFrame Track(PreparedFrame frame);
 
   // The newest frame's full-resolution surface (for meshing), valid after a Track() call.
   // The newest frame's surface at the finest level tracked (full resolution unless

@@ -14,6 +14,8 @@
 
 #include "clients/cli/commands.hpp"
 #include "clients/cli/flags.hpp"
+#include "clients/cli/frame_pipeline.hpp"
+#include "clients/cli/thread_clock.hpp"
 #include "core/median_filter.hpp"
 #include "core/ply_writer.hpp"
 #include "core/range_correction.hpp"
@@ -64,27 +66,31 @@ constexpr FlagSpec kTrackFlags[] = {
      "(0 = no cap)"},
     {"max-frames", "N", "track only the first N frames (default all)"},
     {"stats-json", "FILE", "also write a JSON summary: counts, ms/frame (median, p95), per frame"},
+    {"threads", "N",
+     "1 | 2: with 2, the next frame is corrected, filtered and prepared on a second thread while "
+     "this one registers (the same results; default 1)"},
 };
 
 void PrintTrackUsage(std::FILE* out) {
-  std::fprintf(out,
-               "usage: sightline track DATASET_DIR -o TRAJECTORY.tum [--mesh MAP.ply] "
-               "[--mesh-every N] [--mesh-width W] [--ascii-ply]\n"
-               "                       [--sensor FILE|tum|7scenes] [--method default|paper] "
-               "[--weighting none|inv-sigma|inv-var]\n"
-               "                       [--kernel none|huber|tukey|cauchy] [--kernel-scale S] "
-               "[--median XxYxT] [--pyramid L] [--max-width W]\n"
-               "                       [--[no-]motion-prior] [--[no-]keyframes] "
-               "[--[no-]freeze-degenerate] [--[no-]recovery]\n"
-               "                       [--keyframe-distance M] [--keyframe-angle DEG]\n"
-               "                       [--stride N] [--max-samples N] [--max-frames N] "
-               "[--stats-json FILE]\n"
-               "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
-               "groundtruth.txt, sensor.json)\nwith line-of-sight ICP: per frame range "
-               "correction (validity window + bias, intensity noise models\nonly), the "
-               "optional median filter, then registration. With ground truth "
-               "the output\nstarts at ground truth's first pose and ATE/RPE are printed.\n\n%s",
-               FormatFlagHelp(kTrackFlags).c_str());
+  std::fprintf(
+      out,
+      "usage: sightline track DATASET_DIR -o TRAJECTORY.tum [--mesh MAP.ply] "
+      "[--mesh-every N] [--mesh-width W] [--ascii-ply]\n"
+      "                       [--sensor FILE|tum|7scenes] [--method default|paper] "
+      "[--weighting none|inv-sigma|inv-var]\n"
+      "                       [--kernel none|huber|tukey|cauchy] [--kernel-scale S] "
+      "[--median XxYxT] [--pyramid L] [--max-width W]\n"
+      "                       [--[no-]motion-prior] [--[no-]keyframes] "
+      "[--[no-]freeze-degenerate] [--[no-]recovery]\n"
+      "                       [--keyframe-distance M] [--keyframe-angle DEG]\n"
+      "                       [--stride N] [--max-samples N] [--max-frames N] [--threads 1|2] "
+      "[--stats-json FILE]\n"
+      "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
+      "groundtruth.txt, sensor.json)\nwith line-of-sight ICP: per frame range "
+      "correction (validity window + bias, intensity noise models\nonly), the "
+      "optional median filter, then registration. With ground truth "
+      "the output\nstarts at ground truth's first pose and ATE/RPE are printed.\n\n%s",
+      FormatFlagHelp(kTrackFlags).c_str());
 }
 
 std::optional<core::Weighting> ParseWeighting(std::string_view text) {
@@ -185,17 +191,6 @@ bool WriteStatsJson(const std::string& path, const std::vector<FrameStats>& per_
 
 constexpr int kNoMax = std::numeric_limits<int>::max();
 
-double ThreadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
-}
-
-double MsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
-
 }  // namespace
 
 int RunTrack(std::span<const std::string> args) {
@@ -219,7 +214,7 @@ int RunTrack(std::span<const std::string> args) {
     return report.Usage("--method: expected default | paper, got '" + method + "'");
   core::TrackerConfig config =
       method == "paper" ? core::PaperTrackerConfig() : core::DefaultTrackerConfig();
-  int mesh_every = 5, mesh_width = 160, max_frames = 0;
+  int mesh_every = 5, mesh_width = 160, max_frames = 0, threads = 1;
   for (const std::string& error :
        {GetInt(flags, "mesh-every", 5, 1, kNoMax, &mesh_every),
         GetInt(flags, "mesh-width", 160, 0, kNoMax, &mesh_width),
@@ -227,7 +222,8 @@ int RunTrack(std::span<const std::string> args) {
         GetInt(flags, "max-width", config.max_width_px, 0, kNoMax, &config.max_width_px),
         GetInt(flags, "stride", config.icp.model_stride, 1, kNoMax, &config.icp.model_stride),
         GetInt(flags, "max-frames", 0, 1, kNoMax, &max_frames),
-        GetInt(flags, "max-samples", config.icp.max_samples, 0, kNoMax, &config.icp.max_samples)})
+        GetInt(flags, "max-samples", config.icp.max_samples, 0, kNoMax, &config.icp.max_samples),
+        GetInt(flags, "threads", 1, 1, 2, &threads)})
     if (!error.empty()) return report.Usage(error);
   for (const auto& [name, field] : {std::pair{"motion-prior", &config.constant_velocity},
                                     std::pair{"keyframes", &config.keyframes},
@@ -316,18 +312,22 @@ int RunTrack(std::span<const std::string> args) {
   std::vector<FrameStats> per_frame;
   per_frame.reserve(frames);
   const int progress_every = std::max(1, frames / 10);
+  FramePipeline pipeline(reader, frames, sensor_used.noise, std::move(median), tracker,
+                         /*background=*/threads == 2);
+  const auto run_start = std::chrono::steady_clock::now();
   for (int i = 0; i < frames; ++i) {
-    const io::FrameLoadResult loaded = reader.LoadFrame(i);
-    if (!loaded.ok())
-      return report.Failure(loaded.error + " (frame " + std::to_string(i) + " of " +
-                            std::to_string(frames) + "; nothing written)");
+    std::optional<PipelineFrame> next = pipeline.Next();
+    if (!next || !next->error.empty())
+      return report.Failure((next ? next->error : std::string("frame missing")) + " (frame " +
+                            std::to_string(i) + " of " + std::to_string(frames) +
+                            "; nothing written)");
+    const core::RangeImage& image = next->image;
+    // Per frame: correction, filter and preparation (on whichever thread) plus registration.
     const auto start = std::chrono::steady_clock::now();
     const double cpu_start_ms = ThreadCpuMs();
-    core::RangeImage image = core::CorrectRange(loaded.image, sensor_used.noise).image;
-    if (median) image = median->Push(image);
-    const core::TrackedFrame frame = tracker.Track(image);
-    const double frame_ms = MsSince(start);
-    const double frame_cpu_ms = ThreadCpuMs() - cpu_start_ms;
+    const core::TrackedFrame frame = tracker.Track(std::move(next->prepared));
+    const double frame_ms = next->prepare_ms + MsSince(start);
+    const double frame_cpu_ms = next->prepare_cpu_ms + ThreadCpuMs() - cpu_start_ms;
     track_ms += frame_ms;
     per_frame.push_back({reader.TimestampsS()[i], frame.tracked, frame.keyframe, frame.lost,
                          frame.recovered, frame.icp.iterations, frame.icp.inliers,
@@ -356,6 +356,7 @@ int RunTrack(std::span<const std::string> args) {
                    track_ms / (i + 1));
   }
 
+  const double run_ms = MsSince(run_start);
   {
     std::ofstream out(trajectory_path);
     if (out) core::WriteTum(out, estimate);
@@ -381,6 +382,9 @@ int RunTrack(std::span<const std::string> args) {
       "%.1f mean iterations, %.1f ms/frame\n",
       frames, tracked, failed, degenerate, lost, recovered,
       aligned > 0 ? static_cast<double>(iterations) / aligned : 0.0, track_ms / frames);
+  if (threads == 2)
+    std::printf("track: 2 threads: %.1f ms/frame wall over the run (loading included)\n",
+                run_ms / frames);
   std::optional<core::TrajectoryErrors> errors;
   if (has_gt) {
     const core::TrajectoryEvaluation evaluation = core::EvaluateTrajectory(*ground_truth, estimate);

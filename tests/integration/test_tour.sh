@@ -26,6 +26,15 @@ echo "check: ATE $ate m < $ATE_BOUND_M m"
 awk -v a="$ate" -v b="$ATE_BOUND_M" 'BEGIN {exit !(a == a + 0 && a < b)}' ||
   fail "ATE $ate m not below $ATE_BOUND_M m"
 
+echo "== track again with --threads 2 (preparation on a second thread): the same trajectory"
+"$SL" track "$tmp/run" -o "$tmp/t2.tum" --threads 2 >/dev/null 2>&1
+cmp "$tmp/t.tum" "$tmp/t2.tum" || fail "--threads 2 changed the trajectory"
+# The temporal median filter keeps history: it must run in order on the second thread too.
+"$SL" track "$tmp/run" -o "$tmp/m1.tum" --median 3x3x3 >/dev/null 2>&1
+"$SL" track "$tmp/run" -o "$tmp/m2.tum" --median 3x3x3 --threads 2 >/dev/null 2>&1
+cmp "$tmp/m1.tum" "$tmp/m2.tum" || fail "--threads 2 changed the trajectory with --median 3x3x3"
+echo "check: --threads 1 and 2 give byte-identical trajectories (with and without --median)"
+
 poses=$(grep -cv '^#' "$tmp/t.tum" || true)
 echo "check: TUM file has 150 poses (got $poses)"
 [ "$poses" -eq 150 ] || fail "expected 150 poses in the TUM file, got $poses"
@@ -76,6 +85,7 @@ expect_one_line_error "unknown command" "$SL" frobnicate
 expect_one_line_error "missing dataset dir" "$SL" track "$tmp/no-such-dir" -o "$tmp/x.tum"
 expect_one_line_error "bad --weighting" "$SL" track "$tmp/run" -o "$tmp/x.tum" --weighting huber
 expect_one_line_error "bad --median 3x2x1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --median 3x2x1
+expect_one_line_error "bad --threads 3" "$SL" track "$tmp/run" -o "$tmp/x.tum" --threads 3
 [ ! -e "$tmp/x.tum" ] || fail "a failed track wrote $tmp/x.tum"
 
 echo "PASS: tour"
