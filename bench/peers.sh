@@ -26,7 +26,7 @@ HAVE_O3D=0; /usr/bin/python3 -c "import open3d" 2>/dev/null && HAVE_O3D=1
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 
-echo "== machine: $(nproc) CPUs, $(lscpu | sed -n 's/Model name: *//p'), load $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "== machine: $(nproc --all) CPUs, $(lscpu | sed -n 's/Model name: *//p'), load $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "== commit $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown), $ROUNDS rounds"
 [ $HAVE_PCL = 1 ] || echo "note: PCL peer skipped ($PCL not built: apt-get install -y libpcl-dev, then rebuild)"
 [ $HAVE_O3D = 1 ] || echo "note: Open3D peer skipped (apt-get install -y python3-open3d)"
@@ -39,10 +39,12 @@ if [ -d "$SEVEN" ]; then
 else
   echo "note: $SEVEN absent: 7-Scenes skipped"
 fi
-for spec in "robot-run:room:robot-run" "sideways:room:lateral" "flat-wall:wall:lateral" \
-  "corridor:corridor:forward"; do
-  IFS=: read -r name scene trajectory <<<"$spec"
-  "$SL" simulate "$WORK/$name" --scene "$scene" --trajectory "$trajectory" --seed 3 >/dev/null
+# name:scene:trajectory:exposure (the wall is 1 m away: at the room's exposure 3 it saturates)
+for spec in "robot-run:room:robot-run:3" "sideways:room:lateral:3" "flat-wall:wall:lateral:1" \
+  "corridor:corridor:forward:3"; do
+  IFS=: read -r name scene trajectory exposure <<<"$spec"
+  "$SL" simulate "$WORK/$name" --scene "$scene" --trajectory "$trajectory" --seed 3 \
+    --exposure "$exposure" >/dev/null 2>&1
   DATASETS+=("sim-$name|$WORK/$name||0")
 done
 
