@@ -100,6 +100,7 @@ class Tracker {
   // The same in two steps. Prepare() depends on the frame and the configuration only (it reads no
   // tracking state and may run on another thread, e.g. for frame i+1 while frame i is being
   // registered); Track() takes prepared frames in capture order. Results are identical.
+  // Precondition: `frame` comes from this tracker's Prepare().
   PreparedFrame Prepare(const RangeImage& frame) const;
   TrackedFrame Track(PreparedFrame frame);
 
