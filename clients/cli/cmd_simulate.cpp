@@ -31,7 +31,8 @@ constexpr FlagSpec kSimulateFlags[] = {
     {"width", "W", "image width in pixels, 1..640 (default 64)"},
     {"height", "H", "image height in pixels, 1..480 (default 64)"},
     {"seed", "N", "noise generator seed, integer >= 0 (default 1)"},
-    {"exposure", "E", "relative exposure; intensity scales with it (default 3)"},
+    {"exposure", "E",
+     "relative exposure; intensity scales with it (default 3; 1 for the wall, which is 1 m away)"},
     {"noise-free", "", "exact ranges: no noise and no bias (validity window kept)"},
 };
 
@@ -95,7 +96,8 @@ int RunSimulate(std::span<const std::string> args) {
                                    GetInt(flags, "height", 64, 1, kMaxHeight, &height),
                                    GetInt(flags, "seed", 1, 0, 2147483647, &seed)})
     if (!error.empty()) return report.Usage(error);
-  const FlagNumber exposure = GetDouble(flags, "exposure", 3.0);
+  // The wall is 1 m away: at the room's exposure it saturates every pixel (no frame usable).
+  const FlagNumber exposure = GetDouble(flags, "exposure", scene_name == "wall" ? 1.0 : 3.0);
   if (!exposure.ok()) return report.Usage(exposure.error);
   if (!(exposure.value > 0)) return report.Usage("--exposure: must be positive");
 
@@ -158,6 +160,11 @@ int RunSimulate(std::span<const std::string> args) {
   std::printf("simulate: %d frames (%s, %s, %dx%d, exposure %g%s), %.1f%% valid pixels -> %s\n",
               frames, scene_name.c_str(), trajectory_name.c_str(), width, height, exposure.value,
               config.with_noise ? "" : ", noise-free", valid_percent, out_dir.c_str());
+  if (valid_percent < 10)
+    std::fprintf(stderr,
+                 "simulate: warning: only %.1f%% of the pixels are valid (too dark or saturated:"
+                 " try another --exposure)\n",
+                 valid_percent);
   return kExitOk;
 }
 

@@ -35,6 +35,13 @@ cmp "$tmp/t.tum" "$tmp/t2.tum" || fail "--threads 2 changed the trajectory"
 cmp "$tmp/m1.tum" "$tmp/m2.tum" || fail "--threads 2 changed the trajectory with --median 3x3x3"
 echo "check: --threads 1 and 2 give byte-identical trajectories (with and without --median)"
 
+echo "== simulate the wall: its default exposure leaves the pixels valid; a saturating one warns"
+"$SL" simulate "$tmp/wall" --scene wall --trajectory lateral 2>"$tmp/wall.err" | tee "$tmp/wall.out"
+grep -q "exposure 1)" "$tmp/wall.out" && ! grep -q warning "$tmp/wall.err" ||
+  fail "the wall's default exposure is not 1 or it warned: $(cat "$tmp/wall.err")"
+"$SL" simulate "$tmp/wall3" --scene wall --trajectory lateral --exposure 3 2>"$tmp/wall3.err" >/dev/null
+grep -q "warning: only" "$tmp/wall3.err" || fail "no warning for a saturated wall at exposure 3"
+
 poses=$(grep -cv '^#' "$tmp/t.tum" || true)
 echo "check: TUM file has 150 poses (got $poses)"
 [ "$poses" -eq 150 ] || fail "expected 150 poses in the TUM file, got $poses"
