@@ -41,73 +41,71 @@ VertexMap ComputeVertexMap(const RangeImage& image, const CameraModel& camera) {
 
 namespace {
 
-// One output row of Downsample2x, branch-free per 2x2 block (holes and edges are scattered:
-// branches on them mispredict): an invalid pixel counts as infinitely far, which the nearest
-// pixel never keeps, and a dropped pixel adds 0, which leaves the sums exact. Four blocks at a
-// time, then the same arithmetic per block for the rest of the row.
+// Output pixels k..k+3 of a Downsample2x row from input pixels 2k..2k+7 of rows r0 and r1 (and
+// of i0, i1 for intensity), branch-free per 2x2 block (holes and edges are scattered: branches on
+// them mispredict): an invalid pixel counts as infinitely far, which the nearest pixel never keeps,
+// and a dropped pixel adds 0, which leaves the sums exact.
+template <bool kWithIntensity>
+void DownsampleFourBlocks(const float* r0, const float* r1, const float* i0, const float* i1, int k,
+                          float max_jump_m, float* out_r, float* out_i) {
+  const Float4 inf = Splat4(std::numeric_limits<float>::infinity()), zero{};
+  const Float4 jump = Splat4(max_jump_m);
+  // x - x == 0 is false exactly for NaN and infinity.
+  const auto finite_or_inf = [&](Float4 x) { return x - x == zero ? x : inf; };
+  Float4 a, b, c, d;
+  LoadDeinterleaved(r0 + 2 * k, a, b);
+  LoadDeinterleaved(r1 + 2 * k, c, d);
+  a = finite_or_inf(a), b = finite_or_inf(b), c = finite_or_inf(c), d = finite_or_inf(d);
+  const Float4 ab = b < a ? b : a, cd = d < c ? d : c;
+  const Float4 nearest = cd < ab ? cd : ab;
+  // inf - x and inf - inf are not <= max_jump: invalid pixels are never kept.
+  const Int4 ka = a - nearest <= jump, kb = b - nearest <= jump;
+  const Int4 kc = c - nearest <= jump, kd = d - nearest <= jump;
+  Float4 sum_r = zero;
+  sum_r += ka ? a : zero;
+  sum_r += kb ? b : zero;
+  sum_r += kc ? c : zero;
+  sum_r += kd ? d : zero;
+  const Int4 kept = -(ka + kb + kc + kd);  // masks are -1
+  // Need at least 3 of 4 agreeing pixels: a half-empty block is an edge, not a surface.
+  const Int4 surface = kept >= 3;
+  const Float4 kept_f = __builtin_convertvector(kept, Float4);
+  Store4(out_r + k, surface ? sum_r / kept_f : Splat4(kInvalidRange));
+  if constexpr (kWithIntensity) {
+    Float4 ia, ib, ic, id;
+    LoadDeinterleaved(i0 + 2 * k, ia, ib);
+    LoadDeinterleaved(i1 + 2 * k, ic, id);
+    Float4 sum_i = zero;
+    sum_i += ka ? ia : zero;
+    sum_i += kb ? ib : zero;
+    sum_i += kc ? ic : zero;
+    sum_i += kd ? id : zero;
+    Store4(out_i + k, surface ? sum_i / kept_f : zero);
+  }
+}
+
+// One output row of Downsample2x, four blocks at a time; the last 1-3 blocks of the row go
+// through the same code from copies padded with invalid pixels.
 template <bool kWithIntensity>
 void DownsampleRow(const float* r0, const float* r1, const float* i0, const float* i1,
                    float max_jump_m, int out_width, float* out_r, float* out_i) {
-  constexpr float kInf = std::numeric_limits<float>::infinity();
-  const Float4 inf = Splat4(kInf), zero{}, jump = Splat4(max_jump_m);
-  // x - x == 0 is false exactly for NaN and infinity.
-  const auto finite_or_inf = [&](Float4 x) { return x - x == zero ? x : inf; };
   int u = 0;
-  for (; u + 4 <= out_width; u += 4) {
-    Float4 a, b, c, d;
-    LoadDeinterleaved(r0 + 2 * u, a, b);
-    LoadDeinterleaved(r1 + 2 * u, c, d);
-    a = finite_or_inf(a), b = finite_or_inf(b), c = finite_or_inf(c), d = finite_or_inf(d);
-    const Float4 ab = b < a ? b : a, cd = d < c ? d : c;
-    const Float4 nearest = cd < ab ? cd : ab;
-    // inf - x and inf - inf are not <= max_jump: invalid pixels are never kept.
-    const Int4 ka = a - nearest <= jump, kb = b - nearest <= jump;
-    const Int4 kc = c - nearest <= jump, kd = d - nearest <= jump;
-    Float4 sum_r = zero;
-    sum_r += ka ? a : zero;
-    sum_r += kb ? b : zero;
-    sum_r += kc ? c : zero;
-    sum_r += kd ? d : zero;
-    const Int4 kept = -(ka + kb + kc + kd);  // masks are -1
-    // Need at least 3 of 4 agreeing pixels: a half-empty block is an edge, not a surface.
-    const Int4 surface = kept >= 3;
-    const Float4 kept_f = __builtin_convertvector(kept, Float4);
-    Store4(out_r + u, surface ? sum_r / kept_f : Splat4(kInvalidRange));
-    if constexpr (kWithIntensity) {
-      Float4 ia, ib, ic, id;
-      LoadDeinterleaved(i0 + 2 * u, ia, ib);
-      LoadDeinterleaved(i1 + 2 * u, ic, id);
-      Float4 sum_i = zero;
-      sum_i += ka ? ia : zero;
-      sum_i += kb ? ib : zero;
-      sum_i += kc ? ic : zero;
-      sum_i += kd ? id : zero;
-      Store4(out_i + u, surface ? sum_i / kept_f : zero);
-    }
+  for (; u + 4 <= out_width; u += 4)
+    DownsampleFourBlocks<kWithIntensity>(r0, r1, i0, i1, u, max_jump_m, out_r, out_i);
+  const int rest = out_width - u;
+  if (rest == 0) return;
+  float pr0[8], pr1[8], pi0[8] = {}, pi1[8] = {}, qr[4], qi[4];
+  std::fill(pr0, pr0 + 8, kInvalidRange);
+  std::fill(pr1, pr1 + 8, kInvalidRange);
+  std::copy(r0 + 2 * u, r0 + 2 * out_width, pr0);
+  std::copy(r1 + 2 * u, r1 + 2 * out_width, pr1);
+  if constexpr (kWithIntensity) {
+    std::copy(i0 + 2 * u, i0 + 2 * out_width, pi0);
+    std::copy(i1 + 2 * u, i1 + 2 * out_width, pi1);
   }
-  for (; u < out_width; ++u) {
-    const auto finite = [&](float x) { return x - x == 0.0f ? x : kInf; };
-    const float a = finite(r0[2 * u]), b = finite(r0[2 * u + 1]);
-    const float c = finite(r1[2 * u]), d = finite(r1[2 * u + 1]);
-    const float nearest = std::min(std::min(a, b), std::min(c, d));
-    const bool ka = a - nearest <= max_jump_m, kb = b - nearest <= max_jump_m;
-    const bool kc = c - nearest <= max_jump_m, kd = d - nearest <= max_jump_m;
-    float sum_r = 0;
-    sum_r += ka ? a : 0.0f;
-    sum_r += kb ? b : 0.0f;
-    sum_r += kc ? c : 0.0f;
-    sum_r += kd ? d : 0.0f;
-    const int kept = ka + kb + kc + kd;
-    out_r[u] = kept >= 3 ? sum_r / static_cast<float>(kept) : kInvalidRange;
-    if constexpr (kWithIntensity) {
-      float sum_i = 0;
-      sum_i += ka ? i0[2 * u] : 0.0f;
-      sum_i += kb ? i0[2 * u + 1] : 0.0f;
-      sum_i += kc ? i1[2 * u] : 0.0f;
-      sum_i += kd ? i1[2 * u + 1] : 0.0f;
-      out_i[u] = kept >= 3 ? sum_i / static_cast<float>(kept) : 0.0f;
-    }
-  }
+  DownsampleFourBlocks<kWithIntensity>(pr0, pr1, pi0, pi1, 0, max_jump_m, qr, qi);
+  std::copy(qr, qr + rest, out_r + u);
+  if constexpr (kWithIntensity) std::copy(qi, qi + rest, out_i + u);
 }
 
 }  // namespace

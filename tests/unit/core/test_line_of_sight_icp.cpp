@@ -7,19 +7,12 @@
 #include "core/line_of_sight_icp.hpp"
 #include "core/point_to_plane.hpp"
 #include "core/range_meshing.hpp"
+#include "test_cameras.hpp"
 
 namespace sightline::core {
 namespace {
 
-CameraModel SmallCamera(int w, int h) {
-  CameraModel c;
-  c.width = w;
-  c.height = h;
-  c.fx = c.fy = 0.9 * w;
-  c.cx = (w - 1) / 2.0;
-  c.cy = (h - 1) / 2.0;
-  return c;
-}
+using test::SmallCamera;
 
 // A smooth bumpy surface with a depth step, so some quads are not surface.
 RangeImage BumpyImage(const CameraModel& camera, uint64_t seed) {

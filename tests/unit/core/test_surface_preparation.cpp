@@ -14,19 +14,12 @@
 #include "core/range_image.hpp"
 #include "core/sim/dp200_noise_model.hpp"
 #include "core/surface_frame.hpp"
+#include "test_cameras.hpp"
 
 namespace sightline::core {
 namespace {
 
-CameraModel Camera(int width, int height) {
-  CameraModel camera;
-  camera.width = width;
-  camera.height = height;
-  camera.fx = camera.fy = 0.9 * width;
-  camera.cx = (width - 1) / 2.0;
-  camera.cy = (height - 1) / 2.0;
-  return camera;
-}
+using test::SmallCamera;
 
 // A slanted wall with a box in front (a depth jump), range noise, 8 % holes, and intensities.
 RangeImage TestFrame(int width, int height, uint32_t seed) {
@@ -111,7 +104,8 @@ std::vector<Eigen::Vector3f> ReferenceNormals(const VertexMap& vertices,
 }
 
 TEST(SurfacePreparation, DownsampleEqualsItsDefinition) {
-  for (const auto& [w, h] : {std::pair{64, 64}, {65, 47}, {320, 240}}) {
+  // 70 px: 35 output pixels, so a row ends in a partial group of four.
+  for (const auto& [w, h] : {std::pair{64, 64}, {65, 47}, {70, 47}, {320, 240}}) {
     const RangeImage image = TestFrame(w, h, 7u + w);
     const RangeImage got = Downsample2x(image, 0.03f);
     const RangeImage want = ReferenceDownsample(image, 0.03f);
@@ -133,7 +127,7 @@ TEST(SurfacePreparation, DownsampleEqualsItsDefinition) {
 
 TEST(SurfacePreparation, NormalsEqualTheirDefinition) {
   for (const auto& [w, h, radius] : {std::tuple{64, 64, 2}, {65, 47, 3}, {320, 240, 10}}) {
-    const CameraModel camera = Camera(w, h);
+    const CameraModel camera = SmallCamera(w, h);
     const RangeImage image = TestFrame(w, h, 11u + w);
     const VertexMap vertices = ComputeVertexMap(image, camera);
     const ContinuityTest continuous(camera, ContinuityConfig{});
@@ -157,7 +151,7 @@ TEST(SurfacePreparation, NormalsEqualTheirDefinition) {
 
 TEST(SurfacePreparation, TrianglesJoinOnlyContinuousValidPixels) {
   for (const auto& [w, h] : {std::pair{64, 64}, {65, 47}, {320, 240}}) {
-    const CameraModel camera = Camera(w, h);
+    const CameraModel camera = SmallCamera(w, h);
     const RangeImage image = TestFrame(w, h, 13u + w);
     const SurfaceFrame frame = PrepareSurface(image, camera, sim::Dp200NoiseModel());
     const ContinuityTest continuous(camera, SurfaceConfig{}.continuity);
