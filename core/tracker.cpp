@@ -31,6 +31,7 @@ TrackerConfig DefaultTrackerConfig() {
 
 Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config)
     : input_camera_(camera), noise_(noise), config_(config) {
+  if (config_.model) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
   CameraModel finest = camera;
   while (config_.max_width_px > 0 && finest.width > config_.max_width_px) {
     const CameraModel coarser = finest.Halved();
@@ -47,7 +48,8 @@ Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const Track
   }
 }
 
-Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame) const {
+Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame,
+                                       std::vector<float>* finest_intensity) const {
   Pyramid pyramid;
   pyramid.reserve(cameras_.size());
   const float max_jump_m = static_cast<float>(config_.surface.continuity.noise_margin_m);
@@ -59,11 +61,25 @@ Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame) const {
     finest = &image;
   }
   pyramid.push_back(PrepareSurface(*finest, cameras_[0], noise_, config_.surface));
+  if (finest_intensity) *finest_intensity = finest->intensity;
   for (size_t level = 1; level < cameras_.size(); ++level) {
     image = Downsample2x(level == 1 ? *finest : image, max_jump_m);
     pyramid.push_back(PrepareSurface(image, cameras_[level], noise_, config_.surface));
   }
   return pyramid;
+}
+
+Tracker::PyramidPtr Tracker::RenderModel(const SurfaceFrame& frame,
+                                         const std::vector<float>& intensity,
+                                         const Eigen::Isometry3d& T_world_sensor) const {
+  RangeImage rendered;
+  rendered.width = frame.width();
+  rendered.height = frame.height();
+  // The frame just fused from this pose says where each ray meets the surface (to within the
+  // noise): the render searches only there.
+  rendered.range_m = model_->Render(frame.camera, T_world_sensor, frame.range_m);
+  rendered.intensity = intensity;
+  return std::make_shared<Pyramid>(BuildPyramid(rendered));
 }
 
 void Tracker::MakeScene(Pyramid& pyramid) {
@@ -119,7 +135,8 @@ Eigen::Isometry3d Tracker::Predict(int64_t t_capture_ns) const {
 
 PreparedFrame Tracker::Prepare(const RangeImage& frame) const {
   PreparedFrame prepared;
-  prepared.pyramid_ = std::make_shared<Pyramid>(BuildPyramid(frame));
+  prepared.pyramid_ = std::make_shared<Pyramid>(
+      BuildPyramid(frame, config_.model ? &prepared.finest_intensity_ : nullptr));
   prepared.t_capture_ns_ = frame.t_capture_ns;
   return prepared;
 }
@@ -139,10 +156,15 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     if (out.tracked) {
       out.icp.converged = true;
       out.keyframe = true;
-      MakeScene(*pyramid);
-      reference_ = pyramid;
+      PyramidPtr scene = pyramid;
+      if (model_) {
+        model_->Integrate(pyramid->front().range_m, cameras_[0], T_world_last_);
+        scene = RenderModel(pyramid->front(), prepared.finest_intensity_, T_world_last_);
+      }
+      MakeScene(*scene);
+      reference_ = scene;
       T_world_reference_ = T_world_last_;
-      if (config_.recovery) recent_keyframes_.assign(1, {pyramid, T_world_last_});
+      if (config_.recovery) recent_keyframes_.assign(1, {scene, T_world_last_});
     }
     reference_is_last_ = out.keyframe;
     levels_last_ = std::move(pyramid);
@@ -214,6 +236,8 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
   last_tracked_ = out.tracked;
   T_world_last_ = out.T_world_sensor;
 
+  if (out.tracked && model_)
+    model_->Integrate(pyramid->front().range_m, cameras_[0], out.T_world_sensor);
   if (out.tracked) {
     bool new_reference = true;  // the paper: every frame is the next one's reference
     if (config_.keyframes) {
@@ -226,11 +250,14 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     }
     if (new_reference) {
       out.keyframe = true;
-      MakeScene(*pyramid);
-      reference_ = pyramid;
+      const PyramidPtr scene =
+          model_ ? RenderModel(pyramid->front(), prepared.finest_intensity_, out.T_world_sensor)
+                 : pyramid;
+      MakeScene(*scene);
+      reference_ = scene;
       T_world_reference_ = out.T_world_sensor;
       if (config_.recovery) {
-        recent_keyframes_.push_back({pyramid, out.T_world_sensor});
+        recent_keyframes_.push_back({scene, out.T_world_sensor});
         const size_t keep = static_cast<size_t>(std::max(config_.recovery_keyframes, 1));
         if (recent_keyframes_.size() > keep)
           recent_keyframes_.erase(recent_keyframes_.begin(),
@@ -267,12 +294,24 @@ void Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   last_interval_ns_ = state.last_interval_ns;
   last_tracked_ = state.last_tracked;
   t_last_ns_ = last.t_capture_ns;
-  levels_last_ = std::make_shared<Pyramid>(BuildPyramid(last));
+  std::vector<float> last_intensity;
+  levels_last_ = std::make_shared<Pyramid>(BuildPyramid(last, &last_intensity));
   reference_.reset();
   recent_keyframes_.clear();
+  // The map is not part of the state: it restarts from the two frames the state names.
+  if (model_) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
   if (state.has_reference) {
-    reference_ =
-        state.reference_is_last ? levels_last_ : std::make_shared<Pyramid>(BuildPyramid(reference));
+    std::vector<float> reference_intensity;
+    reference_ = state.reference_is_last
+                     ? levels_last_
+                     : std::make_shared<Pyramid>(BuildPyramid(reference, &reference_intensity));
+    if (model_) {
+      model_->Integrate(reference_->front().range_m, cameras_[0], T_world_reference_);
+      if (!state.reference_is_last && state.last_tracked)
+        model_->Integrate(levels_last_->front().range_m, cameras_[0], T_world_last_);
+      if (state.reference_is_last) reference_intensity = last_intensity;
+      reference_ = RenderModel(reference_->front(), reference_intensity, T_world_reference_);
+    }
     MakeScene(*reference_);
     // Older keyframes are not part of the state: recovery restarts from the reference alone.
     if (config_.recovery) recent_keyframes_.push_back({reference_, T_world_reference_});

@@ -16,6 +16,7 @@
 #include "core/noise_model.hpp"
 #include "core/range_image.hpp"
 #include "core/surface_frame.hpp"
+#include "core/tsdf_volume.hpp"
 
 namespace sightline::core {
 
@@ -47,6 +48,13 @@ struct TrackerConfig {
   int recovery_keyframes = 4;              // recent keyframes kept for re-alignment
   double recovery_max_distance_scale = 4;  // wider pairing distance at coarse recovery levels
   double recovery_turn_rad = 0.2;          // turned starts tried when re-aligning (and twice it)
+  // Frame-to-model. Off = the paper: the reference is a raw frame. On: every tracked frame is
+  // fused into a TSDF map (core/tsdf_volume.hpp) at the tracked width, and a frame that becomes
+  // the reference is replaced by the map rendered at its pose. With keyframes off that is
+  // KinectFusion's frame-to-model tracking; with keyframes on the map is rendered only when the
+  // reference changes.
+  bool model = false;
+  TsdfConfig tsdf;
 };
 
 // The paper's tracker (TrackerConfig{} itself) and the service's default: every improvement on,
@@ -88,6 +96,7 @@ class PreparedFrame {
  private:
   friend class Tracker;
   std::shared_ptr<std::vector<SurfaceFrame>> pyramid_;
+  std::vector<float> finest_intensity_;  // model only: the rendered reference's intensities
   int64_t t_capture_ns_ = 0;
 };
 
@@ -114,7 +123,8 @@ class Tracker {
   TrackerMotionState MotionState() const;
   // Continues from a saved state, with the frames it names: `reference` (ignored when
   // !state.has_reference or state.reference_is_last) and `last` (the newest frame). Track() then
-  // gives bit-identical results to a tracker that never stopped.
+  // gives bit-identical results to a tracker that never stopped, except with `model` on: the map
+  // then restarts from these two frames.
   void Restore(const TrackerMotionState& state, const RangeImage& reference,
                const RangeImage& last);
   int frames() const { return frame_count_; }
@@ -127,7 +137,13 @@ class Tracker {
   // is ~10 MB); modified only once, by MakeScene, before its first use as a scene.
   using Pyramid = std::vector<SurfaceFrame>;
   using PyramidPtr = std::shared_ptr<Pyramid>;
-  Pyramid BuildPyramid(const RangeImage& frame) const;
+  // `finest_intensity`, when not null, receives the finest level's intensities.
+  Pyramid BuildPyramid(const RangeImage& frame,
+                       std::vector<float>* finest_intensity = nullptr) const;
+  // Fuses a tracked frame into the map; then, when it becomes the reference, the scene to align
+  // to is the map rendered at its pose (with the frame's intensities for the noise model).
+  PyramidPtr RenderModel(const SurfaceFrame& frame, const std::vector<float>& intensity,
+                         const Eigen::Isometry3d& T_world_sensor) const;
   // Adds the triangle planes a scene needs (SurfaceFrame::planes) to every level, once.
   static void MakeScene(Pyramid& pyramid);
   IcpResult AlignPyramid(const Pyramid& model, const Pyramid& scene,
@@ -156,6 +172,7 @@ class Tracker {
   int64_t last_interval_ns_ = 0;  // the interval T_last_motion_ spans (0 = unknown)
   bool last_tracked_ = true;      // the newest frame registered (its pose is not a prediction)
   std::vector<Keyframe> recent_keyframes_;  // recovery only: newest last, the reference among them
+  std::unique_ptr<TsdfVolume> model_;       // config_.model only
 };
 
 }  // namespace sightline::core

@@ -59,6 +59,12 @@ constexpr FlagSpec kTrackFlags[] = {
     {"no-freeze-degenerate", "", "solve all six directions (the paper)"},
     {"recovery", "", "detect tracking loss and re-align to recent keyframes"},
     {"no-recovery", "", "accept any converged ICP (the paper)"},
+    {"model", "",
+     "frame-to-model: fuse tracked frames into a TSDF map and align to the map rendered at the "
+     "reference pose"},
+    {"no-model", "", "align to raw frames (the paper)"},
+    {"voxel", "M", "--model's voxel size, m (default 0.015)"},
+    {"truncation", "M", "--model's truncation distance, m (default 0.06)"},
     {"stride", "N", "use every N-th model pixel in u and v (default 1)"},
     {"max-samples", "N",
      "widen the stride so each ICP level uses at most ~N model pixels "
@@ -81,7 +87,8 @@ void PrintTrackUsage(std::FILE* out) {
       "[--median XxYxT] [--pyramid L] [--max-width W]\n"
       "                       [--[no-]motion-prior] [--[no-]keyframes] "
       "[--[no-]freeze-degenerate] [--[no-]recovery]\n"
-      "                       [--keyframe-distance M] [--keyframe-angle DEG]\n"
+      "                       [--keyframe-distance M] [--keyframe-angle DEG] [--[no-]model] "
+      "[--voxel M] [--truncation M]\n"
       "                       [--stride N] [--max-samples N] [--max-frames N] [--threads 1|2] "
       "[--stats-json FILE]\n"
       "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
@@ -224,10 +231,11 @@ int RunTrack(std::span<const std::string> args) {
         GetInt(flags, "max-samples", config.icp.max_samples, 0, kNoMax, &config.icp.max_samples),
         GetInt(flags, "threads", 1, 1, 2, &threads)})
     if (!error.empty()) return report.Usage(error);
-  for (const auto& [name, field] : {std::pair{"motion-prior", &config.constant_velocity},
-                                    std::pair{"keyframes", &config.keyframes},
-                                    std::pair{"freeze-degenerate", &config.icp.freeze_degenerate},
-                                    std::pair{"recovery", &config.recovery}}) {
+  for (const auto& [name, field] :
+       {std::pair{"motion-prior", &config.constant_velocity},
+        std::pair{"keyframes", &config.keyframes},
+        std::pair{"freeze-degenerate", &config.icp.freeze_degenerate},
+        std::pair{"recovery", &config.recovery}, std::pair{"model", &config.model}}) {
     const std::string off = std::string("no-") + name;
     if (flags.Has(name) && flags.Has(off))
       return report.Usage(std::string("--") + name + " and --" + off + " contradict each other");
@@ -251,6 +259,16 @@ int RunTrack(std::span<const std::string> args) {
     return report.Usage("--keyframe-distance and --keyframe-angle must be positive");
   config.keyframe_translation_m = keyframe_m.value;
   config.keyframe_rotation_rad = keyframe_deg.value * M_PI / 180;
+  const FlagNumber voxel_m = GetDouble(flags, "voxel", config.tsdf.voxel_m);
+  const FlagNumber truncation_m = GetDouble(flags, "truncation", config.tsdf.truncation_m);
+  for (const FlagNumber* n : {&voxel_m, &truncation_m})
+    if (!n->ok()) return report.Usage(n->error);
+  if (!(voxel_m.value >= 0.002 && voxel_m.value <= 0.5))
+    return report.Usage("--voxel must be within 0.002-0.5 m");
+  if (!(truncation_m.value >= 2 * voxel_m.value && truncation_m.value <= 2))
+    return report.Usage("--truncation must be at least twice --voxel and at most 2 m");
+  config.tsdf.voxel_m = voxel_m.value;
+  config.tsdf.truncation_m = truncation_m.value;
   const FlagNumber kernel_scale = GetDouble(flags, "kernel-scale", config.icp.kernel_scale_sigmas);
   if (!kernel_scale.ok()) return report.Usage(kernel_scale.error);
   if (!(kernel_scale.value > 0)) return report.Usage("--kernel-scale must be positive");

@@ -1,6 +1,7 @@
 // The tracker's improvements beyond the paper on simulated sequences with known truth: the
 // degeneracy freeze in front of a flat wall, fast sideways motion, and recovery after dropped
-// frames. Each test also runs with its feature switched off and requires that to be worse.
+// frames, frame-to-model tracking. Each test also runs with its feature switched off and requires
+// that to be worse.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -206,6 +207,25 @@ TEST(Tracker, DroppedFramesSequenceRecovers) {
   EXPECT_LT(Ate(best), 0.02);
   // Without recovery the turn is missed and the rest of the run is off.
   EXPECT_GT(Ate(without), 0.05);
+}
+
+TEST(Tracker, FrameToModelDriftsLessOnTheRobotRun) {
+  // The robot run (150 frames, two turns) aligned to the TSDF map rendered at each keyframe
+  // instead of to the raw keyframe: the map averages every frame that saw a surface, so each new
+  // keyframe inherits less of its predecessors' error.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  TrackerConfig with_model = DefaultTrackerConfig();
+  with_model.model = true;
+  for (const uint64_t seed : {2u, 3u}) {
+    const SequenceRun best = TrackSequence(room, sim::RobotRunTrajectory(), with_model, seed);
+    const SequenceRun without =
+        TrackSequence(room, sim::RobotRunTrajectory(), DefaultTrackerConfig(), seed);
+    std::printf("robot run seed %d: model ATE %.2f mm (max %.1f mm), keyframes ATE %.2f mm\n",
+                static_cast<int>(seed), 1000 * Ate(best), 1000 * best.max_translation_error_m,
+                1000 * Ate(without));
+    EXPECT_EQ(best.untracked, 0);
+    EXPECT_LT(Ate(best), Ate(without));
+  }
 }
 
 }  // namespace

@@ -1,0 +1,222 @@
+#include "core/tsdf_volume.hpp"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+
+#include "core/simd4.hpp"
+
+namespace sightline::core {
+
+namespace {
+constexpr int kKeyBias = 1 << 20;  // block coordinates within +-2^20 blocks (+-126 km at 1.5 cm)
+enum class SampleStatus { kOk, kUnobserved, kNoBlock };
+}  // namespace
+
+TsdfVolume::TsdfVolume(const TsdfConfig& config)
+    : config_(config), inv_voxel_(static_cast<float>(1.0 / config.voxel_m)) {}
+
+uint64_t TsdfVolume::Key(int bx, int by, int bz) {
+  return (static_cast<uint64_t>(bx + kKeyBias) << 42) |
+         (static_cast<uint64_t>(by + kKeyBias) << 21) | static_cast<uint64_t>(bz + kKeyBias);
+}
+
+const TsdfVolume::Block* TsdfVolume::Find(int bx, int by, int bz) const {
+  const auto it = index_.find(Key(bx, by, bz));
+  return it == index_.end() ? nullptr : &blocks_[it->second];
+}
+
+int TsdfVolume::FindOrAdd(int bx, int by, int bz) {
+  const auto [it, added] = index_.try_emplace(Key(bx, by, bz), static_cast<int>(blocks_.size()));
+  if (added) {
+    blocks_.emplace_back();
+    std::fill(std::begin(blocks_.back().tsdf), std::end(blocks_.back().tsdf), 1.0f);
+    std::fill(std::begin(blocks_.back().weight), std::end(blocks_.back().weight), 0.0f);
+    coords_.push_back({bx, by, bz});
+    stamp_.push_back(0);
+  }
+  return it->second;
+}
+
+void TsdfVolume::Integrate(const std::vector<float>& range_m, const CameraModel& camera,
+                           const Eigen::Isometry3d& T_world_sensor) {
+  ++integrations_;
+  const double block_m = config_.voxel_m * kBlockSide;
+  const double trunc = config_.truncation_m;
+  int stride = config_.allocation_stride_px;
+  if (stride <= 0) {
+    float farthest = 0;
+    for (const float r : range_m)
+      if (r > farthest) farthest = r;  // NaN compares false
+    const double spacing_px = 0.5 * block_m * std::min(camera.fx, camera.fy) / farthest;
+    stride = std::clamp(static_cast<int>(spacing_px), 1, kBlockSide);
+  }
+  // Blocks within the truncation band of the sampled pixels, each listed once.
+  std::vector<int> touched;
+  auto touch = [&](const Eigen::Vector3d& x) {
+    const int index = FindOrAdd(static_cast<int>(std::floor(x.x() / block_m)),
+                                static_cast<int>(std::floor(x.y() / block_m)),
+                                static_cast<int>(std::floor(x.z() / block_m)));
+    if (stamp_[index] == integrations_) return;
+    stamp_[index] = integrations_;
+    touched.push_back(index);
+  };
+  for (int v = 0; v < camera.height; v += stride)
+    for (int u = 0; u < camera.width; u += stride) {
+      const float r = range_m[static_cast<size_t>(v) * camera.width + u];
+      if (!(r > 0)) continue;  // NaN: invalid
+      for (double s = r - trunc;; s += 0.5 * block_m) {
+        touch(T_world_sensor * camera.Backproject(u, v, std::min(s, r + trunc)));
+        if (s >= r + trunc) break;
+      }
+    }
+  const Eigen::Isometry3d T_sensor_world = T_world_sensor.inverse();
+  for (const int index : touched)
+    UpdateBlock(index, coords_[index], range_m, camera, T_sensor_world);
+}
+
+void TsdfVolume::UpdateBlock(int index, const BlockCoord& coord, const std::vector<float>& range_m,
+                             const CameraModel& camera, const Eigen::Isometry3d& T_sensor_world) {
+  static_assert(kBlockSide == 8, "a row of voxels is two 4-lane vectors");
+  Block& block = blocks_[index];
+  const double voxel = config_.voxel_m;
+  const Eigen::Vector3d first_centre =
+      (Eigen::Vector3d(coord.x, coord.y, coord.z) * kBlockSide + Eigen::Vector3d::Constant(0.5)) *
+      voxel;
+  const Eigen::Vector3f origin = (T_sensor_world * first_centre).cast<float>();
+  const Eigen::Matrix3f step = (T_sensor_world.linear() * voxel).cast<float>();  // per voxel index
+  const Float4 fx = Splat4(static_cast<float>(camera.fx)),
+               fy = Splat4(static_cast<float>(camera.fy));
+  // + 0.5: truncation then rounds to the nearest pixel (negative coordinates are masked out).
+  const Float4 cx = Splat4(static_cast<float>(camera.cx) + 0.5f);
+  const Float4 cy = Splat4(static_cast<float>(camera.cy) + 0.5f);
+  const float trunc = static_cast<float>(config_.truncation_m);
+  const Float4 inv_trunc = Splat4(1.0f / trunc), one = Splat4(1.0f);
+  const Float4 max_weight = Splat4(config_.max_weight);
+  const bool radial = camera.range_kind == RangeKind::kRadial;
+  const int w = camera.width, h = camera.height;
+  const Float4 width = Splat4(static_cast<float>(w)), height = Splat4(static_cast<float>(h));
+  const float* range = range_m.data();
+  for (int z = 0; z < kBlockSide; ++z)
+    for (int y = 0; y < kBlockSide; ++y) {
+      const Eigen::Vector3f row =
+          origin + step.col(2) * static_cast<float>(z) + step.col(1) * static_cast<float>(y);
+      for (int half = 0; half < 2; ++half) {
+        const Float4 x = Float4{0, 1, 2, 3} + static_cast<float>(4 * half);
+        const Float4 px = row.x() + step(0, 0) * x, py = row.y() + step(1, 0) * x,
+                     pz = row.z() + step(2, 0) * x;
+        const Float4 inv_z = one / pz;
+        // The nearest pixel: the projective distance is taken along its ray.
+        const Float4 uf = fx * px * inv_z + cx, vf = fy * py * inv_z + cy;
+        const Int4 inside = (pz > 1e-3f) & (uf >= 0) & (vf >= 0) & (uf < width) & (vf < height);
+        const Int4 u = __builtin_convertvector(uf, Int4), v = __builtin_convertvector(vf, Int4);
+        Float4 measured = Splat4(kInvalidRange), voxel_range = pz;
+        for (int lane = 0; lane < 4; ++lane) {
+          if (!inside[lane]) continue;
+          measured[lane] = range[static_cast<size_t>(v[lane]) * w + u[lane]];
+          if (radial)
+            voxel_range[lane] =
+                std::sqrt(px[lane] * px[lane] + py[lane] * py[lane] + pz[lane] * pz[lane]);
+        }
+        const Float4 d = measured - voxel_range;
+        // Hidden behind the surface (d < -trunc) says nothing about a voxel; NaN: no measurement.
+        const Int4 update = d >= -trunc;
+        if (!(update[0] | update[1] | update[2] | update[3])) continue;
+        const int k = (z * kBlockSide + y) * kBlockSide + 4 * half;
+        const Float4 weight = Load4(block.weight + k), tsdf = Load4(block.tsdf + k);
+        const Float4 f = d * inv_trunc;
+        const Float4 fused = (tsdf * weight + (f < one ? f : one)) / (weight + one);
+        const Float4 grown = weight + one;
+        Store4(block.tsdf + k, update ? fused : tsdf);
+        Store4(block.weight + k, update ? (grown < max_weight ? grown : max_weight) : weight);
+      }
+    }
+}
+
+std::vector<float> TsdfVolume::Render(const CameraModel& camera,
+                                      const Eigen::Isometry3d& T_world_sensor,
+                                      const std::vector<float>& hint_range_m) const {
+  const int w = camera.width, h = camera.height;
+  std::vector<float> out(static_cast<size_t>(w) * h, kInvalidRange);
+  const bool hinted = hint_range_m.size() == out.size();
+  const Eigen::Matrix3f R = T_world_sensor.linear().cast<float>();
+  const Eigen::Vector3f t = T_world_sensor.translation().cast<float>();
+  const float voxel = static_cast<float>(config_.voxel_m);
+  const float trunc = static_cast<float>(config_.truncation_m);
+  const float half_block = 0.5f * voxel * kBlockSide;
+
+  // One block lookup per block a ray passes through, not per voxel read.
+  struct CachedBlock {
+    int x = INT_MIN, y = INT_MIN, z = INT_MIN;
+    const Block* block = nullptr;
+  } cache;
+  auto block_of = [&](int bx, int by, int bz) {
+    if (bx != cache.x || by != cache.y || bz != cache.z) cache = {bx, by, bz, Find(bx, by, bz)};
+    return cache.block;
+  };
+  auto voxel_at = [&](int ix, int iy, int iz, float& f) {
+    const Block* block = block_of(ix >> 3, iy >> 3, iz >> 3);  // >> floors negatives too
+    if (!block) return SampleStatus::kNoBlock;
+    const int k = ((iz & 7) * kBlockSide + (iy & 7)) * kBlockSide + (ix & 7);
+    if (!(block->weight[k] > 0)) return SampleStatus::kUnobserved;
+    f = block->tsdf[k];
+    return SampleStatus::kOk;
+  };
+  // Trilinear interpolation between the 8 voxel centres around x.
+  auto sample = [&](const Eigen::Vector3f& x, float& tsdf) {
+    const Eigen::Vector3f g = x * inv_voxel_ - Eigen::Vector3f::Constant(0.5f);
+    const int ix = static_cast<int>(std::floor(g.x()));
+    const int iy = static_cast<int>(std::floor(g.y()));
+    const int iz = static_cast<int>(std::floor(g.z()));
+    const float fx = g.x() - ix, fy = g.y() - iy, fz = g.z() - iz;
+    float c[8];
+    for (int n = 0; n < 8; ++n) {
+      const SampleStatus s = voxel_at(ix + (n & 1), iy + ((n >> 1) & 1), iz + (n >> 2), c[n]);
+      if (s != SampleStatus::kOk) return s;
+    }
+    const float c00 = c[0] + fx * (c[1] - c[0]), c10 = c[2] + fx * (c[3] - c[2]);
+    const float c01 = c[4] + fx * (c[5] - c[4]), c11 = c[6] + fx * (c[7] - c[6]);
+    const float c0 = c00 + fy * (c10 - c00), c1 = c01 + fy * (c11 - c01);
+    tsdf = c0 + fz * (c1 - c0);
+    return SampleStatus::kOk;
+  };
+
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const size_t k = static_cast<size_t>(v) * w + u;
+      const Eigen::Vector3d ray =
+          camera.range_kind == RangeKind::kRadial ? camera.UnitRay(u, v) : camera.RayZ1(u, v);
+      const Eigen::Vector3f direction = R * ray.cast<float>();
+      const bool has_hint = hinted && hint_range_m[k] > 0;
+      float s = has_hint
+                    ? std::max(static_cast<float>(config_.min_range_m), hint_range_m[k] - trunc)
+                    : static_cast<float>(config_.min_range_m);
+      const float end =
+          has_hint ? hint_range_m[k] + trunc : static_cast<float>(config_.max_range_m);
+      bool have_front = false;  // the previous sample was observed and in front of a surface
+      float s_front = 0, f_front = 0;
+      while (s <= end) {
+        float f = 0;
+        const SampleStatus status = sample(t + direction * s, f);
+        if (status != SampleStatus::kOk) {
+          have_front = false;
+          s += status == SampleStatus::kNoBlock && !has_hint ? half_block : voxel;
+          continue;
+        }
+        if (f <= 0) {
+          // The first crossing from in front to behind is the surface; a ray that starts behind
+          // one (f <= 0 at once) found none it can trust.
+          if (have_front) out[k] = s_front + (s - s_front) * f_front / (f_front - f);
+          break;
+        }
+        have_front = true;
+        s_front = s;
+        f_front = f;
+        // f * truncation is about the distance to the surface: step most of it.
+        s += std::max(0.5f * voxel, 0.8f * f * trunc);
+      }
+    }
+  return out;
+}
+
+}  // namespace sightline::core

@@ -1,0 +1,78 @@
+#pragma once
+// A truncated signed distance map of everything tracked so far (Curless & Levoy 1996, as in
+// KinectFusion): the world is cut into 8x8x8-voxel blocks, allocated only where a surface was
+// seen; each voxel holds the weighted mean of the projective distance d = r_measured - r_voxel,
+// truncated to +-truncation_m and divided by it, and the weight of its observations.
+//
+// Frame-to-model tracking aligns a new frame to this map rendered at the reference pose instead
+// of to one earlier frame: the rendered surface averages every frame that saw it (less noise
+// than any one of them) and places it where the map has it (so error accumulates more slowly
+// than one link per keyframe).
+#include <cstdint>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include "core/camera_model.hpp"
+#include "core/range_image.hpp"
+
+namespace sightline::core {
+
+struct TsdfConfig {
+  double voxel_m = 0.015;
+  double truncation_m = 0.06;  // larger than the range noise, or one frame carves another's surface
+  float max_weight = 64;       // the mean forgets older frames beyond this many observations
+  // Pixels sampled when allocating blocks (every n-th in each direction); 0 = as sparse as lets
+  // neighbouring samples at the frame's farthest range lie within half a block (8 voxels) of
+  // each other, so that every block a surface passes through is still reached.
+  int allocation_stride_px = 0;
+  double min_range_m = 0.2;  // rays without a hint march from here ...
+  double max_range_m = 8.0;  // ... to here
+};
+
+class TsdfVolume {
+ public:
+  explicit TsdfVolume(const TsdfConfig& config);
+
+  // Fuses `range_m` (camera.width x camera.height, in the camera's range kind, NaN = invalid),
+  // seen from T_world_sensor.
+  void Integrate(const std::vector<float>& range_m, const CameraModel& camera,
+                 const Eigen::Isometry3d& T_world_sensor);
+
+  // The map's surface as a range image seen from T_world_sensor (NaN where no surface is found).
+  // `hint_range_m` (same size, or empty): where each ray should find the surface, e.g. the frame
+  // just fused from this pose; a ray then searches only within 2 truncation distances of it,
+  // and a ray without a hint marches from min_range_m to max_range_m.
+  std::vector<float> Render(const CameraModel& camera, const Eigen::Isometry3d& T_world_sensor,
+                            const std::vector<float>& hint_range_m) const;
+
+  size_t block_count() const { return blocks_.size(); }
+  size_t memory_bytes() const { return blocks_.size() * sizeof(Block); }
+  const TsdfConfig& config() const { return config_; }
+
+ private:
+  static constexpr int kBlockSide = 8;
+  static constexpr int kBlockVoxels = kBlockSide * kBlockSide * kBlockSide;
+  struct Block {
+    float tsdf[kBlockVoxels];    // d / truncation_m, in [-1, 1]
+    float weight[kBlockVoxels];  // 0 = never observed
+  };
+  struct BlockCoord {
+    int x, y, z;
+  };
+  static uint64_t Key(int bx, int by, int bz);
+  const Block* Find(int bx, int by, int bz) const;
+  int FindOrAdd(int bx, int by, int bz);  // index into blocks_
+  void UpdateBlock(int index, const BlockCoord& coord, const std::vector<float>& range_m,
+                   const CameraModel& camera, const Eigen::Isometry3d& T_sensor_world);
+
+  TsdfConfig config_;
+  float inv_voxel_;
+  std::unordered_map<uint64_t, int> index_;
+  std::vector<Block> blocks_;
+  std::vector<BlockCoord> coords_;  // of blocks_[k]
+  std::vector<uint32_t> stamp_;     // of blocks_[k]: the last Integrate() that touched it
+  uint32_t integrations_ = 0;
+};
+
+}  // namespace sightline::core

@@ -1,0 +1,145 @@
+// The TSDF map behind frame-to-model tracking: fusing noisy frames of a known surface averages
+// the noise away, the map renders the surface from poses it was never seen from, nothing is
+// allocated away from surfaces, and an empty map renders nothing. Both range kinds.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/range_image.hpp"
+#include "core/tsdf_volume.hpp"
+#include "test_cameras.hpp"
+
+namespace sightline::core {
+namespace {
+
+// The plane z = z0 + slope * x (world = sensor frame at the identity) seen from T_world_sensor:
+// the range of pixel (u, v), or NaN when the ray misses it.
+double PlaneRange(const CameraModel& camera, const Eigen::Isometry3d& T_world_sensor, int u, int v,
+                  double z0, double slope) {
+  const Eigen::Vector3d ray =
+      camera.range_kind == RangeKind::kRadial ? camera.UnitRay(u, v) : camera.RayZ1(u, v);
+  const Eigen::Vector3d o = T_world_sensor.translation();
+  const Eigen::Vector3d d = T_world_sensor.linear() * ray;
+  // (o + s d).z = z0 + slope (o + s d).x
+  const double denominator = d.z() - slope * d.x();
+  const double s = (z0 + slope * o.x() - o.z()) / denominator;
+  return s > 0 ? s : std::nan("");
+}
+
+RangeImage NoisyPlane(const CameraModel& camera, const Eigen::Isometry3d& T_world_sensor,
+                      double sigma_m, std::mt19937& rng) {
+  std::normal_distribution<double> noise(0.0, sigma_m);
+  RangeImage image(camera.width, camera.height);
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u)
+      image.range_m[image.Index(u, v)] =
+          static_cast<float>(PlaneRange(camera, T_world_sensor, u, v, 1.5, 0.3) + noise(rng));
+  return image;
+}
+
+struct RenderError {
+  double rms_m = 0;
+  double valid_fraction = 0;
+};
+
+RenderError CompareWithPlane(const std::vector<float>& rendered, const CameraModel& camera,
+                             const Eigen::Isometry3d& T_world_sensor) {
+  double sum = 0;
+  int valid = 0;
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) {
+      const float r = rendered[static_cast<size_t>(v) * camera.width + u];
+      if (!std::isfinite(r)) continue;
+      const double e = r - PlaneRange(camera, T_world_sensor, u, v, 1.5, 0.3);
+      sum += e * e;
+      ++valid;
+    }
+  return {valid ? std::sqrt(sum / valid) : std::nan(""),
+          static_cast<double>(valid) / camera.PixelCount()};
+}
+
+class TsdfVolumeTest : public ::testing::TestWithParam<RangeKind> {
+ protected:
+  CameraModel Camera() const {
+    CameraModel camera = test::SmallCamera(80, 60);
+    camera.range_kind = GetParam();
+    return camera;
+  }
+};
+
+TEST_P(TsdfVolumeTest, FusedNoisyFramesRenderTheSurfaceWithLessNoise) {
+  const CameraModel camera = Camera();
+  const double sigma_m = 0.006;
+  std::mt19937 rng(3);
+  TsdfVolume volume{TsdfConfig{}};
+  const Eigen::Isometry3d at = Eigen::Isometry3d::Identity();
+  RangeImage last;
+  for (int k = 0; k < 16; ++k) {
+    last = NoisyPlane(camera, at, sigma_m, rng);
+    volume.Integrate(last.range_m, camera, at);
+  }
+  const RenderError error = CompareWithPlane(volume.Render(camera, at, last.range_m), camera, at);
+  std::printf("16 frames at sigma %.1f mm: rendered RMS %.2f mm, %.0f %% of pixels\n",
+              1000 * sigma_m, 1000 * error.rms_m, 100 * error.valid_fraction);
+  // The mean of 16 frames has sigma / 4 = 1.5 mm; trilinear interpolation on 1.5 cm voxels
+  // adds some of its own.
+  EXPECT_LT(error.rms_m, 0.5 * sigma_m);
+  // At the image border the 8 voxels around a sample include some outside the frustum, never
+  // observed: the outermost pixel ring (5 % of 80x60) renders nothing.
+  EXPECT_GT(error.valid_fraction, 0.9);
+}
+
+TEST_P(TsdfVolumeTest, RendersTheSurfaceFromAPoseItWasNotSeenFrom) {
+  const CameraModel camera = Camera();
+  std::mt19937 rng(4);
+  TsdfVolume volume{TsdfConfig{}};
+  for (const double x : {-0.1, 0.0, 0.1}) {
+    Eigen::Isometry3d at = Eigen::Isometry3d::Identity();
+    at.translation().x() = x;
+    volume.Integrate(NoisyPlane(camera, at, 0.003, rng).range_m, camera, at);
+  }
+  // 5 cm sideways, 10 cm closer and turned 3 degrees, with no hint: every ray marches.
+  Eigen::Isometry3d novel = Eigen::Isometry3d::Identity();
+  novel.translation() = Eigen::Vector3d(0.05, 0.0, 0.1);
+  novel.linear() = Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const RenderError error = CompareWithPlane(volume.Render(camera, novel, {}), camera, novel);
+  std::printf("novel pose: rendered RMS %.2f mm, %.0f %% of pixels\n", 1000 * error.rms_m,
+              100 * error.valid_fraction);
+  EXPECT_LT(error.rms_m, 0.003);
+  EXPECT_GT(error.valid_fraction, 0.9);
+}
+
+TEST_P(TsdfVolumeTest, AllocatesBlocksOnlyNearTheSurface) {
+  const CameraModel camera = Camera();
+  std::mt19937 rng(5);
+  TsdfVolume volume{TsdfConfig{}};
+  volume.Integrate(NoisyPlane(camera, Eigen::Isometry3d::Identity(), 0.003, rng).range_m, camera,
+                   Eigen::Isometry3d::Identity());
+  // The plane seen is about 1.9 m x 1.4 m; a 12 cm block band two blocks deep over it is ~400
+  // blocks; a dense volume over the view would be thousands.
+  std::printf("blocks after one frame: %zu (%.1f MB)\n", volume.block_count(),
+              volume.memory_bytes() / 1e6);
+  EXPECT_GT(volume.block_count(), 100u);
+  EXPECT_LT(volume.block_count(), 800u);
+}
+
+TEST_P(TsdfVolumeTest, AnEmptyMapRendersNothing) {
+  const CameraModel camera = Camera();
+  const TsdfVolume volume{TsdfConfig{}};
+  std::mt19937 rng(6);
+  const RangeImage hint = NoisyPlane(camera, Eigen::Isometry3d::Identity(), 0.003, rng);
+  for (const std::vector<float>& rendered :
+       {volume.Render(camera, Eigen::Isometry3d::Identity(), hint.range_m),
+        volume.Render(camera, Eigen::Isometry3d::Identity(), {})})
+    for (const float r : rendered) ASSERT_TRUE(std::isnan(r));
+}
+
+INSTANTIATE_TEST_SUITE_P(RangeKinds, TsdfVolumeTest,
+                         ::testing::Values(RangeKind::kRadial, RangeKind::kZDepth),
+                         [](const ::testing::TestParamInfo<RangeKind>& info) {
+                           return info.param == RangeKind::kRadial ? "Radial" : "ZDepth";
+                         });
+
+}  // namespace
+}  // namespace sightline::core
