@@ -201,13 +201,17 @@ int main(int argc, char** argv) {
   // degeneracy freeze, recovery. With two frames the prior has no motion to extrapolate yet, so
   // this measures what the rest adds to a step from rest.
   const core::TrackerConfig best = core::DefaultTrackerConfig();
+  core::TrackerConfig model = best;  // `sightline track --model`
+  model.model = true;
   const std::vector<Variant> variants = {
       {"paper (1 level)", 64, 64, paper},
       {"pyramid_levels=3", 64, 64, pyramid},
       {"default", 64, 64, best},
+      {"default + model", 64, 64, model},
       {"paper (1 level)", 160, 120, paper},
       {"pyramid_levels=3", 160, 120, pyramid},
       {"default", 160, 120, best},
+      {"default + model", 160, 120, model},
   };
 
   if (from_rest) {

@@ -115,6 +115,10 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
 bool Tracker::Healthy(const IcpResult& r) const {
   if (!r.converged) return false;
   if (!config_.recovery) return true;  // the paper: converged is tracked
+  return PairsHealthy(r);
+}
+
+bool Tracker::PairsHealthy(const IcpResult& r) const {
   return r.inliers >= config_.loss_min_inlier_ratio * r.samples &&
          r.rms_residual_sigmas <= config_.loss_max_rms_sigmas &&
          r.degeneracy.degenerate_directions <= config_.loss_max_degenerate_directions;
@@ -199,6 +203,13 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     // is what the motion prior cannot know). Of the healthy results for a keyframe the one with
     // the most pairs wins: a wrong minimum pairs fewer.
     out.lost = true;
+    // An alignment that ran out of iterations while its pairs agree within the noise (it slides
+    // slowly along a weakly constrained direction) is usually right: a re-alignment must pair
+    // more than it does to replace it (measured: 160x120 sideways at 90 cm/s, 88 % paired at
+    // 1.0 sigma, not converged after 30 iterations; the best re-alignment paired 61 % and was
+    // 23 cm off).
+    const IcpResult unconverged = out.icp;
+    const bool unconverged_plausible = !unconverged.converged && PairsHealthy(unconverged);
     std::vector<Eigen::Isometry3d> starts = {T_world_predicted, T_world_last_};
     for (int axis = 0; axis < 3; ++axis)
       for (const double angle_rad :
@@ -217,11 +228,17 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
             config_.recovery_max_distance_scale);
         attempts_iterations += r.iterations;
         if (!Healthy(r) || (out.recovered && r.inliers <= out.icp.inliers)) continue;
+        if (unconverged_plausible && r.inliers <= unconverged.inliers) continue;
         reference_ = kf->levels;
         T_world_reference_ = kf->T_world_sensor;
         out.icp = r;
         out.tracked = out.recovered = true;
       }
+    }
+    if (!out.tracked && unconverged_plausible) {
+      // No re-alignment paired more: the first alignment stands (against the reference).
+      out.icp = unconverged;
+      out.tracked = out.recovered = true;
     }
   }
   out.icp.iterations = attempts_iterations;

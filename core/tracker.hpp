@@ -150,6 +150,8 @@ class Tracker {
                          const Eigen::Isometry3d& T_scene_model_init,
                          double coarse_distance_scale = 1.0) const;
   bool Healthy(const IcpResult& result) const;
+  // Healthy's tests of the pairs (inlier ratio, residual, degeneracy) without convergence.
+  bool PairsHealthy(const IcpResult& result) const;
   // The constant-velocity prediction for a frame captured at t_capture_ns.
   Eigen::Isometry3d Predict(int64_t t_capture_ns) const;
   struct Keyframe {

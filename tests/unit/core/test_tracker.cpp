@@ -30,8 +30,10 @@ struct SequenceRun {
 // never captured, as if the link lost them.
 SequenceRun TrackSequence(const sim::Scene& scene, const Trajectory& truth,
                           const TrackerConfig& config, uint64_t seed,
-                          const std::vector<int>& dropped = {}, double exposure = 3.0) {
+                          const std::vector<int>& dropped = {}, double exposure = 3.0,
+                          const CameraModel& camera = sim::Dp200Config{}.camera) {
   sim::Dp200Config sensor;
+  sensor.camera = camera;
   sensor.exposure = exposure;
   sensor.seed = seed;
   sim::Dp200Simulator dp200(sensor);
@@ -207,6 +209,43 @@ TEST(Tracker, DroppedFramesSequenceRecovers) {
   EXPECT_LT(Ate(best), 0.02);
   // Without recovery the turn is missed and the rest of the run is off.
   EXPECT_GT(Ate(without), 0.05);
+}
+
+TEST(Tracker, AnUnconvergedAlignmentIsReplacedOnlyByOneThatPairsMore) {
+  // 160x120, sideways from rest at 2 m/s^2 to 90 cm/s (13.5 cm per 150 ms frame), then
+  // cruising: frame 6 did not converge within the iteration limit while 88 % of its samples paired
+  // at 1.0 sigma; the recovery used to replace it by a re-alignment that paired 61 % and was
+  // 23.6 cm off (bench/speed_limits.cpp --in-motion, seed 1).
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  CameraModel camera;
+  camera.width = 160;
+  camera.height = 120;
+  camera.fx = camera.fy = 0.96 * 160;
+  camera.cx = 79.5;
+  camera.cy = 59.5;
+  Trajectory truth;
+  for (const double x : {0.0, 0.0225, 0.09, 0.2025, 0.3375, 0.4725, 0.6075}) {
+    StampedPose pose;
+    pose.t_s = 0.15 * static_cast<double>(truth.size());
+    pose.T_world_sensor.translation() = Eigen::Vector3d(-1.1 + x, 0, 0);
+    truth.push_back(pose);
+  }
+  const SequenceRun run =
+      TrackSequence(room, truth, DefaultTrackerConfig(), /*seed=*/101, {}, 3.0, camera);
+  double max_step_error_m = 0;
+  for (size_t k = 1; k < truth.size(); ++k) {
+    const Eigen::Vector3d step_true =
+        run.truth[k].T_world_sensor.translation() - run.truth[k - 1].T_world_sensor.translation();
+    const Eigen::Vector3d step = run.estimate[k].T_world_sensor.translation() -
+                                 run.estimate[k - 1].T_world_sensor.translation();
+    max_step_error_m = std::max(max_step_error_m, (step - step_true).norm());
+  }
+  std::printf(
+      "160x120 sideways to 90 cm/s: %d untracked, %d lost, %d recovered, max step error "
+      "%.1f mm\n",
+      run.untracked, run.lost, run.recovered, 1000 * max_step_error_m);
+  EXPECT_EQ(run.untracked, 0);
+  EXPECT_LT(max_step_error_m, 0.02);
 }
 
 TEST(Tracker, FrameToModelDriftsLessOnTheRobotRun) {
