@@ -38,6 +38,8 @@ constexpr FlagSpec kFlags[] = {
     {"no-window", nullptr, "keep pixels outside the noise model's valid intensity window"},
     {"no-bias", nullptr, "do not subtract the noise model's range bias"},
     {"method", "M", "default | paper: the session's tracker (default: the server's)"},
+    {"model", nullptr,
+     "the session tracks frame-to-model, against a TSDF map (as sightline track --model)"},
     {"modulation-mhz", "F", "usb: modulation frequency, MHz (default 20: unambiguous 7.49 m)"},
     {"shutter-us", "N", "usb: exposure / shutter time, microseconds (default 1000)"},
     {"cmr", "N", "usb: ambient-light cancellations (CMR count) per frame (default 1)"},
@@ -88,7 +90,7 @@ std::string AgentUsage() {
       "usage: sightline-agent --server HOST:PORT --session NAME --source sim|replay:DIR|usb\n"
       "                       [--sensor FILE|PRESET] [--frames N] [--rate HZ|max] [--spool DIR]\n"
       "                       [--spool-max-mb N] [--median XxYxT] [--no-window] [--no-bias]\n"
-      "                       [--method default|paper] [--retention all|keyframes|none]\n"
+      "                       [--method default|paper] [--model] [--retention all|keyframes|none]\n"
       "                       [--modulation-mhz F] [--shutter-us N] [--cmr N]   (usb)\n"
       "Captures range frames, filters them (validity window, bias correction, optional median),\n"
       "spools them durably on disk and streams them to a sightline-server, which registers and\n"
@@ -283,6 +285,7 @@ AgentFlagsResult ParseAgentFlags(std::span<const std::string> args, const std::s
     else
       return fail("--method: expected default or paper, got '" + method + "'");
   }
+  options.model = values.count("model") > 0;
   if (values.count("retention")) {
     const std::string& retention = values["retention"];
     if (retention == "all")

@@ -141,6 +141,7 @@ v1::TrackerParameters Resolved(const v1::TrackerParameters& in) {
     p = DefaultTrackerParameters();
     if (in.mesh_every() > 0) p.set_mesh_every(in.mesh_every());
     if (in.mesh_width() > 0) p.set_mesh_width(in.mesh_width());
+    p.set_model(in.model());
     return p;
   }
   if (in.method() == v1::TRACKING_METHOD_PAPER) {
@@ -190,6 +191,7 @@ std::string FromProto(const v1::TrackerParameters& in, core::TrackerConfig* out)
   config.keyframes = p.keyframes();
   config.icp.max_samples = static_cast<int>(p.max_samples());
   config.icp.max_iterations = static_cast<int>(p.max_iterations());
+  config.model = p.model();
   *out = config;
   return "";
 }

@@ -161,6 +161,43 @@ TEST(Tracker, RestoredFromItsStateContinuesBitIdentically) {
   }
 }
 
+// With frame-to-model tracking the map is not part of the state: a restored tracker rebuilds it
+// from the reference and the newest frame, and continues within a centimetre of one that never
+// stopped (the service's restart of a --model session).
+TEST(Tracker, RestoredWithModelRebuildsTheMapAndContinues) {
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  sim::Dp200Config sensor;
+  sensor.exposure = 3.0;
+  sensor.seed = 5;
+  sim::Dp200Simulator dp200(sensor);
+  TrackerConfig config = DefaultTrackerConfig();
+  config.model = true;
+  const Trajectory truth = sim::RobotRunTrajectory();
+  std::vector<RangeImage> frames;
+  for (int i = 0; i < 40; ++i)
+    frames.push_back(
+        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image);
+  Tracker uninterrupted(sensor.camera, sensor.noise, config);
+  int reference_index = -1;
+  const int stop_after = 20;
+  for (int i = 0; i < stop_after; ++i)
+    if (uninterrupted.Track(frames[i]).keyframe) reference_index = i;
+  ASSERT_GE(reference_index, 0);
+  Tracker resumed(sensor.camera, sensor.noise, config);
+  resumed.Restore(uninterrupted.MotionState(), frames[reference_index], frames[stop_after - 1]);
+  double max_difference_m = 0;
+  for (int i = stop_after; i < 40; ++i) {
+    const TrackedFrame a = uninterrupted.Track(frames[i]);
+    const TrackedFrame b = resumed.Track(frames[i]);
+    EXPECT_TRUE(b.tracked) << "frame " << i;
+    max_difference_m = std::max(
+        max_difference_m, (a.T_world_sensor.translation() - b.T_world_sensor.translation()).norm());
+  }
+  std::printf("restored --model tracker: at most %.2f mm from the uninterrupted one\n",
+              1000 * max_difference_m);
+  EXPECT_LT(max_difference_m, 0.01);  // measured 4.2 mm: the two maps differ by 18 frames
+}
+
 // The paper's robot run: 150 frames at 3 Hz, 2 m with two turns in place at 3 deg/frame.
 TEST(RobotRun, TrackedEndToEndWithinTheStatedAteBound) {
   const RunResult paper = TrackRobotRun(TrackerConfig{});  // previous frame, zero-motion start

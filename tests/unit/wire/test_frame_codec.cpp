@@ -109,6 +109,17 @@ TEST(Convert, PaperAndDefaultTrackerParametersResolve) {
   EXPECT_EQ(config.pyramid_levels, 3);
   EXPECT_TRUE(config.constant_velocity);
   EXPECT_TRUE(config.keyframes);
+  EXPECT_FALSE(config.model);
+  // Frame-to-model is kept whatever the method, including the service default's.
+  for (const v1::TrackingMethod method :
+       {v1::TRACKING_METHOD_UNSPECIFIED, v1::TRACKING_METHOD_PAPER, v1::TRACKING_METHOD_CUSTOM}) {
+    v1::TrackerParameters with_model;
+    with_model.set_method(method);
+    with_model.set_model(true);
+    EXPECT_TRUE(Resolved(with_model).model()) << method;
+    ASSERT_EQ(FromProto(with_model, &config), "");
+    EXPECT_TRUE(config.model) << method;
+  }
   v1::TrackerParameters bad;
   bad.set_method(v1::TRACKING_METHOD_CUSTOM);
   bad.set_pyramid_levels(20);
