@@ -15,6 +15,7 @@
 #include "core/sim/dp200_noise_model.hpp"
 #include "core/surface_frame.hpp"
 #include "core/tracker.hpp"
+#include "core/tsdf_volume.hpp"
 #include "io/frame_memory.hpp"
 
 namespace sightline::bench {
@@ -139,7 +140,33 @@ void BM_TrackFrame(benchmark::State& state, Resolution r, core::TrackerConfig co
   state.counters["lost_ratio"] = benchmark::Counter(lost, benchmark::Counter::kAvgIterations);
 }
 
+// The frame-to-model map's two kernels on the scene frame of the pair, from its own pose: fusing
+// it (the map already holds it once, so the block set is that of a running session), and
+// rendering it with the frame as the hint (what the tracker does at each new reference).
+void BM_TsdfIntegrate(benchmark::State& state, Resolution r) {
+  const PreparedPair& p = Pair(r);
+  core::TsdfVolume volume{core::TsdfConfig{}};
+  const Eigen::Isometry3d at = Eigen::Isometry3d::Identity();
+  volume.Integrate(p.scene_image.range_m, p.camera, at);
+  for (auto _ : state) volume.Integrate(p.scene_image.range_m, p.camera, at);
+  state.counters["blocks"] = static_cast<double>(volume.block_count());
+}
+
+void BM_TsdfRender(benchmark::State& state, Resolution r) {
+  const PreparedPair& p = Pair(r);
+  core::TsdfVolume volume{core::TsdfConfig{}};
+  const Eigen::Isometry3d at = Eigen::Isometry3d::Identity();
+  volume.Integrate(p.scene_image.range_m, p.camera, at);
+  for (auto _ : state) benchmark::DoNotOptimize(volume.Render(p.camera, at, p.scene_image.range_m));
+}
+
 void Register() {
+  for (const Resolution& r : {Resolution{64, 64}, Resolution{320, 240}}) {
+    benchmark::RegisterBenchmark(Name("BM_TsdfIntegrate", r).c_str(), BM_TsdfIntegrate, r)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(Name("BM_TsdfRender", r).c_str(), BM_TsdfRender, r)
+        ->Unit(benchmark::kMillisecond);
+  }
   for (const Resolution& r : kResolutions) {
     benchmark::RegisterBenchmark(Name("BM_IcpIteration", r).c_str(), BM_IcpIteration, r)
         ->Unit(benchmark::kMicrosecond);
@@ -169,9 +196,11 @@ void Register() {
   // The default tracker (core::DefaultTrackerConfig: budget 8000, inv-var, Huber, freeze,
   // keyframes, recovery).
   const core::TrackerConfig best = core::DefaultTrackerConfig();
+  core::TrackerConfig model = best;  // sightline track --model
+  model.model = true;
   for (const auto& [suffix, config] :
        {std::pair{"/pyramid3_stride2", pyramid}, std::pair{"/pyramid3_budget8k", budget},
-        std::pair{"/default", best}}) {
+        std::pair{"/default", best}, std::pair{"/default_model", model}}) {
     for (const Resolution& r : {Resolution{320, 240}, Resolution{640, 480}}) {
       benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, suffix).c_str(), BM_TrackFrame, r,
                                    config)

@@ -162,7 +162,10 @@ std::vector<float> TsdfVolume::Render(const CameraModel& camera,
     f = block->tsdf[k];
     return SampleStatus::kOk;
   };
-  // Trilinear interpolation between the 8 voxel centres around x.
+  // Trilinear interpolation between the 8 voxel centres around x, over those observed: a voxel
+  // whose nearest pixel was a hole in every frame so far has no value, and scattered holes (22 %
+  // of a noisy 640x480 frame halved to 320x240) left most samples unusable when all 8 had to be
+  // observed. At least half of the interpolation weight must be observed.
   auto sample = [&](const Eigen::Vector3f& x, float& tsdf) {
     const Eigen::Vector3f g = x * inv_voxel_ - Eigen::Vector3f::Constant(0.5f);
     const int ix = static_cast<int>(std::floor(g.x()));
@@ -170,14 +173,28 @@ std::vector<float> TsdfVolume::Render(const CameraModel& camera,
     const int iz = static_cast<int>(std::floor(g.z()));
     const float fx = g.x() - ix, fy = g.y() - iy, fz = g.z() - iz;
     float c[8];
+    unsigned observed = 0;
     for (int n = 0; n < 8; ++n) {
       const SampleStatus s = voxel_at(ix + (n & 1), iy + ((n >> 1) & 1), iz + (n >> 2), c[n]);
-      if (s != SampleStatus::kOk) return s;
+      if (s == SampleStatus::kNoBlock && n == 0) return s;  // the caller may step a block
+      if (s == SampleStatus::kOk) observed |= 1u << n;
     }
-    const float c00 = c[0] + fx * (c[1] - c[0]), c10 = c[2] + fx * (c[3] - c[2]);
-    const float c01 = c[4] + fx * (c[5] - c[4]), c11 = c[6] + fx * (c[7] - c[6]);
-    const float c0 = c00 + fy * (c10 - c00), c1 = c01 + fy * (c11 - c01);
-    tsdf = c0 + fz * (c1 - c0);
+    if (observed == 0xFF) {
+      const float c00 = c[0] + fx * (c[1] - c[0]), c10 = c[2] + fx * (c[3] - c[2]);
+      const float c01 = c[4] + fx * (c[5] - c[4]), c11 = c[6] + fx * (c[7] - c[6]);
+      const float c0 = c00 + fy * (c10 - c00), c1 = c01 + fy * (c11 - c01);
+      tsdf = c0 + fz * (c1 - c0);
+      return SampleStatus::kOk;
+    }
+    float sum = 0, weight = 0;
+    for (int n = 0; n < 8; ++n) {
+      if (!(observed & (1u << n))) continue;
+      const float w = ((n & 1) ? fx : 1 - fx) * ((n & 2) ? fy : 1 - fy) * ((n & 4) ? fz : 1 - fz);
+      sum += w * c[n];
+      weight += w;
+    }
+    if (!(weight >= 0.5f)) return SampleStatus::kUnobserved;
+    tsdf = sum / weight;
     return SampleStatus::kOk;
   };
 

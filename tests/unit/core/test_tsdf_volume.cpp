@@ -110,6 +110,33 @@ TEST_P(TsdfVolumeTest, RendersTheSurfaceFromAPoseItWasNotSeenFrom) {
   EXPECT_GT(error.valid_fraction, 0.9);
 }
 
+TEST_P(TsdfVolumeTest, AFrameWithScatteredHolesStillRenders) {
+  // 22 % of the pixels invalid at random (a noisy 640x480 frame halved for tracking looks so):
+  // voxels whose nearest pixel is a hole stay unobserved, and the render interpolates over the
+  // observed ones. Requiring all 8 observed rendered 43 % of such a frame's valid pixels.
+  const CameraModel camera = Camera();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  RangeImage frame = NoisyPlane(camera, Eigen::Isometry3d::Identity(), 0.003, rng);
+  int valid = 0;
+  for (float& r : frame.range_m) {
+    if (unit(rng) < 0.22) r = kInvalidRange;
+    valid += r > 0 ? 1 : 0;
+  }
+  TsdfVolume volume{TsdfConfig{}};
+  volume.Integrate(frame.range_m, camera, Eigen::Isometry3d::Identity());
+  const std::vector<float> rendered =
+      volume.Render(camera, Eigen::Isometry3d::Identity(), frame.range_m);
+  int rendered_where_valid = 0;
+  for (size_t k = 0; k < rendered.size(); ++k)
+    rendered_where_valid += frame.range_m[k] > 0 && std::isfinite(rendered[k]) ? 1 : 0;
+  const RenderError error = CompareWithPlane(rendered, camera, Eigen::Isometry3d::Identity());
+  std::printf("22 %% holes: rendered %.0f %% of the valid pixels, RMS %.2f mm\n",
+              100.0 * rendered_where_valid / valid, 1000 * error.rms_m);
+  EXPECT_GT(rendered_where_valid, 0.9 * valid);
+  EXPECT_LT(error.rms_m, 0.004);
+}
+
 TEST_P(TsdfVolumeTest, AllocatesBlocksOnlyNearTheSurface) {
   const CameraModel camera = Camera();
   std::mt19937 rng(5);
