@@ -139,6 +139,19 @@ std::vector<float> TsdfVolume::Render(const CameraModel& camera,
   const int w = camera.width, h = camera.height;
   std::vector<float> out(static_cast<size_t>(w) * h, kInvalidRange);
   const bool hinted = hint_range_m.size() == out.size();
+  // A ray without a hint searches the range the hints span (min_range_m to max_range_m when there
+  // are none): the empty space beyond took 13 % of a 320x240 render (BM_TsdfRender).
+  float nearest_hint = static_cast<float>(config_.max_range_m), farthest_hint = 0;
+  if (hinted)
+    for (const float r : hint_range_m)
+      if (r > 0) {  // NaN compares false
+        nearest_hint = std::min(nearest_hint, r);
+        farthest_hint = std::max(farthest_hint, r);
+      }
+  if (!(farthest_hint > 0)) {
+    nearest_hint = static_cast<float>(config_.min_range_m);
+    farthest_hint = static_cast<float>(config_.max_range_m);
+  }
   const Eigen::Matrix3f R = T_world_sensor.linear().cast<float>();
   const Eigen::Vector3f t = T_world_sensor.translation().cast<float>();
   const float voxel = static_cast<float>(config_.voxel_m);
@@ -205,11 +218,9 @@ std::vector<float> TsdfVolume::Render(const CameraModel& camera,
           camera.range_kind == RangeKind::kRadial ? camera.UnitRay(u, v) : camera.RayZ1(u, v);
       const Eigen::Vector3f direction = R * ray.cast<float>();
       const bool has_hint = hinted && hint_range_m[k] > 0;
-      float s = has_hint
-                    ? std::max(static_cast<float>(config_.min_range_m), hint_range_m[k] - trunc)
-                    : static_cast<float>(config_.min_range_m);
-      const float end =
-          has_hint ? hint_range_m[k] + trunc : static_cast<float>(config_.max_range_m);
+      float s = std::max(static_cast<float>(config_.min_range_m),
+                         (has_hint ? hint_range_m[k] : nearest_hint) - trunc);
+      const float end = (has_hint ? hint_range_m[k] : farthest_hint) + trunc;
       bool have_front = false;  // the previous sample was observed and in front of a surface
       float s_front = 0, f_front = 0;
       while (s <= end) {

@@ -26,8 +26,8 @@ struct TsdfConfig {
   // neighbouring samples at the frame's farthest range lie within half a block (8 voxels) of
   // each other, so that every block a surface passes through is still reached.
   int allocation_stride_px = 0;
-  double min_range_m = 0.2;  // rays without a hint march from here ...
-  double max_range_m = 8.0;  // ... to here
+  double min_range_m = 0.2;  // no ray starts nearer; a render without any hint marches from
+  double max_range_m = 8.0;  // min_range_m to here
 };
 
 class TsdfVolume {
@@ -42,7 +42,8 @@ class TsdfVolume {
   // The map's surface as a range image seen from T_world_sensor (NaN where no surface is found).
   // `hint_range_m` (same size, or empty): where each ray should find the surface, e.g. the frame
   // just fused from this pose; a ray then searches only within 2 truncation distances of it,
-  // and a ray without a hint marches from min_range_m to max_range_m.
+  // and a ray without a hint searches the range the hints span (min_range_m to max_range_m when
+  // there are no hints).
   std::vector<float> Render(const CameraModel& camera, const Eigen::Isometry3d& T_world_sensor,
                             const std::vector<float>& hint_range_m) const;
 
