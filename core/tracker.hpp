@@ -140,8 +140,8 @@ class Tracker {
   // `finest_intensity`, when not null, receives the finest level's intensities.
   Pyramid BuildPyramid(const RangeImage& frame,
                        std::vector<float>* finest_intensity = nullptr) const;
-  // Fuses a tracked frame into the map; then, when it becomes the reference, the scene to align
-  // to is the map rendered at its pose (with the frame's intensities for the noise model).
+  // With `model` on, what a frame that becomes the reference is replaced by: the map rendered at
+  // its pose, with the frame's intensities (so that the noise model gives the same sigma).
   PyramidPtr RenderModel(const SurfaceFrame& frame, const std::vector<float>& intensity,
                          const Eigen::Isometry3d& T_world_sensor) const;
   // Adds the triangle planes a scene needs (SurfaceFrame::planes) to every level, once.
