@@ -43,20 +43,23 @@ void TsdfVolume::Integrate(const std::vector<float>& range_m, const CameraModel&
   ++integrations_;
   const double block_m = config_.voxel_m * kBlockSide;
   const double trunc = config_.truncation_m;
+  float farthest = 0;
+  for (const float r : range_m)
+    if (r > farthest) farthest = r;  // NaN compares false
+  if (!(farthest > 0)) return;       // nothing measured
   int stride = config_.allocation_stride_px;
   if (stride <= 0) {
-    float farthest = 0;
-    for (const float r : range_m)
-      if (r > farthest) farthest = r;  // NaN compares false
     const double spacing_px = 0.5 * block_m * std::min(camera.fx, camera.fy) / farthest;
-    stride = std::clamp(static_cast<int>(spacing_px), 1, kBlockSide);
+    stride = static_cast<int>(std::clamp(spacing_px, 1.0, static_cast<double>(kBlockSide)));
   }
   // Blocks within the truncation band of the sampled pixels, each listed once.
   std::vector<int> touched;
   auto touch = [&](const Eigen::Vector3d& x) {
-    const int index = FindOrAdd(static_cast<int>(std::floor(x.x() / block_m)),
-                                static_cast<int>(std::floor(x.y() / block_m)),
-                                static_cast<int>(std::floor(x.z() / block_m)));
+    const Eigen::Vector3d b = (x / block_m).array().floor();
+    if (!b.allFinite() || !(b.cwiseAbs().maxCoeff() < kKeyBias))
+      return;  // not finite, or beyond the key's range
+    const int index =
+        FindOrAdd(static_cast<int>(b.x()), static_cast<int>(b.y()), static_cast<int>(b.z()));
     if (stamp_[index] == integrations_) return;
     stamp_[index] = integrations_;
     touched.push_back(index);

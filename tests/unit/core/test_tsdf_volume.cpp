@@ -151,6 +151,20 @@ TEST_P(TsdfVolumeTest, AllocatesBlocksOnlyNearTheSurface) {
   EXPECT_LT(volume.block_count(), 800u);
 }
 
+TEST_P(TsdfVolumeTest, FramesWithNothingToFuseAreIgnored) {
+  // An all-invalid frame, and a valid one from a pose that is not finite: nothing is allocated.
+  const CameraModel camera = Camera();
+  TsdfVolume volume{TsdfConfig{}};
+  volume.Integrate(RangeImage(camera.width, camera.height).range_m, camera,
+                   Eigen::Isometry3d::Identity());
+  std::mt19937 rng(8);
+  Eigen::Isometry3d lost = Eigen::Isometry3d::Identity();
+  lost.translation().x() = std::nan("");
+  volume.Integrate(NoisyPlane(camera, Eigen::Isometry3d::Identity(), 0.003, rng).range_m, camera,
+                   lost);
+  EXPECT_EQ(volume.block_count(), 0u);
+}
+
 TEST_P(TsdfVolumeTest, AnEmptyMapRendersNothing) {
   const CameraModel camera = Camera();
   const TsdfVolume volume{TsdfConfig{}};
