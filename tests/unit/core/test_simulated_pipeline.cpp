@@ -195,7 +195,7 @@ TEST(Tracker, RestoredWithModelRebuildsTheMapAndContinues) {
   }
   std::printf("restored --model tracker: at most %.2f mm from the uninterrupted one\n",
               1000 * max_difference_m);
-  EXPECT_LT(max_difference_m, 0.01);  // measured 4.2 mm: the two maps differ by 18 frames
+  EXPECT_LT(max_difference_m, 0.01);  // measured 4.1 mm: the two maps differ by 18 frames
 }
 
 // The paper's robot run: 150 frames at 3 Hz, 2 m with two turns in place at 3 deg/frame.
