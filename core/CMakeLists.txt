@@ -4,7 +4,8 @@ file(GLOB SIGHTLINE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 add_library(sightline_core ${SIGHTLINE_CORE_SOURCES})
 add_library(sightline::core ALIAS sightline_core)
 target_include_directories(sightline_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sightline_core PUBLIC Eigen3::Eigen)
+find_package(Threads REQUIRED)  # Tracker::FuseInBackground (std::async)
+target_link_libraries(sightline_core PUBLIC Eigen3::Eigen Threads::Threads)
 # No errno from sqrt and no floating-point traps (nothing in the core reads either): GCC may then
 # turn the per-pixel selects into vector code. Results are unchanged (IEEE arithmetic as before).
 target_compile_options(sightline_core PRIVATE -fno-math-errno -fno-trapping-math)

@@ -308,9 +308,18 @@ inline Float4 KernelWeight4(RobustKernel kernel, Float4 r, Float4 inv_sigma, flo
 // Built twice, for AVX2 and for baseline x86-64, chosen at load time: the same 4-lane arithmetic,
 // with AVX2's 3-operand encoding (fewer register moves: ~15 % faster here). Not FMA: contracted
 // products round differently from the scalar pass, and results must not depend on the CPU.
-__attribute__((target_clones("avx2", "default"))) NormalEquations AccumulateBatched(
-    const SampleLanes& lanes, const SurfaceFrame& scene, const TrianglePlane* planes,
-    const Eigen::Isometry3d& T_scene_model, const IcpConfig& config) {
+// Not under ThreadSanitizer: the clone's resolver runs while the program is being loaded, before
+// the TSan runtime is, and its instrumented entry crashed there.
+#if defined(__x86_64__) && !defined(__SANITIZE_THREAD__)
+#define SIGHTLINE_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
+#else
+#define SIGHTLINE_AVX2_CLONE
+#endif
+SIGHTLINE_AVX2_CLONE NormalEquations AccumulateBatched(const SampleLanes& lanes,
+                                                       const SurfaceFrame& scene,
+                                                       const TrianglePlane* planes,
+                                                       const Eigen::Isometry3d& T_scene_model,
+                                                       const IcpConfig& config) {
   NormalEquations eq;
   const Eigen::Matrix3f R = T_scene_model.linear().cast<float>();
   const Eigen::Vector3f t = T_scene_model.translation().cast<float>();

@@ -48,6 +48,27 @@ Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const Track
   }
 }
 
+Tracker::~Tracker() {
+  if (fusion_.valid()) fusion_.wait();  // not get(): a destructor must not throw
+}
+
+void Tracker::Fuse(PyramidPtr frame, const Eigen::Isometry3d& T_world_sensor) {
+  WaitForFusion();  // fusions run in frame order
+  if (!fuse_in_background_) {
+    model_->Integrate(frame->front().range_m, cameras_[0], T_world_sensor);
+    return;
+  }
+  // The pyramid is shared, so it outlives the fusion; only its range is read here (a later
+  // MakeScene on the same pyramid writes its planes, another member).
+  fusion_ = std::async(std::launch::async, [this, frame = std::move(frame), T_world_sensor] {
+    model_->Integrate(frame->front().range_m, cameras_[0], T_world_sensor);
+  });
+}
+
+void Tracker::WaitForFusion() {
+  if (fusion_.valid()) fusion_.get();
+}
+
 Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame,
                                        std::vector<float>* finest_intensity) const {
   Pyramid pyramid;
@@ -71,7 +92,8 @@ Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame,
 
 Tracker::PyramidPtr Tracker::RenderModel(const SurfaceFrame& frame,
                                          const std::vector<float>& intensity,
-                                         const Eigen::Isometry3d& T_world_sensor) const {
+                                         const Eigen::Isometry3d& T_world_sensor) {
+  WaitForFusion();
   RangeImage rendered;
   rendered.width = frame.width();
   rendered.height = frame.height();
@@ -162,7 +184,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
       out.keyframe = true;
       PyramidPtr scene = pyramid;
       if (model_) {
-        model_->Integrate(pyramid->front().range_m, cameras_[0], T_world_last_);
+        Fuse(pyramid, T_world_last_);
         scene = RenderModel(pyramid->front(), prepared.finest_intensity_, T_world_last_);
       }
       MakeScene(*scene);
@@ -253,8 +275,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
   last_tracked_ = out.tracked;
   T_world_last_ = out.T_world_sensor;
 
-  if (out.tracked && model_)
-    model_->Integrate(pyramid->front().range_m, cameras_[0], out.T_world_sensor);
+  if (out.tracked && model_) Fuse(pyramid, out.T_world_sensor);
   if (out.tracked) {
     bool new_reference = true;  // the paper: every frame is the next one's reference
     if (config_.keyframes) {
@@ -316,6 +337,7 @@ void Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   reference_.reset();
   recent_keyframes_.clear();
   // The map is not part of the state: it restarts from the two frames the state names.
+  WaitForFusion();
   if (model_) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
   if (state.has_reference) {
     std::vector<float> reference_intensity;

@@ -8,6 +8,7 @@
 // frame-to-keyframe tracking, a robust kernel and the degeneracy freeze (IcpConfig), and
 // tracking-loss detection with recovery against recent keyframes; each can be switched on
 // separately and is measured against it. DefaultTrackerConfig() is the measured best of them.
+#include <future>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -103,6 +104,14 @@ class PreparedFrame {
 class Tracker {
  public:
   Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config);
+  ~Tracker();
+  Tracker(const Tracker&) = delete;
+  Tracker& operator=(const Tracker&) = delete;
+
+  // With `model` on: fuse each frame into the map on another thread while the next frame
+  // registers (registration reads only its reference, never the map). Fusions still run one
+  // after another in frame order, and a render waits for them, so results are identical.
+  void FuseInBackground(bool on) { fuse_in_background_ = on; }
 
   // Registers the next frame. Precondition: frame size equals the camera's.
   TrackedFrame Track(const RangeImage& frame) { return Track(Prepare(frame)); }
@@ -143,7 +152,7 @@ class Tracker {
   // With `model` on, what a frame that becomes the reference is replaced by: the map rendered at
   // its pose, with the frame's intensities (so that the noise model gives the same sigma).
   PyramidPtr RenderModel(const SurfaceFrame& frame, const std::vector<float>& intensity,
-                         const Eigen::Isometry3d& T_world_sensor) const;
+                         const Eigen::Isometry3d& T_world_sensor);
   // Adds the triangle planes a scene needs (SurfaceFrame::planes) to every level, once.
   static void MakeScene(Pyramid& pyramid);
   IcpResult AlignPyramid(const Pyramid& model, const Pyramid& scene,
@@ -174,7 +183,13 @@ class Tracker {
   int64_t last_interval_ns_ = 0;  // the interval T_last_motion_ spans (0 = unknown)
   bool last_tracked_ = true;      // the newest frame registered (its pose is not a prediction)
   std::vector<Keyframe> recent_keyframes_;  // recovery only: newest last, the reference among them
-  std::unique_ptr<TsdfVolume> model_;       // config_.model only
+  // Fuses a tracked frame into the map, now or (FuseInBackground) on another thread.
+  void Fuse(PyramidPtr frame, const Eigen::Isometry3d& T_world_sensor);
+  void WaitForFusion();  // before anything reads or replaces the map
+
+  std::unique_ptr<TsdfVolume> model_;  // config_.model only
+  bool fuse_in_background_ = false;
+  std::future<void> fusion_;  // the background fusion in progress, if any
 };
 
 }  // namespace sightline::core

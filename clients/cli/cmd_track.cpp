@@ -73,7 +73,8 @@ constexpr FlagSpec kTrackFlags[] = {
     {"stats-json", "FILE", "also write a JSON summary: counts, ms/frame (median, p95), per frame"},
     {"threads", "N",
      "1 | 2: with 2, the next frame is corrected, filtered and prepared on a second thread while "
-     "this one registers (the same results; default 1)"},
+     "this one registers, and --model fuses each frame into the map while the next registers "
+     "(the same results; default 1)"},
 };
 
 void PrintTrackUsage(std::FILE* out) {
@@ -316,6 +317,7 @@ int RunTrack(std::span<const std::string> args) {
              : Eigen::Isometry3d::Identity();
 
   core::Tracker tracker(sensor_used.camera, sensor_used.noise, config);
+  tracker.FuseInBackground(threads == 2);
   if (tracker.levels() < config.pyramid_levels)
     std::fprintf(stderr,
                  "track: --pyramid %d: using %d level(s), the coarsest of 32x24 px or more\n",

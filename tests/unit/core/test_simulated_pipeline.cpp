@@ -198,6 +198,33 @@ TEST(Tracker, RestoredWithModelRebuildsTheMapAndContinues) {
   EXPECT_LT(max_difference_m, 0.01);  // measured 4.1 mm: the two maps differ by 18 frames
 }
 
+// Fusing into the map on another thread (sightline track --model --threads 2) changes nothing.
+TEST(Tracker, ModelFusedInBackgroundGivesIdenticalPoses) {
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  sim::Dp200Config sensor;
+  sensor.exposure = 3.0;
+  sensor.seed = 6;
+  sim::Dp200Simulator dp200(sensor);
+  TrackerConfig config = DefaultTrackerConfig();
+  config.model = true;
+  const Trajectory truth = sim::RobotRunTrajectory();
+  Tracker foreground(sensor.camera, sensor.noise, config);
+  Tracker background(sensor.camera, sensor.noise, config);
+  background.FuseInBackground(true);
+  int keyframes = 0;
+  for (int i = 0; i < 60; ++i) {
+    const RangeImage frame =
+        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image;
+    const TrackedFrame a = foreground.Track(frame);
+    const TrackedFrame b = background.Track(frame);
+    keyframes += a.keyframe ? 1 : 0;
+    EXPECT_EQ(a.keyframe, b.keyframe);
+    EXPECT_EQ(a.icp.iterations, b.icp.iterations);
+    ASSERT_TRUE(a.T_world_sensor.matrix() == b.T_world_sensor.matrix()) << "frame " << i;
+  }
+  EXPECT_GT(keyframes, 2);  // renders (which wait for the fusions) happened along the way
+}
+
 // The paper's robot run: 150 frames at 3 Hz, 2 m with two turns in place at 3 deg/frame.
 TEST(RobotRun, TrackedEndToEndWithinTheStatedAteBound) {
   const RunResult paper = TrackRobotRun(TrackerConfig{});  // previous frame, zero-motion start
