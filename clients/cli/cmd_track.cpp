@@ -260,6 +260,8 @@ int RunTrack(std::span<const std::string> args) {
     return report.Usage("--keyframe-distance and --keyframe-angle must be positive");
   config.keyframe_translation_m = keyframe_m.value;
   config.keyframe_rotation_rad = keyframe_deg.value * M_PI / 180;
+  if ((flags.Has("voxel") || flags.Has("truncation")) && !config.model)
+    return report.Usage("--voxel and --truncation set the map of --model, which is off");
   const FlagNumber voxel_m = GetDouble(flags, "voxel", config.tsdf.voxel_m);
   const FlagNumber truncation_m = GetDouble(flags, "truncation", config.tsdf.truncation_m);
   for (const FlagNumber* n : {&voxel_m, &truncation_m})

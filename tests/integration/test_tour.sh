@@ -107,6 +107,8 @@ expect_one_line_error "--truncation under 2 voxels" "$SL" track "$tmp/run" -o "$
   --model --voxel 0.02 --truncation 0.03
 expect_one_line_error "--model and --no-model" "$SL" track "$tmp/run" -o "$tmp/x.tum" --model \
   --no-model
+expect_one_line_error "--voxel without --model" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
+  --voxel 0.01
 [ ! -e "$tmp/x.tum" ] || fail "a failed track wrote $tmp/x.tum"
 
 echo "PASS: tour"
