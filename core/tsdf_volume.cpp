@@ -141,6 +141,7 @@ std::vector<float> TsdfVolume::Render(const CameraModel& camera,
                                       const std::vector<float>& hint_range_m) const {
   const int w = camera.width, h = camera.height;
   std::vector<float> out(static_cast<size_t>(w) * h, kInvalidRange);
+  if (!T_world_sensor.matrix().allFinite()) return out;  // no pose, nothing seen
   const bool hinted = hint_range_m.size() == out.size();
   // A ray without a hint searches the range the hints span (min_range_m to max_range_m when there
   // are none): the empty space beyond took 13 % of a 320x240 render (BM_TsdfRender).

@@ -176,6 +176,17 @@ TEST_P(TsdfVolumeTest, AnEmptyMapRendersNothing) {
     for (const float r : rendered) ASSERT_TRUE(std::isnan(r));
 }
 
+TEST_P(TsdfVolumeTest, APoseThatIsNotFiniteRendersNothing) {
+  const CameraModel camera = Camera();
+  std::mt19937 rng(9);
+  const RangeImage frame = NoisyPlane(camera, Eigen::Isometry3d::Identity(), 0.003, rng);
+  TsdfVolume volume{TsdfConfig{}};
+  volume.Integrate(frame.range_m, camera, Eigen::Isometry3d::Identity());
+  Eigen::Isometry3d lost = Eigen::Isometry3d::Identity();
+  lost.linear()(0, 0) = std::nan("");
+  for (const float r : volume.Render(camera, lost, frame.range_m)) ASSERT_TRUE(std::isnan(r));
+}
+
 INSTANTIATE_TEST_SUITE_P(RangeKinds, TsdfVolumeTest,
                          ::testing::Values(RangeKind::kRadial, RangeKind::kZDepth),
                          [](const ::testing::TestParamInfo<RangeKind>& info) {
