@@ -1,6 +1,7 @@
 // The TSDF map behind frame-to-model tracking: fusing noisy frames of a known surface averages
-// the noise away, the map renders the surface from poses it was never seen from, nothing is
-// allocated away from surfaces, and an empty map renders nothing. Both range kinds.
+// the noise away, the map renders the surface from poses it was never seen from and through a
+// frame's scattered holes, nothing is allocated away from surfaces or from frames and poses
+// without data, and an empty map or a pose that is not finite renders nothing. Both range kinds.
 #include <gtest/gtest.h>
 
 #include <cmath>
