@@ -54,15 +54,15 @@ Tracker::~Tracker() {
 
 void Tracker::Fuse(PyramidPtr frame, const Eigen::Isometry3d& T_world_sensor) {
   WaitForFusion();  // fusions run in frame order
-  if (!fuse_in_background_) {
+  // The pyramid is shared, so it outlives a background fusion; only its range is read here (a
+  // later MakeScene on the same pyramid writes its planes, another member).
+  auto fuse = [this, frame = std::move(frame), T_world_sensor] {
     model_->Integrate(frame->front().range_m, cameras_[0], T_world_sensor);
-    return;
-  }
-  // The pyramid is shared, so it outlives the fusion; only its range is read here (a later
-  // MakeScene on the same pyramid writes its planes, another member).
-  fusion_ = std::async(std::launch::async, [this, frame = std::move(frame), T_world_sensor] {
-    model_->Integrate(frame->front().range_m, cameras_[0], T_world_sensor);
-  });
+  };
+  if (fuse_in_background_)
+    fusion_ = std::async(std::launch::async, std::move(fuse));
+  else
+    fuse();
 }
 
 void Tracker::WaitForFusion() {
@@ -333,7 +333,7 @@ void Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   last_tracked_ = state.last_tracked;
   t_last_ns_ = last.t_capture_ns;
   std::vector<float> last_intensity;
-  levels_last_ = std::make_shared<Pyramid>(BuildPyramid(last, &last_intensity));
+  levels_last_ = std::make_shared<Pyramid>(BuildPyramid(last, model_ ? &last_intensity : nullptr));
   reference_.reset();
   recent_keyframes_.clear();
   // The map is not part of the state: it restarts from the two frames the state names.
@@ -341,9 +341,9 @@ void Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   if (model_) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
   if (state.has_reference) {
     std::vector<float> reference_intensity;
-    reference_ = state.reference_is_last
-                     ? levels_last_
-                     : std::make_shared<Pyramid>(BuildPyramid(reference, &reference_intensity));
+    reference_ = state.reference_is_last ? levels_last_
+                                         : std::make_shared<Pyramid>(BuildPyramid(
+                                               reference, model_ ? &reference_intensity : nullptr));
     if (model_) {
       model_->Integrate(reference_->front().range_m, cameras_[0], T_world_reference_);
       if (!state.reference_is_last && state.last_tracked)

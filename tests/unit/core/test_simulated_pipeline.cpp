@@ -122,22 +122,30 @@ RunResult TrackRobotRun(const TrackerConfig& config) {
   return run;
 }
 
-// A service restarts trackers from stored state: a restored tracker must continue bit-identically.
-TEST(Tracker, RestoredFromItsStateContinuesBitIdentically) {
+// The first `count` frames of the robot run in the furnished room (exposure 3, noise seeded),
+// range-corrected as the robot does; the sensor is sim::Dp200Config's default otherwise.
+std::vector<RangeImage> RobotRunFrames(uint64_t seed, int count) {
   const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
   sim::Dp200Config sensor;
   sensor.exposure = 3.0;
-  sensor.seed = 5;
+  sensor.seed = seed;
   sim::Dp200Simulator dp200(sensor);
+  const Trajectory truth = sim::RobotRunTrajectory();
+  std::vector<RangeImage> frames;
+  for (int i = 0; i < count; ++i)
+    frames.push_back(
+        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image);
+  return frames;
+}
+
+// A service restarts trackers from stored state: a restored tracker must continue bit-identically.
+TEST(Tracker, RestoredFromItsStateContinuesBitIdentically) {
+  const sim::Dp200Config sensor;
   TrackerConfig config;
   config.constant_velocity = true;
   config.keyframes = true;
   config.pyramid_levels = 2;
-  const Trajectory truth = sim::RobotRunTrajectory();
-  std::vector<RangeImage> frames;
-  for (int i = 0; i < 24; ++i)
-    frames.push_back(
-        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image);
+  const std::vector<RangeImage> frames = RobotRunFrames(/*seed=*/5, 24);
 
   Tracker uninterrupted(sensor.camera, sensor.noise, config);
   Tracker before(sensor.camera, sensor.noise, config);
@@ -165,18 +173,10 @@ TEST(Tracker, RestoredFromItsStateContinuesBitIdentically) {
 // from the reference and the newest frame, and continues within a centimetre of one that never
 // stopped (the service's restart of a --model session).
 TEST(Tracker, RestoredWithModelRebuildsTheMapAndContinues) {
-  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
-  sim::Dp200Config sensor;
-  sensor.exposure = 3.0;
-  sensor.seed = 5;
-  sim::Dp200Simulator dp200(sensor);
+  const sim::Dp200Config sensor;
   TrackerConfig config = DefaultTrackerConfig();
   config.model = true;
-  const Trajectory truth = sim::RobotRunTrajectory();
-  std::vector<RangeImage> frames;
-  for (int i = 0; i < 40; ++i)
-    frames.push_back(
-        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image);
+  const std::vector<RangeImage> frames = RobotRunFrames(/*seed=*/5, 40);
   Tracker uninterrupted(sensor.camera, sensor.noise, config);
   int reference_index = -1;
   const int stop_after = 20;
@@ -200,21 +200,16 @@ TEST(Tracker, RestoredWithModelRebuildsTheMapAndContinues) {
 
 // Fusing into the map on another thread (sightline track --model --threads 2) changes nothing.
 TEST(Tracker, ModelFusedInBackgroundGivesIdenticalPoses) {
-  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
-  sim::Dp200Config sensor;
-  sensor.exposure = 3.0;
-  sensor.seed = 6;
-  sim::Dp200Simulator dp200(sensor);
+  const sim::Dp200Config sensor;
   TrackerConfig config = DefaultTrackerConfig();
   config.model = true;
-  const Trajectory truth = sim::RobotRunTrajectory();
+  const std::vector<RangeImage> frames = RobotRunFrames(/*seed=*/6, 60);
   Tracker foreground(sensor.camera, sensor.noise, config);
   Tracker background(sensor.camera, sensor.noise, config);
   background.FuseInBackground(true);
   int keyframes = 0;
   for (int i = 0; i < 60; ++i) {
-    const RangeImage frame =
-        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image;
+    const RangeImage& frame = frames[i];
     const TrackedFrame a = foreground.Track(frame);
     const TrackedFrame b = background.Track(frame);
     keyframes += a.keyframe ? 1 : 0;
