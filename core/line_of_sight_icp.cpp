@@ -305,16 +305,7 @@ inline Float4 KernelWeight4(RobustKernel kernel, Float4 r, Float4 inv_sigma, flo
   return one;
 }
 
-// Built twice, for AVX2 and for baseline x86-64, chosen at load time: the same 4-lane arithmetic,
-// with AVX2's 3-operand encoding (fewer register moves: ~15 % faster here). Not FMA: contracted
-// products round differently from the scalar pass, and results must not depend on the CPU.
-// Not under ThreadSanitizer: the clone's resolver runs while the program is being loaded, before
-// the TSan runtime is, and its instrumented entry crashed there.
-#if defined(__x86_64__) && !defined(__SANITIZE_THREAD__)
-#define SIGHTLINE_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
-#else
-#define SIGHTLINE_AVX2_CLONE
-#endif
+// AVX2's 3-operand encoding needs fewer register moves: ~15 % faster here.
 SIGHTLINE_AVX2_CLONE NormalEquations AccumulateBatched(const SampleLanes& lanes,
                                                        const SurfaceFrame& scene,
                                                        const TrianglePlane* planes,

@@ -3,7 +3,22 @@
 // ARM), for the per-pixel and per-sample loops that the compiler does not vectorise by itself. Lane
 // arithmetic is IEEE single precision, as the scalar code it replaces: results are bit-identical.
 // Comparisons give Int4 lane masks, all ones (-1) where true; NaN compares false.
+#include <cmath>
 #include <cstring>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
+
+// Marks a function to be built twice, for AVX2 and for baseline x86-64, chosen at load time: the
+// same 4-lane arithmetic with AVX2's encoding. Not FMA: contracted products round differently from
+// the scalar code, and results must not depend on the CPU. Not under ThreadSanitizer: the clone's
+// resolver runs while the program is being loaded, before the TSan runtime is, and its
+// instrumented entry crashed there.
+#if defined(__x86_64__) && !defined(__SANITIZE_THREAD__)
+#define SIGHTLINE_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
+#else
+#define SIGHTLINE_AVX2_CLONE
+#endif
 
 namespace sightline::core {
 
@@ -37,5 +52,19 @@ inline void LoadPoints4(const float* p, Float4& x, Float4& y, Float4& z) {
 
 inline Float4 Abs4(Float4 x) { return x < Float4{} ? -x : x; }
 inline Float4 Max4(Float4 a, Float4 b) { return a < b ? b : a; }  // std::max's choice per lane
+
+// Correctly rounded square root per lane (as std::sqrt; one instruction on SSE).
+inline Float4 Sqrt4(Float4 x) {
+#if defined(__SSE__)
+  return _mm_sqrt_ps(x);
+#else
+  return Float4{std::sqrt(x[0]), std::sqrt(x[1]), std::sqrt(x[2]), std::sqrt(x[3])};
+#endif
+}
+
+// base[index[lane]] per lane; every index must be valid.
+inline Float4 Gather4(const float* base, Int4 index) {
+  return Float4{base[index[0]], base[index[1]], base[index[2]], base[index[3]]};
+}
 
 }  // namespace sightline::core

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <cstring>
+#include <limits>
 
 #include "core/simd4.hpp"
 
@@ -11,6 +13,13 @@ namespace sightline::core {
 namespace {
 constexpr int kKeyBias = 1 << 20;  // block coordinates within +-2^20 blocks (+-126 km at 1.5 cm)
 enum class SampleStatus { kOk, kUnobserved, kNoBlock };
+
+// floor(x) for |x| < 2^31: std::floor is a library call on baseline x86-64 (no SSE4.1 round),
+// and took most of a render's time.
+inline int FloorToInt(float x) {
+  const int truncated = static_cast<int>(x);
+  return truncated - (x < static_cast<float>(truncated) ? 1 : 0);
+}
 }  // namespace
 
 TsdfVolume::TsdfVolume(const TsdfConfig& config)
@@ -43,19 +52,29 @@ void TsdfVolume::Integrate(const std::vector<float>& range_m, const CameraModel&
   ++integrations_;
   const double block_m = config_.voxel_m * kBlockSide;
   const double trunc = config_.truncation_m;
+  // Ranges beyond max_range_m are not used (nor NaN, which compares false).
+  const float max_range = static_cast<float>(config_.max_range_m);
   float farthest = 0;
   for (const float r : range_m)
-    if (r > farthest) farthest = r;  // NaN compares false
-  if (!(farthest > 0)) return;       // nothing measured
+    if (r > farthest && r <= max_range) farthest = r;
+  if (!(farthest > 0)) return;  // nothing measured
   int stride = config_.allocation_stride_px;
   if (stride <= 0) {
     const double spacing_px = 0.5 * block_m * std::min(camera.fx, camera.fy) / farthest;
     stride = static_cast<int>(std::clamp(spacing_px, 1.0, static_cast<double>(kBlockSide)));
   }
-  // Blocks within the truncation band of the sampled pixels, each listed once.
+  // Blocks within the truncation band of the sampled pixels, each listed once. Neighbouring
+  // samples mostly fall in the block the previous one did: that needs no hash lookup.
   std::vector<int> touched;
-  auto touch = [&](const Eigen::Vector3d& x) {
+  const double step_m = 0.5 * block_m;
+  const int steps = static_cast<int>(std::ceil(2 * trunc / step_m)) + 1;
+  // The block of the previous pixel's sample at the same step along its ray.
+  std::vector<Eigen::Vector3d> last_block(
+      steps, Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  auto touch = [&](const Eigen::Vector3d& x, int step) {
     const Eigen::Vector3d b = (x / block_m).array().floor();
+    if (b == last_block[step]) return;
+    last_block[step] = b;
     if (!b.allFinite() || !(b.cwiseAbs().maxCoeff() < kKeyBias))
       return;  // not finite, or beyond the key's range
     const int index =
@@ -64,23 +83,30 @@ void TsdfVolume::Integrate(const std::vector<float>& range_m, const CameraModel&
     stamp_[index] = integrations_;
     touched.push_back(index);
   };
+  const Eigen::Vector3d origin = T_world_sensor.translation();
   for (int v = 0; v < camera.height; v += stride)
     for (int u = 0; u < camera.width; u += stride) {
       const float r = range_m[static_cast<size_t>(v) * camera.width + u];
-      if (!(r > 0)) continue;  // NaN: invalid
-      for (double s = r - trunc;; s += 0.5 * block_m) {
-        touch(T_world_sensor * camera.Backproject(u, v, std::min(s, r + trunc)));
-        if (s >= r + trunc) break;
-      }
+      if (!(r > 0 && r <= max_range)) continue;  // NaN: invalid
+      const Eigen::Vector3d ray = T_world_sensor.linear() * camera.Backproject(u, v, 1.0);
+      for (int step = 0; step < steps; ++step)
+        touch(origin + ray * std::min(r - trunc + step * step_m, r + trunc), step);
     }
   const Eigen::Isometry3d T_sensor_world = T_world_sensor.inverse();
   for (const int index : touched)
     UpdateBlock(index, coords_[index], range_m, camera, T_sensor_world);
 }
 
-void TsdfVolume::UpdateBlock(int index, const BlockCoord& coord, const std::vector<float>& range_m,
-                             const CameraModel& camera, const Eigen::Isometry3d& T_sensor_world) {
-  static_assert(kBlockSide == 8, "a row of voxels is two 4-lane vectors");
+// Most of Integrate's time: built for AVX2 too, whose 8 lanes take a row of voxels at once.
+SIGHTLINE_AVX2_CLONE void TsdfVolume::UpdateBlock(int index, const BlockCoord& coord,
+                                                  const std::vector<float>& range_m,
+                                                  const CameraModel& camera,
+                                                  const Eigen::Isometry3d& T_sensor_world) {
+  static_assert(kBlockSide == 8, "a row of voxels is one 8-lane vector");
+  // One AVX2 register, or two SSE2 ones in the baseline build. Lane arithmetic is IEEE single
+  // precision either way, so the map does not depend on the CPU.
+  using Float8 = float __attribute__((vector_size(32)));
+  using Int8 = int __attribute__((vector_size(32)));
   Block& block = blocks_[index];
   const double voxel = config_.voxel_m;
   const Eigen::Vector3d first_centre =
@@ -88,51 +114,65 @@ void TsdfVolume::UpdateBlock(int index, const BlockCoord& coord, const std::vect
       voxel;
   const Eigen::Vector3f origin = (T_sensor_world * first_centre).cast<float>();
   const Eigen::Matrix3f step = (T_sensor_world.linear() * voxel).cast<float>();  // per voxel index
-  const Float4 fx = Splat4(static_cast<float>(camera.fx)),
-               fy = Splat4(static_cast<float>(camera.fy));
+  // Float8{} + s: s in every lane.
+  const Float8 fx = Float8{} + static_cast<float>(camera.fx);
+  const Float8 fy = Float8{} + static_cast<float>(camera.fy);
   // + 0.5: truncation then rounds to the nearest pixel (negative coordinates are masked out).
-  const Float4 cx = Splat4(static_cast<float>(camera.cx) + 0.5f);
-  const Float4 cy = Splat4(static_cast<float>(camera.cy) + 0.5f);
+  const Float8 cx = Float8{} + (static_cast<float>(camera.cx) + 0.5f);
+  const Float8 cy = Float8{} + (static_cast<float>(camera.cy) + 0.5f);
   const float trunc = static_cast<float>(config_.truncation_m);
-  const Float4 inv_trunc = Splat4(1.0f / trunc), one = Splat4(1.0f);
-  const Float4 max_weight = Splat4(config_.max_weight);
+  const Float8 inv_trunc = Float8{} + 1.0f / trunc, one = Float8{} + 1.0f, zero = {};
+  const Float8 max_weight = Float8{} + config_.max_weight, nan = Float8{} + kInvalidRange;
+  const float max_range = static_cast<float>(config_.max_range_m);
   const bool radial = camera.range_kind == RangeKind::kRadial;
   const int w = camera.width, h = camera.height;
-  const Float4 width = Splat4(static_cast<float>(w)), height = Splat4(static_cast<float>(h));
+  const Float8 width = Float8{} + static_cast<float>(w), height = Float8{} + static_cast<float>(h);
+  const Float8 lane_x = {0, 1, 2, 3, 4, 5, 6, 7};
+  const Float8 step_x = step(0, 0) * lane_x, step_y = step(1, 0) * lane_x,
+               step_z = step(2, 0) * lane_x;
   const float* range = range_m.data();
   for (int z = 0; z < kBlockSide; ++z)
     for (int y = 0; y < kBlockSide; ++y) {
       const Eigen::Vector3f row =
           origin + step.col(2) * static_cast<float>(z) + step.col(1) * static_cast<float>(y);
-      for (int half = 0; half < 2; ++half) {
-        const Float4 x = Float4{0, 1, 2, 3} + static_cast<float>(4 * half);
-        const Float4 px = row.x() + step(0, 0) * x, py = row.y() + step(1, 0) * x,
-                     pz = row.z() + step(2, 0) * x;
-        const Float4 inv_z = one / pz;
-        // The nearest pixel: the projective distance is taken along its ray.
-        const Float4 uf = fx * px * inv_z + cx, vf = fy * py * inv_z + cy;
-        const Int4 inside = (pz > 1e-3f) & (uf >= 0) & (vf >= 0) & (uf < width) & (vf < height);
-        const Int4 u = __builtin_convertvector(uf, Int4), v = __builtin_convertvector(vf, Int4);
-        Float4 measured = Splat4(kInvalidRange), voxel_range = pz;
-        for (int lane = 0; lane < 4; ++lane) {
-          if (!inside[lane]) continue;
-          measured[lane] = range[static_cast<size_t>(v[lane]) * w + u[lane]];
-          if (radial)
-            voxel_range[lane] =
-                std::sqrt(px[lane] * px[lane] + py[lane] * py[lane] + pz[lane] * pz[lane]);
-        }
-        const Float4 d = measured - voxel_range;
-        // Hidden behind the surface (d < -trunc) says nothing about a voxel; NaN: no measurement.
-        const Int4 update = d >= -trunc;
-        if (!(update[0] | update[1] | update[2] | update[3])) continue;
-        const int k = (z * kBlockSide + y) * kBlockSide + 4 * half;
-        const Float4 weight = Load4(block.weight + k), tsdf = Load4(block.tsdf + k);
-        const Float4 f = d * inv_trunc;
-        const Float4 fused = (tsdf * weight + (f < one ? f : one)) / (weight + one);
-        const Float4 grown = weight + one;
-        Store4(block.tsdf + k, update ? fused : tsdf);
-        Store4(block.weight + k, update ? (grown < max_weight ? grown : max_weight) : weight);
+      const Float8 px = row.x() + step_x, py = row.y() + step_y, pz = row.z() + step_z;
+      const Float8 inv_z = one / pz;
+      // The nearest pixel: the projective distance is taken along its ray.
+      const Float8 uf = fx * px * inv_z + cx, vf = fy * py * inv_z + cy;
+      const Int8 inside = (pz > 1e-3f) & (uf >= zero) & (vf >= zero) & (uf < width) & (vf < height);
+      // Lanes outside the image read pixel 0 and are then masked out: no branch per lane.
+      const Int8 pixel = (__builtin_convertvector(vf, Int8) & inside) * w +
+                         (__builtin_convertvector(uf, Int8) & inside);
+      const Float8 gathered = {range[pixel[0]], range[pixel[1]], range[pixel[2]], range[pixel[3]],
+                               range[pixel[4]], range[pixel[5]], range[pixel[6]], range[pixel[7]]};
+      const Float8 measured = inside & (gathered <= max_range) ? gathered : nan;
+      Float8 voxel_range = pz;
+      if (radial) {
+        const Float8 squared = px * px + py * py + pz * pz;
+        const Float4 lo = Sqrt4(__builtin_shufflevector(squared, squared, 0, 1, 2, 3));
+        const Float4 hi = Sqrt4(__builtin_shufflevector(squared, squared, 4, 5, 6, 7));
+        voxel_range = __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7);
       }
+      const Float8 d = measured - voxel_range;
+      // Hidden behind the surface (d < -trunc) says nothing about a voxel; NaN: no measurement.
+      const Int8 update = d >= -trunc;
+      Int8 any = update;
+      any |= __builtin_shufflevector(any, any, 4, 5, 6, 7, 0, 1, 2, 3);
+      any |= __builtin_shufflevector(any, any, 2, 3, 0, 1, 6, 7, 4, 5);
+      any |= __builtin_shufflevector(any, any, 1, 0, 3, 2, 5, 4, 7, 6);
+      if (!any[0]) continue;
+      float* tsdf_row = block.tsdf + (z * kBlockSide + y) * kBlockSide;
+      float* weight_row = block.weight + (z * kBlockSide + y) * kBlockSide;
+      Float8 weight, tsdf;
+      std::memcpy(&weight, weight_row, sizeof weight);
+      std::memcpy(&tsdf, tsdf_row, sizeof tsdf);
+      const Float8 f = d * inv_trunc;
+      const Float8 fused = (tsdf * weight + (f < one ? f : one)) / (weight + one);
+      const Float8 grown = weight + one;
+      const Float8 new_tsdf = update ? fused : tsdf;
+      const Float8 new_weight = update ? (grown < max_weight ? grown : max_weight) : weight;
+      std::memcpy(tsdf_row, &new_tsdf, sizeof new_tsdf);
+      std::memcpy(weight_row, &new_weight, sizeof new_weight);
     }
 }
 
@@ -142,13 +182,18 @@ std::vector<float> TsdfVolume::Render(const CameraModel& camera,
   const int w = camera.width, h = camera.height;
   std::vector<float> out(static_cast<size_t>(w) * h, kInvalidRange);
   if (!T_world_sensor.matrix().allFinite()) return out;  // no pose, nothing seen
+  const float max_range = static_cast<float>(config_.max_range_m);
+  const float block_m = static_cast<float>(config_.voxel_m) * kBlockSide;
+  if (!(T_world_sensor.translation().cwiseAbs().maxCoeff() < (kKeyBias - 1) * block_m))
+    return out;  // beyond every block the map can hold
   const bool hinted = hint_range_m.size() == out.size();
+  auto is_hint = [&](float r) { return r > 0 && r <= max_range; };  // NaN compares false
   // A ray without a hint searches the range the hints span (min_range_m to max_range_m when there
   // are none): the empty space beyond took 13 % of a 320x240 render (BM_TsdfRender).
-  float nearest_hint = static_cast<float>(config_.max_range_m), farthest_hint = 0;
+  float nearest_hint = max_range, farthest_hint = 0;
   if (hinted)
     for (const float r : hint_range_m)
-      if (r > 0) {  // NaN compares false
+      if (is_hint(r)) {
         nearest_hint = std::min(nearest_hint, r);
         farthest_hint = std::max(farthest_hint, r);
       }
@@ -185,9 +230,7 @@ std::vector<float> TsdfVolume::Render(const CameraModel& camera,
   // observed. At least half of the interpolation weight must be observed.
   auto sample = [&](const Eigen::Vector3f& x, float& tsdf) {
     const Eigen::Vector3f g = x * inv_voxel_ - Eigen::Vector3f::Constant(0.5f);
-    const int ix = static_cast<int>(std::floor(g.x()));
-    const int iy = static_cast<int>(std::floor(g.y()));
-    const int iz = static_cast<int>(std::floor(g.z()));
+    const int ix = FloorToInt(g.x()), iy = FloorToInt(g.y()), iz = FloorToInt(g.z());
     const float fx = g.x() - ix, fy = g.y() - iy, fz = g.z() - iz;
     float c[8];
     unsigned observed = 0;
@@ -221,7 +264,7 @@ std::vector<float> TsdfVolume::Render(const CameraModel& camera,
       const Eigen::Vector3d ray =
           camera.range_kind == RangeKind::kRadial ? camera.UnitRay(u, v) : camera.RayZ1(u, v);
       const Eigen::Vector3f direction = R * ray.cast<float>();
-      const bool has_hint = hinted && hint_range_m[k] > 0;
+      const bool has_hint = hinted && is_hint(hint_range_m[k]);
       float s = std::max(static_cast<float>(config_.min_range_m),
                          (has_hint ? hint_range_m[k] : nearest_hint) - trunc);
       const float end = (has_hint ? hint_range_m[k] : farthest_hint) + trunc;

@@ -26,8 +26,8 @@ struct TsdfConfig {
   // neighbouring samples at the frame's farthest range lie within half a block (8 voxels) of
   // each other, so that every block a surface passes through is still reached.
   int allocation_stride_px = 0;
-  double min_range_m = 0.2;  // no ray starts nearer; a render without any hint marches from
-  double max_range_m = 8.0;  // min_range_m to here
+  double min_range_m = 0.2;   // no ray starts nearer; a render without any hint marches from
+  double max_range_m = 20.0;  // min_range_m to here; ranges beyond are neither fused nor hints
 };
 
 class TsdfVolume {

@@ -1,9 +1,11 @@
 // The TSDF map behind frame-to-model tracking: fusing noisy frames of a known surface averages
 // the noise away, the map renders the surface from poses it was never seen from and through a
 // frame's scattered holes, nothing is allocated away from surfaces or from frames and poses
-// without data, and an empty map or a pose that is not finite renders nothing. Both range kinds.
+// without data, ranges beyond the maximum are ignored, and an empty map or a pose that is not
+// finite or beyond the map's extent renders nothing. Both range kinds.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -186,6 +188,28 @@ TEST_P(TsdfVolumeTest, APoseThatIsNotFiniteRendersNothing) {
   Eigen::Isometry3d lost = Eigen::Isometry3d::Identity();
   lost.linear()(0, 0) = std::nan("");
   for (const float r : volume.Render(camera, lost, frame.range_m)) ASSERT_TRUE(std::isnan(r));
+}
+
+TEST_P(TsdfVolumeTest, RangesBeyondTheMaximumAreNeitherFusedNorSearched) {
+  // A frame whose pixels are all 1e30 m (a corrupt frame): nothing is fused, and as a render's
+  // hints they would have a ray march for ever; a pose beyond the map's extent renders nothing.
+  const CameraModel camera = Camera();
+  RangeImage absurd(camera.width, camera.height);
+  std::fill(absurd.range_m.begin(), absurd.range_m.end(), 1e30f);
+  TsdfVolume volume{TsdfConfig{}};
+  volume.Integrate(absurd.range_m, camera, Eigen::Isometry3d::Identity());
+  EXPECT_EQ(volume.block_count(), 0u);
+  std::mt19937 rng(10);
+  const RangeImage frame = NoisyPlane(camera, Eigen::Isometry3d::Identity(), 0.003, rng);
+  volume.Integrate(frame.range_m, camera, Eigen::Isometry3d::Identity());
+  const RenderError hinted_by_absurd =
+      CompareWithPlane(volume.Render(camera, Eigen::Isometry3d::Identity(), absurd.range_m), camera,
+                       Eigen::Isometry3d::Identity());
+  EXPECT_GT(hinted_by_absurd.valid_fraction, 0.9);  // searched as if there were no hints
+  EXPECT_LT(hinted_by_absurd.rms_m, 0.003);
+  Eigen::Isometry3d far_away = Eigen::Isometry3d::Identity();
+  far_away.translation().x() = 1e12;
+  for (const float r : volume.Render(camera, far_away, frame.range_m)) ASSERT_TRUE(std::isnan(r));
 }
 
 INSTANTIATE_TEST_SUITE_P(RangeKinds, TsdfVolumeTest,
