@@ -1,6 +1,8 @@
 #include "core/line_of_sight_icp.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cassert>
 #include <cmath>
 #include <vector>
 
@@ -93,17 +95,11 @@ inline bool IntersectRay(const SurfaceFrame& scene, const TrianglePlane* planes,
   return true;
 }
 
-Samples CollectSamples(const SurfaceFrame& model, int stride, int max_samples,
-                       Weighting weighting) {
+Samples CollectSamples(const SurfaceFrame& model, int stride, Weighting weighting) {
   Samples out;
   std::vector<ModelSample>& samples = out.samples;
   const int w = model.width(), h = model.height();
-  stride = std::max(stride, 1);
-  if (max_samples > 0) {
-    // A regular grid keeps the samples spread over the whole view, which conditions the pose.
-    const double pixels = static_cast<double>(w) * h;
-    while (pixels / (static_cast<double>(stride) * stride) > max_samples) ++stride;
-  }
+  assert(stride % model.normal_stride == 0);  // every sampled pixel has its normal
   samples.reserve(static_cast<size_t>(w / stride + 1) * (h / stride + 1));
   const int block_px = kBlockPx * stride;
   const int blocks_across = (w + block_px - 1) / block_px;
@@ -436,10 +432,21 @@ SIGHTLINE_AVX2_CLONE NormalEquations AccumulateBatched(const SampleLanes& lanes,
 
 std::optional<LineOfSightMatch> IntersectLineOfSight(const SurfaceFrame& scene,
                                                      const Eigen::Vector3f& x_scene) {
+  assert(scene.normal_stride == 1);
   RayHit hit;
   if (!IntersectRay(scene, scene.planes.empty() ? nullptr : scene.planes.data(), x_scene, hit))
     return std::nullopt;
   return LineOfSightMatch{hit.y, hit.normal / std::sqrt(hit.normal_sq)};
+}
+
+int ModelSampleStride(int width, int height, const IcpConfig& config) {
+  int stride = std::max(config.model_stride, 1);
+  if (config.max_samples > 0) {
+    // A regular grid keeps the samples spread over the whole view, which conditions the pose.
+    const double pixels = static_cast<double>(width) * height;
+    while (pixels / (static_cast<double>(stride) * stride) > config.max_samples) ++stride;
+  }
+  return stride;
 }
 
 IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
@@ -448,8 +455,9 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   result.T_scene_model = T_scene_model_init;
   if (model.points.empty() || scene.points.empty() || scene.width() < 2 || scene.height() < 2)
     return result;
-  const Samples collected =
-      CollectSamples(model, config.model_stride, config.max_samples, config.weighting);
+  assert(scene.normal_stride == 1);  // CompleteNormals: ray hits read any pixel's normal
+  const Samples collected = CollectSamples(
+      model, ModelSampleStride(model.width(), model.height(), config), config.weighting);
   const std::vector<ModelSample>& samples = collected.samples;
   if (static_cast<int>(samples.size()) < config.min_inliers) return result;
   const SampleLanes lanes(samples);

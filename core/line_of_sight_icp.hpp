@@ -68,8 +68,13 @@ struct LineOfSightMatch {
 std::optional<LineOfSightMatch> IntersectLineOfSight(const SurfaceFrame& scene,
                                                      const Eigen::Vector3f& x_scene);
 
+// The pixel stride at which AlignLineOfSight samples a width x height model (model_stride,
+// widened to the max_samples budget): the model needs normals only at those pixels.
+int ModelSampleStride(int width, int height, const IcpConfig& config);
+
 // Aligns `model` to `scene` starting from T_scene_model_init (maps model-frame points into the
-// scene frame). Bad data (empty, all invalid, no overlap) gives converged = false.
+// scene frame). Bad data (empty, all invalid, no overlap) gives converged = false. Preconditions:
+// the scene has every normal (normal_stride 1); the model has them at the sampled pixels.
 IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
                            const Eigen::Isometry3d& T_scene_model_init, const IcpConfig& config);
 

@@ -12,9 +12,12 @@ namespace sightline::core {
 // missing or across a discontinuity), oriented toward the sensor. A wider baseline divides the
 // normal's noise by about the radius: with centimetre ToF noise on a 64x64 grid, radius 1 gives
 // ~12 degrees of normal noise, which the ICP would read as spurious constraints. NaN where a
-// pixel has no continuous neighbour on one of the axes.
+// pixel has no continuous neighbour on one of the axes. With `stride` > 1 only pixels whose u
+// and v are multiples of it get a normal (the same as with stride 1), the others NaN: a frame
+// that is only ever registered needs normals where the ICP samples it.
 std::vector<Eigen::Vector3f> EstimateNormals(const VertexMap& vertices,
                                              const std::vector<float>& range_m,
-                                             const ContinuityTest& continuous, int radius_px = 1);
+                                             const ContinuityTest& continuous, int radius_px = 1,
+                                             int stride = 1);
 
 }  // namespace sightline::core

@@ -46,6 +46,16 @@ int SurfaceFrame::ValidNormalCount() const {
                                         [](const Eigen::Vector3f& n) { return n.allFinite(); }));
 }
 
+void CompleteNormals(SurfaceFrame& frame, const SurfaceConfig& config) {
+  if (frame.normal_stride <= 1) return;
+  VertexMap vertices{frame.width(), frame.height(), std::move(frame.points)};
+  frame.normals =
+      EstimateNormals(vertices, frame.range_m, ContinuityTest(frame.camera, config.continuity),
+                      NormalRadiusPx(config, frame.width()));
+  frame.points = std::move(vertices.points);
+  frame.normal_stride = 1;
+}
+
 TrianglePlane TrianglePlaneOf(const SurfaceFrame& frame, int quad, bool triangle_a) {
   if (!(frame.triangles[quad] & (triangle_a ? kTriangleA : kTriangleB)))
     return TrianglePlane{{0, 0, 0}, 0};
@@ -73,14 +83,16 @@ int NormalRadiusPx(const SurfaceConfig& config, int width_px) {
 }
 
 SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
-                            const NoiseModel& noise, const SurfaceConfig& config) {
+                            const NoiseModel& noise, const SurfaceConfig& config,
+                            int normal_stride) {
   SurfaceFrame frame;
   frame.camera = camera;
   frame.range_m = image.range_m;
   VertexMap vertices = ComputeVertexMap(image, camera);
   const ContinuityTest continuous(camera, config.continuity);
-  frame.normals =
-      EstimateNormals(vertices, frame.range_m, continuous, NormalRadiusPx(config, camera.width));
+  frame.normal_stride = std::max(normal_stride, 1);
+  frame.normals = EstimateNormals(vertices, frame.range_m, continuous,
+                                  NormalRadiusPx(config, camera.width), frame.normal_stride);
   frame.points = std::move(vertices.points);
 
   const int w = camera.width, h = camera.height;

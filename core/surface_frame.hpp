@@ -43,6 +43,9 @@ struct SurfaceFrame {
   // pieces) or the nearest pixel's estimated one. A triangle spans one pixel pitch, so when the
   // range noise approaches the pitch its normal is mostly noise (SurfaceConfig below).
   bool match_pixel_normals = false;
+  // Normals were estimated only at pixels whose u and v are multiples of this (PrepareSurface's
+  // normal_stride); CompleteNormals() fills in the rest when the frame becomes a scene.
+  int normal_stride = 1;
 
   int width() const { return camera.width; }
   int height() const { return camera.height; }
@@ -68,7 +71,14 @@ std::vector<TrianglePlane> TrianglePlanes(const SurfaceFrame& frame);
 int NormalRadiusPx(const SurfaceConfig& config, int width_px);
 
 // Precondition: image.width/height equal camera's. Pixels with no intensity use sigma(range).
+// normal_stride > 1: normals only where a registration samples the frame as its model, every
+// normal_stride-th pixel in u and v (EstimateNormals).
 SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
-                            const NoiseModel& noise, const SurfaceConfig& config = {});
+                            const NoiseModel& noise, const SurfaceConfig& config = {},
+                            int normal_stride = 1);
+
+// Estimates the normals PrepareSurface skipped (normal_stride > 1), with the same config; a
+// scene's ray hits need them at every pixel. Does nothing when they are all there.
+void CompleteNormals(SurfaceFrame& frame, const SurfaceConfig& config = {});
 
 }  // namespace sightline::core

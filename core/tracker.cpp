@@ -55,7 +55,7 @@ Tracker::~Tracker() {
 void Tracker::Fuse(PyramidPtr frame, const Eigen::Isometry3d& T_world_sensor) {
   WaitForFusion();  // fusions run in frame order
   // The pyramid is shared, so it outlives a background fusion; only its range is read here (a
-  // later MakeScene on the same pyramid writes its planes, another member).
+  // later MakeScene on the same pyramid writes its normals, points and planes, other members).
   auto fuse = [this, frame = std::move(frame), T_world_sensor] {
     model_->Integrate(frame->front().range_m, cameras_[0], T_world_sensor);
   };
@@ -70,7 +70,14 @@ void Tracker::WaitForFusion() {
 }
 
 Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame,
-                                       std::vector<float>* finest_intensity) const {
+                                       std::vector<float>* finest_intensity, bool as_scene) const {
+  // Without keyframes every frame becomes the next one's scene.
+  auto normal_stride = [&](size_t level) {
+    return as_scene || !config_.keyframes
+               ? 1
+               : ModelSampleStride(cameras_[level].width, cameras_[level].height,
+                                   LevelIcpConfig(level));
+  };
   Pyramid pyramid;
   pyramid.reserve(cameras_.size());
   const float max_jump_m = static_cast<float>(config_.surface.continuity.noise_margin_m);
@@ -81,11 +88,13 @@ Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame,
     image = Downsample2x(*finest, max_jump_m);
     finest = &image;
   }
-  pyramid.push_back(PrepareSurface(*finest, cameras_[0], noise_, config_.surface));
+  pyramid.push_back(
+      PrepareSurface(*finest, cameras_[0], noise_, config_.surface, normal_stride(0)));
   if (finest_intensity) *finest_intensity = finest->intensity;
   for (size_t level = 1; level < cameras_.size(); ++level) {
     image = Downsample2x(level == 1 ? *finest : image, max_jump_m);
-    pyramid.push_back(PrepareSurface(image, cameras_[level], noise_, config_.surface));
+    pyramid.push_back(
+        PrepareSurface(image, cameras_[level], noise_, config_.surface, normal_stride(level)));
   }
   return pyramid;
 }
@@ -101,12 +110,29 @@ Tracker::PyramidPtr Tracker::RenderModel(const SurfaceFrame& frame,
   // noise): the render searches only there.
   rendered.range_m = model_->Render(frame.camera, T_world_sensor, frame.range_m);
   rendered.intensity = intensity;
-  return std::make_shared<Pyramid>(BuildPyramid(rendered));
+  return std::make_shared<Pyramid>(BuildPyramid(rendered, nullptr, /*as_scene=*/true));
 }
 
-void Tracker::MakeScene(Pyramid& pyramid) {
-  for (SurfaceFrame& level : pyramid)
+void Tracker::MakeScene(Pyramid& pyramid) const {
+  for (SurfaceFrame& level : pyramid) {
+    CompleteNormals(level, config_.surface);
     if (level.planes.empty()) level.planes = TrianglePlanes(level);
+  }
+}
+
+IcpConfig Tracker::LevelIcpConfig(size_t level, double coarse_distance_scale) const {
+  if (level == 0) return config_.icp;
+  IcpConfig coarse = config_.icp;
+  coarse.max_iterations = config_.coarse_max_iterations;
+  coarse.max_distance_m *= coarse_distance_scale;
+  coarse.model_stride = 1;  // coarse levels are small; max_samples still caps their cost
+  // A coarse level only has to bring the pose into the finer level's basin: a quarter of the
+  // budget per level down (as its pixel count) is enough, and three full budgets cost as much.
+  if (config_.coarse_budget_scales && coarse.max_samples > 0)
+    coarse.max_samples = std::max(500, coarse.max_samples >> (2 * level));
+  // Fewer pixels at a coarse level: scale the minimum so the level still counts.
+  coarse.min_inliers = std::max(6, config_.icp.min_inliers >> (2 * level));
+  return coarse;
 }
 
 IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
@@ -115,17 +141,8 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
   Eigen::Isometry3d T = T_scene_model_init;
   int coarse_iterations = 0;
   for (size_t level = model.size() - 1; level >= 1; --level) {
-    IcpConfig coarse = config_.icp;
-    coarse.max_iterations = config_.coarse_max_iterations;
-    coarse.max_distance_m *= coarse_distance_scale;
-    coarse.model_stride = 1;  // coarse levels are small; max_samples still caps their cost
-    // A coarse level only has to bring the pose into the finer level's basin: a quarter of the
-    // budget per level down (as its pixel count) is enough, and three full budgets cost as much.
-    if (config_.coarse_budget_scales && coarse.max_samples > 0)
-      coarse.max_samples = std::max(500, coarse.max_samples >> (2 * level));
-    // Fewer pixels at a coarse level: scale the minimum so the level still counts.
-    coarse.min_inliers = std::max(6, config_.icp.min_inliers >> (2 * level));
-    const IcpResult r = AlignLineOfSight(model[level], scene[level], T, coarse);
+    const IcpResult r = AlignLineOfSight(model[level], scene[level], T,
+                                         LevelIcpConfig(level, coarse_distance_scale));
     coarse_iterations += r.iterations;
     if (r.converged) T = r.T_scene_model;  // a coarse level that did not converge proves nothing
   }
@@ -178,6 +195,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
   if (!reference_) {
     // The first usable frame defines the world frame.
     out.T_world_sensor = T_world_last_;
+    MakeScene(*pyramid);  // every normal, to count them
     out.tracked = pyramid->front().ValidNormalCount() >= config_.icp.min_inliers;
     if (out.tracked) {
       out.icp.converged = true;

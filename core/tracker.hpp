@@ -122,9 +122,9 @@ class Tracker {
   PreparedFrame Prepare(const RangeImage& frame) const;
   TrackedFrame Track(PreparedFrame frame);
 
-  // The newest frame's full-resolution surface (for meshing), valid after a Track() call.
   // The newest frame's surface at the finest level tracked (full resolution unless
-  // max_width_px caps it), valid after a Track() call.
+  // max_width_px caps it), valid after a Track() call. Its normals may be only those the ICP
+  // sampled (SurfaceFrame::normal_stride).
   const SurfaceFrame& LastSurface() const { return levels_last_->front(); }
   const CameraModel& camera() const { return input_camera_; }
 
@@ -146,15 +146,21 @@ class Tracker {
   // is ~10 MB); modified only once, by MakeScene, before its first use as a scene.
   using Pyramid = std::vector<SurfaceFrame>;
   using PyramidPtr = std::shared_ptr<Pyramid>;
-  // `finest_intensity`, when not null, receives the finest level's intensities.
-  Pyramid BuildPyramid(const RangeImage& frame,
-                       std::vector<float>* finest_intensity = nullptr) const;
+  // `finest_intensity`, when not null, receives the finest level's intensities. A frame's
+  // pyramid gets normals only where its registrations sample it (with keyframes most frames
+  // never become a scene; a normal per pixel was a fifth of a 640x480 frame's cost); MakeScene
+  // completes them. `as_scene`: every normal at once.
+  Pyramid BuildPyramid(const RangeImage& frame, std::vector<float>* finest_intensity = nullptr,
+                       bool as_scene = false) const;
   // With `model` on, what a frame that becomes the reference is replaced by: the map rendered at
   // its pose, with the frame's intensities (so that the noise model gives the same sigma).
   PyramidPtr RenderModel(const SurfaceFrame& frame, const std::vector<float>& intensity,
                          const Eigen::Isometry3d& T_world_sensor);
-  // Adds the triangle planes a scene needs (SurfaceFrame::planes) to every level, once.
-  static void MakeScene(Pyramid& pyramid);
+  // Adds what a scene needs to every level, once: the normals BuildPyramid skipped and the
+  // triangle planes (SurfaceFrame::planes).
+  void MakeScene(Pyramid& pyramid) const;
+  // The ICP settings of pyramid level `level` (0 = finest) for frames aligned to a scene.
+  IcpConfig LevelIcpConfig(size_t level, double coarse_distance_scale = 1.0) const;
   IcpResult AlignPyramid(const Pyramid& model, const Pyramid& scene,
                          const Eigen::Isometry3d& T_scene_model_init,
                          double coarse_distance_scale = 1.0) const;

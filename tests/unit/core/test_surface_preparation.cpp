@@ -1,7 +1,8 @@
 // The frame preparation kernels (Downsample2x, EstimateNormals, PrepareSurface's triangles) are
 // written for speed; these tests hold them to the plain per-pixel definitions, written out here
 // the obvious way, on frames with noise, holes, depth jumps and image borders: bit-identical, and
-// normals to rounding.
+// normals to rounding. Normals estimated only at a sample grid are bit-identical to the full
+// estimate there, and CompleteNormals gives the full estimate.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -146,6 +147,47 @@ TEST(SurfacePreparation, NormalsEqualTheirDefinition) {
     }
     EXPECT_EQ(mismatches, 0) << w << "x" << h << " radius " << radius;
     EXPECT_GT(valid, static_cast<int>(got.size() * 3 / 4));
+  }
+}
+
+TEST(SurfacePreparation, StridedNormalsAreTheFullOnesWhereSampledAndCompleteToThem) {
+  // A frame that is only registered gets normals at the ICP's sample grid; they must be the very
+  // ones a full estimate gives (the tracker's poses must not change), and CompleteNormals must
+  // then give the full estimate exactly.
+  for (const auto& [w, h, stride] : {std::tuple{64, 64, 2}, {65, 47, 3}, {320, 240, 4}}) {
+    const CameraModel camera = SmallCamera(w, h);
+    const RangeImage image = TestFrame(w, h, 21u + w);
+    const NoiseModel noise = sim::Dp200NoiseModel();
+    const SurfaceFrame full = PrepareSurface(image, camera, noise);
+    SurfaceFrame strided = PrepareSurface(image, camera, noise, SurfaceConfig{}, stride);
+    EXPECT_EQ(strided.normal_stride, stride);
+    int sampled = 0, differing = 0, extra = 0;
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) {
+        const size_t k = static_cast<size_t>(v) * w + u;
+        if (u % stride == 0 && v % stride == 0) {
+          sampled += full.normals[k].allFinite() ? 1 : 0;
+          for (int c = 0; c < 3; ++c)
+            differing += SameFloat(full.normals[k][c], strided.normals[k][c]) ? 0 : 1;
+        } else {
+          extra += strided.normals[k].allFinite() ? 1 : 0;
+        }
+      }
+    EXPECT_GT(sampled, w * h / (stride * stride) / 2) << w << "x" << h;
+    EXPECT_EQ(differing, 0) << w << "x" << h << " stride " << stride;
+    EXPECT_EQ(extra, 0) << "normals off the sample grid";
+    CompleteNormals(strided);
+    EXPECT_EQ(strided.normal_stride, 1);
+    ASSERT_EQ(strided.normals.size(), full.normals.size());
+    ASSERT_EQ(strided.points.size(), full.points.size());
+    differing = 0;
+    for (size_t k = 0; k < full.normals.size(); ++k)
+      for (int c = 0; c < 3; ++c)
+        differing += SameFloat(full.normals[k][c], strided.normals[k][c]) &&
+                             SameFloat(full.points[k][c], strided.points[k][c])
+                         ? 0
+                         : 1;
+    EXPECT_EQ(differing, 0) << w << "x" << h << " after CompleteNormals";
   }
 }
 
