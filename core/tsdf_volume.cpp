@@ -95,6 +95,37 @@ void TsdfVolume::Integrate(const std::vector<float>& range_m, const CameraModel&
   const Eigen::Isometry3d T_sensor_world = T_world_sensor.inverse();
   for (const int index : touched)
     UpdateBlock(index, coords_[index], range_m, camera, T_sensor_world);
+  if (blocks_.size() > config_.max_blocks) Evict();
+}
+
+void TsdfVolume::Evict() {
+  // Keep the newest 7/8 of the budget (so that eviction runs once per 1/8 of growth, not every
+  // frame): those with the latest stamps; ties at the threshold stamp go by block order.
+  const size_t keep = std::max<size_t>(config_.max_blocks - config_.max_blocks / 8, 1);
+  std::vector<uint32_t> stamps = stamp_;
+  std::nth_element(stamps.begin(), stamps.begin() + static_cast<ptrdiff_t>(stamps.size() - keep),
+                   stamps.end());
+  const uint32_t threshold = stamps[stamps.size() - keep];
+  size_t newer = 0;  // blocks strictly newer than the threshold are all kept
+  for (const uint32_t s : stamp_) newer += s > threshold ? 1 : 0;
+  size_t ties_kept = keep - newer;
+  size_t out = 0;
+  index_.clear();
+  for (size_t k = 0; k < blocks_.size(); ++k) {
+    const bool kept = stamp_[k] > threshold || (stamp_[k] == threshold && ties_kept > 0);
+    if (!kept) continue;
+    if (stamp_[k] == threshold) --ties_kept;
+    if (out != k) {
+      blocks_[out] = blocks_[k];
+      coords_[out] = coords_[k];
+      stamp_[out] = stamp_[k];
+    }
+    index_.emplace(Key(coords_[out].x, coords_[out].y, coords_[out].z), static_cast<int>(out));
+    ++out;
+  }
+  blocks_.resize(out);
+  coords_.resize(out);
+  stamp_.resize(out);
 }
 
 // Most of Integrate's time: built for AVX2 too, whose 8 lanes take a row of voxels at once.

@@ -28,6 +28,10 @@ struct TsdfConfig {
   int allocation_stride_px = 0;
   double min_range_m = 0.2;   // no ray starts nearer; a render without any hint marches from
   double max_range_m = 20.0;  // min_range_m to here; ranges beyond are neither fused nor hints
+  // Memory bound: beyond this many blocks (4 KiB each: 16384 = 64 MiB, ~115 m^2 of surface at
+  // 1.5 cm voxels) the blocks fused longest ago are dropped, down to 7/8 of it. Tracking needs
+  // the map around the sensor; what was left behind long ago is rebuilt when seen again.
+  size_t max_blocks = 16384;
 };
 
 class TsdfVolume {
@@ -64,6 +68,8 @@ class TsdfVolume {
   static uint64_t Key(int bx, int by, int bz);
   const Block* Find(int bx, int by, int bz) const;
   int FindOrAdd(int bx, int by, int bz);  // index into blocks_
+  // Drops the blocks touched longest ago when there are more than config_.max_blocks.
+  void Evict();
   void UpdateBlock(int index, const BlockCoord& coord, const std::vector<float>& range_m,
                    const CameraModel& camera, const Eigen::Isometry3d& T_sensor_world);
 

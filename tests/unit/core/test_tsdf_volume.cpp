@@ -1,8 +1,9 @@
 // The TSDF map behind frame-to-model tracking: fusing noisy frames of a known surface averages
 // the noise away, the map renders the surface from poses it was never seen from and through a
 // frame's scattered holes, nothing is allocated away from surfaces or from frames and poses
-// without data, ranges beyond the maximum are ignored, and an empty map or a pose that is not
-// finite or beyond the map's extent renders nothing. Both range kinds.
+// without data, ranges beyond the maximum are ignored, the oldest blocks go beyond the block
+// budget, and an empty map or a pose that is not finite or beyond the map's extent renders
+// nothing. Both range kinds.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -210,6 +211,33 @@ TEST_P(TsdfVolumeTest, RangesBeyondTheMaximumAreNeitherFusedNorSearched) {
   Eigen::Isometry3d far_away = Eigen::Isometry3d::Identity();
   far_away.translation().x() = 1e12;
   for (const float r : volume.Render(camera, far_away, frame.range_m)) ASSERT_TRUE(std::isnan(r));
+}
+
+TEST_P(TsdfVolumeTest, TheOldestBlocksAreDroppedBeyondTheBudget) {
+  // The sensor slides 4.7 m along the surface at a constant distance (each frame touches ~400
+  // blocks); the map keeps at most max_blocks, the newest: the surface at the last pose still
+  // renders as well as ever, the one at the first is gone.
+  const CameraModel camera = Camera();
+  std::mt19937 rng(12);
+  TsdfConfig config;
+  config.max_blocks = 600;
+  TsdfVolume volume{config};
+  std::vector<Eigen::Isometry3d> poses;
+  for (int step = 0; step < 10; ++step) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() << 0.5 * step, 0, 0.15 * step;  // along the plane z = 1.5 + 0.3 x
+    poses.push_back(T);
+    volume.Integrate(NoisyPlane(camera, T, 0.003, rng).range_m, camera, T);
+    ASSERT_LE(volume.block_count(), config.max_blocks) << "after frame " << step;
+  }
+  EXPECT_GT(volume.block_count(), config.max_blocks / 2);
+  const RenderError last =
+      CompareWithPlane(volume.Render(camera, poses.back(), {}), camera, poses.back());
+  EXPECT_GT(last.valid_fraction, 0.9);
+  EXPECT_LT(last.rms_m, 0.003);
+  const RenderError first =
+      CompareWithPlane(volume.Render(camera, poses.front(), {}), camera, poses.front());
+  EXPECT_LT(first.valid_fraction, 0.1) << "the first view's blocks should have been dropped";
 }
 
 INSTANTIATE_TEST_SUITE_P(RangeKinds, TsdfVolumeTest,
