@@ -194,13 +194,13 @@ void Register() {
   budget.pyramid_levels = 3;
   budget.icp.max_samples = 8000;
   // The default tracker (core::DefaultTrackerConfig: budget 8000, inv-var, Huber, freeze,
-  // keyframes, recovery).
+  // keyframes, recovery, frame-to-model), and without the map (sightline track --no-model).
   const core::TrackerConfig best = core::DefaultTrackerConfig();
-  core::TrackerConfig model = best;  // sightline track --model
-  model.model = true;
+  core::TrackerConfig no_model = best;
+  no_model.model = false;
   for (const auto& [suffix, config] :
        {std::pair{"/pyramid3_stride2", pyramid}, std::pair{"/pyramid3_budget8k", budget},
-        std::pair{"/default", best}, std::pair{"/default_model", model}}) {
+        std::pair{"/default", best}, std::pair{"/default_no_model", no_model}}) {
     for (const Resolution& r : {Resolution{320, 240}, Resolution{640, 480}}) {
       benchmark::RegisterBenchmark(Name("BM_TrackFrame", r, suffix).c_str(), BM_TrackFrame, r,
                                    config)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Sightline against its peers on the same frames, alternating runs (issue 5, docs/benchmarks.md):
-#   - Sightline's default tracker, the default with frame-to-model tracking (`--model`) and the
-#     paper's variant (`sightline track`);
+#   - Sightline's default tracker (frame-to-model), the default without the map (`--no-model`)
+#     and the paper's variant (`sightline track`);
 #   - a projective point-to-plane ICP from PCL 1.13 parts (bench/peer_pcl.cpp; needs libpcl-dev);
 #   - Open3D's point-to-plane ICP (bench/peer_open3d_sequence.py; needs python3-open3d; its
 #     reader takes 7-Scenes-style millimetre z-depth only, so it runs on 7-Scenes alone).
@@ -60,13 +60,13 @@ for entry in "${DATASETS[@]}"; do
   sensor_flag=(); [ -n "$sensor" ] && sensor_flag=(--sensor "$sensor")
   echo "-- $name"
   for round in $(seq "$ROUNDS"); do
-    for tracker in default model paper pcl open3d; do
+    for tracker in default no-model paper pcl open3d; do
       out="$WORK/$name.$tracker.$round.tum"
       case $tracker in
-        default | model | paper)
-          # model: the default tracker with frame-to-model tracking (--model)
+        default | no-model | paper)
+          # no-model: the default tracker aligning to raw keyframes, without the TSDF map
           method_flags=(--method "$tracker")
-          [ "$tracker" = model ] && method_flags=(--method default --model)
+          [ "$tracker" = no-model ] && method_flags=(--method default --no-model)
           "${PIN[@]}" "$SL" track "$folder" "${sensor_flag[@]}" "${method_flags[@]}" -o "$out" \
             --stats-json "$out.json" >/dev/null 2>&1
           ms=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["registration_ms"]["median"])' "$out.json") ;;

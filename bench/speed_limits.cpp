@@ -198,20 +198,20 @@ int main(int argc, char** argv) {
   core::TrackerConfig pyramid;
   pyramid.pyramid_levels = 3;
   // The default tracker (core::DefaultTrackerConfig): pyramid, prior, keyframes, inv-var, Huber,
-  // degeneracy freeze, recovery. With two frames the prior has no motion to extrapolate yet, so
-  // this measures what the rest adds to a step from rest.
+  // degeneracy freeze, recovery, frame-to-model. With two frames the prior has no motion to
+  // extrapolate yet, so this measures what the rest adds to a step from rest.
   const core::TrackerConfig best = core::DefaultTrackerConfig();
-  core::TrackerConfig model = best;  // `sightline track --model`
-  model.model = true;
+  core::TrackerConfig no_model = best;  // `sightline track --no-model`
+  no_model.model = false;
   const std::vector<Variant> variants = {
       {"paper (1 level)", 64, 64, paper},
       {"pyramid_levels=3", 64, 64, pyramid},
       {"default", 64, 64, best},
-      {"default + model", 64, 64, model},
+      {"default --no-model", 64, 64, no_model},
       {"paper (1 level)", 160, 120, paper},
       {"pyramid_levels=3", 160, 120, pyramid},
       {"default", 160, 120, best},
-      {"default + model", 160, 120, model},
+      {"default --no-model", 160, 120, no_model},
   };
 
   if (from_rest) {

@@ -26,6 +26,7 @@ TrackerConfig DefaultTrackerConfig() {
   config.icp.max_samples = 8000;
   config.max_width_px = 320;
   config.coarse_budget_scales = true;
+  config.model = true;
   return config;
 }
 

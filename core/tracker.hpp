@@ -53,7 +53,7 @@ struct TrackerConfig {
   // fused into a TSDF map (core/tsdf_volume.hpp) at the tracked width, and a frame that becomes
   // the reference is replaced by the map rendered at its pose. With keyframes off that is
   // KinectFusion's frame-to-model tracking; with keyframes on the map is rendered only when the
-  // reference changes.
+  // reference changes. On in DefaultTrackerConfig.
   bool model = false;
   TsdfConfig tsdf;
 };

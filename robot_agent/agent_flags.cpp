@@ -39,7 +39,8 @@ constexpr FlagSpec kFlags[] = {
     {"no-bias", nullptr, "do not subtract the noise model's range bias"},
     {"method", "M", "default | paper: the session's tracker (default: the server's)"},
     {"model", nullptr,
-     "the session tracks frame-to-model, against a TSDF map (as sightline track --model)"},
+     "the session tracks frame-to-model, against a TSDF map (sightline track's default; "
+     "off by default in the service, see docs/server.md)"},
     {"modulation-mhz", "F", "usb: modulation frequency, MHz (default 20: unambiguous 7.49 m)"},
     {"shutter-us", "N", "usb: exposure / shutter time, microseconds (default 1000)"},
     {"cmr", "N", "usb: ambient-light cancellations (CMR count) per frame (default 1)"},

@@ -61,10 +61,10 @@ constexpr FlagSpec kTrackFlags[] = {
     {"no-recovery", "", "accept any converged ICP (the paper)"},
     {"model", "",
      "frame-to-model: fuse tracked frames into a TSDF map and align to the map rendered at the "
-     "reference pose"},
-    {"no-model", "", "align to raw frames (the paper)"},
-    {"voxel", "M", "--model's voxel size, m (default 0.015)"},
-    {"truncation", "M", "--model's truncation distance, m (default 0.06)"},
+     "reference pose (the default, except with --method paper)"},
+    {"no-model", "", "align to raw keyframes, without a map (the paper: to raw frames)"},
+    {"voxel", "M", "the map's voxel size, m (default 0.015)"},
+    {"truncation", "M", "the map's truncation distance, m (default 0.06)"},
     {"stride", "N", "use every N-th model pixel in u and v (default 1)"},
     {"max-samples", "N",
      "widen the stride so each ICP level uses at most ~N model pixels "
@@ -261,7 +261,7 @@ int RunTrack(std::span<const std::string> args) {
   config.keyframe_translation_m = keyframe_m.value;
   config.keyframe_rotation_rad = keyframe_deg.value * M_PI / 180;
   if ((flags.Has("voxel") || flags.Has("truncation")) && !config.model)
-    return report.Usage("--voxel and --truncation set the map of --model, which is off");
+    return report.Usage("--voxel and --truncation set the map of --model, which is off here");
   const FlagNumber voxel_m = GetDouble(flags, "voxel", config.tsdf.voxel_m);
   const FlagNumber truncation_m = GetDouble(flags, "truncation", config.tsdf.truncation_m);
   for (const FlagNumber* n : {&voxel_m, &truncation_m})

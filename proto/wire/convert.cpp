@@ -121,7 +121,9 @@ std::string ValidateSensor(const v1::SensorDescription& sensor) {
 v1::TrackerParameters DefaultTrackerParameters() {
   // Beyond the paper: coarse-to-fine, constant velocity, keyframes, a per-frame sample budget,
   // inverse-variance weights (core::DefaultTrackerConfig; docs/registration.md and
-  // docs/benchmarks.md have the measurements behind this choice).
+  // docs/benchmarks.md have the measurements behind this choice). Frame-to-model stays off
+  // unless asked for (model = true), unlike sightline track's default: the map is not stored, so
+  // with it a server restart would not continue bit-identically (docs/server.md).
   v1::TrackerParameters p;
   p.set_method(v1::TRACKING_METHOD_CUSTOM);
   p.set_weighting(v1::WEIGHTING_INVERSE_VARIANCE);

@@ -33,16 +33,17 @@ cmp "$tmp/t.tum" "$tmp/t2.tum" || fail "--threads 2 changed the trajectory"
 "$SL" track "$tmp/run" -o "$tmp/m1.tum" --median 3x3x3 >/dev/null 2>&1
 "$SL" track "$tmp/run" -o "$tmp/m2.tum" --median 3x3x3 --threads 2 >/dev/null 2>&1
 cmp "$tmp/m1.tum" "$tmp/m2.tum" || fail "--threads 2 changed the trajectory with --median 3x3x3"
-# The map of --model is updated in capture order on the registering thread.
-"$SL" track "$tmp/run" -o "$tmp/f1.tum" --model >/dev/null 2>&1
-"$SL" track "$tmp/run" -o "$tmp/f2.tum" --model --threads 2 >/dev/null 2>&1
-cmp "$tmp/f1.tum" "$tmp/f2.tum" || fail "--threads 2 changed the trajectory with --model"
-echo "check: --threads 1 and 2 give byte-identical trajectories (with and without --median, --model)"
+# The default tracks frame-to-model; the map is updated in capture order on the second thread
+# (the check above). Without it (--no-model), the same.
+"$SL" track "$tmp/run" -o "$tmp/f1.tum" --no-model >/dev/null 2>&1
+"$SL" track "$tmp/run" -o "$tmp/f2.tum" --no-model --threads 2 >/dev/null 2>&1
+cmp "$tmp/f1.tum" "$tmp/f2.tum" || fail "--threads 2 changed the trajectory with --no-model"
+echo "check: --threads 1 and 2 give byte-identical trajectories (with and without --median, --no-model)"
 "$SL" evaluate "$tmp/run/groundtruth.txt" "$tmp/f1.tum" >"$tmp/eval-model.out"
 ate_model=$(awk '$1 == "ate_rmse_m:" {print $2}' "$tmp/eval-model.out")
-echo "check: --model ATE $ate_model m < $ATE_BOUND_M m"
+echo "check: --no-model ATE $ate_model m < $ATE_BOUND_M m"
 awk -v a="$ate_model" -v b="$ATE_BOUND_M" 'BEGIN {exit !(a == a + 0 && a < b)}' ||
-  fail "--model ATE $ate_model m not below $ATE_BOUND_M m"
+  fail "--no-model ATE $ate_model m not below $ATE_BOUND_M m"
 
 echo "== simulate the wall: its default exposure leaves the pixels valid; a saturating one warns"
 "$SL" simulate "$tmp/wall" --scene wall --trajectory lateral 2>"$tmp/wall.err" | tee "$tmp/wall.out"
@@ -102,13 +103,13 @@ expect_one_line_error "missing dataset dir" "$SL" track "$tmp/no-such-dir" -o "$
 expect_one_line_error "bad --weighting" "$SL" track "$tmp/run" -o "$tmp/x.tum" --weighting huber
 expect_one_line_error "bad --median 3x2x1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --median 3x2x1
 expect_one_line_error "bad --threads 3" "$SL" track "$tmp/run" -o "$tmp/x.tum" --threads 3
-expect_one_line_error "bad --voxel 0" "$SL" track "$tmp/run" -o "$tmp/x.tum" --model --voxel 0
+expect_one_line_error "bad --voxel 0" "$SL" track "$tmp/run" -o "$tmp/x.tum" --voxel 0
 expect_one_line_error "--truncation under 2 voxels" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
   --model --voxel 0.02 --truncation 0.03
 expect_one_line_error "--model and --no-model" "$SL" track "$tmp/run" -o "$tmp/x.tum" --model \
   --no-model
-expect_one_line_error "--voxel without --model" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
-  --voxel 0.01
+expect_one_line_error "--voxel with --no-model" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
+  --no-model --voxel 0.01
 [ ! -e "$tmp/x.tum" ] || fail "a failed track wrote $tmp/x.tum"
 
 echo "PASS: tour"

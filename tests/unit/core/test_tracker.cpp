@@ -253,12 +253,13 @@ TEST(Tracker, FrameToModelDriftsLessOnTheRobotRun) {
   // instead of to the raw keyframe: the map averages every frame that saw a surface, so each new
   // keyframe inherits less of its predecessors' error.
   const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
-  TrackerConfig with_model = DefaultTrackerConfig();
-  with_model.model = true;
+  ASSERT_TRUE(DefaultTrackerConfig().model);
+  TrackerConfig without_model = DefaultTrackerConfig();
+  without_model.model = false;
   for (const uint64_t seed : {2u, 3u}) {
-    const SequenceRun best = TrackSequence(room, sim::RobotRunTrajectory(), with_model, seed);
-    const SequenceRun without =
+    const SequenceRun best =
         TrackSequence(room, sim::RobotRunTrajectory(), DefaultTrackerConfig(), seed);
+    const SequenceRun without = TrackSequence(room, sim::RobotRunTrajectory(), without_model, seed);
     std::printf("robot run seed %d: model ATE %.2f mm (max %.1f mm), keyframes ATE %.2f mm\n",
                 static_cast<int>(seed), 1000 * Ate(best), 1000 * best.max_translation_error_m,
                 1000 * Ate(without));
