@@ -102,7 +102,7 @@ std::vector<Eigen::Vector3f> EstimateNormals(const VertexMap& vertices,
   };
   // The interior that four() covers: rows R .. h - R - 1, and in them the groups of 4 from u = R
   // that end by w - R; the rest of the image goes to general().
-  const int groups_end = R + (std::max(w - 2 * R, 0) / 4) * 4;
+  const int groups_end = w - 2 * R >= 4 ? R + (w - 2 * R) / 4 * 4 : std::min(R, w);
   auto interior_row = [&](int v) { return v >= R && v + R < h; };
   if (stride > 1) {
     // Each sampled pixel through the same code as with stride 1, in the group of 4 it belongs to

@@ -10,10 +10,10 @@
 #endif
 
 // Marks a function to be built twice, for AVX2 and for baseline x86-64, chosen at load time: the
-// same 4-lane arithmetic with AVX2's encoding. Not FMA: contracted products round differently from
-// the scalar code, and results must not depend on the CPU. Not under ThreadSanitizer: the clone's
-// resolver runs while the program is being loaded, before the TSan runtime is, and its
-// instrumented entry crashed there.
+// same vector arithmetic with AVX2's encoding (and 8-lane vectors in one register). Not FMA:
+// contracted products round differently from the scalar code, and results must not depend on the
+// CPU. Not under ThreadSanitizer: the clone's resolver runs while the program is being loaded,
+// before the TSan runtime is, and its instrumented entry crashed there.
 #if defined(__x86_64__) && !defined(__SANITIZE_THREAD__)
 #define SIGHTLINE_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
 #else
@@ -60,11 +60,6 @@ inline Float4 Sqrt4(Float4 x) {
 #else
   return Float4{std::sqrt(x[0]), std::sqrt(x[1]), std::sqrt(x[2]), std::sqrt(x[3])};
 #endif
-}
-
-// base[index[lane]] per lane; every index must be valid.
-inline Float4 Gather4(const float* base, Int4 index) {
-  return Float4{base[index[0]], base[index[1]], base[index[2]], base[index[3]]};
 }
 
 }  // namespace sightline::core

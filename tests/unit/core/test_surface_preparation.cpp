@@ -191,6 +191,28 @@ TEST(SurfacePreparation, StridedNormalsAreTheFullOnesWhereSampledAndCompleteToTh
   }
 }
 
+TEST(SurfacePreparation, NormalsOfImagesNarrowerThanTheirRadius) {
+  // A radius wider than the image leaves no interior for the 4-pixel path: every pixel goes the
+  // general way, within the image (the sanitizer builds would catch a read past a row).
+  for (const auto& [w, h, radius] : {std::tuple{1, 40, 2}, {5, 40, 10}, {9, 9, 4}}) {
+    const CameraModel camera = SmallCamera(w, h);
+    const RangeImage image = TestFrame(w, h, 31u + w);
+    const VertexMap vertices = ComputeVertexMap(image, camera);
+    const ContinuityTest continuous(camera, ContinuityConfig{});
+    const auto full = EstimateNormals(vertices, image.range_m, continuous, radius);
+    const auto want = ReferenceNormals(vertices, image.range_m, continuous, radius);
+    const auto strided = EstimateNormals(vertices, image.range_m, continuous, radius, 3);
+    ASSERT_EQ(full.size(), want.size());
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) {
+        const size_t k = static_cast<size_t>(v) * w + u;
+        EXPECT_EQ(full[k].allFinite(), want[k].allFinite()) << w << "x" << h << " at " << u;
+        if (u % 3 == 0 && v % 3 == 0)
+          for (int c = 0; c < 3; ++c) EXPECT_TRUE(SameFloat(full[k][c], strided[k][c]));
+      }
+  }
+}
+
 TEST(SurfacePreparation, TrianglesJoinOnlyContinuousValidPixels) {
   for (const auto& [w, h] : {std::pair{64, 64}, {65, 47}, {320, 240}}) {
     const CameraModel camera = SmallCamera(w, h);
