@@ -207,8 +207,9 @@ TEST(SurfacePreparation, NormalsOfImagesNarrowerThanTheirRadius) {
       for (int u = 0; u < w; ++u) {
         const size_t k = static_cast<size_t>(v) * w + u;
         EXPECT_EQ(full[k].allFinite(), want[k].allFinite()) << w << "x" << h << " at " << u;
-        if (u % 3 == 0 && v % 3 == 0)
+        if (u % 3 == 0 && v % 3 == 0) {
           for (int c = 0; c < 3; ++c) EXPECT_TRUE(SameFloat(full[k][c], strided[k][c]));
+        }
       }
   }
 }
