@@ -39,11 +39,11 @@ cmp "$tmp/m1.tum" "$tmp/m2.tum" || fail "--threads 2 changed the trajectory with
 "$SL" track "$tmp/run" -o "$tmp/f2.tum" --no-model --threads 2 >/dev/null 2>&1
 cmp "$tmp/f1.tum" "$tmp/f2.tum" || fail "--threads 2 changed the trajectory with --no-model"
 echo "check: --threads 1 and 2 give byte-identical trajectories (with and without --median, --no-model)"
-"$SL" evaluate "$tmp/run/groundtruth.txt" "$tmp/f1.tum" >"$tmp/eval-model.out"
-ate_model=$(awk '$1 == "ate_rmse_m:" {print $2}' "$tmp/eval-model.out")
-echo "check: --no-model ATE $ate_model m < $ATE_BOUND_M m"
-awk -v a="$ate_model" -v b="$ATE_BOUND_M" 'BEGIN {exit !(a == a + 0 && a < b)}' ||
-  fail "--no-model ATE $ate_model m not below $ATE_BOUND_M m"
+"$SL" evaluate "$tmp/run/groundtruth.txt" "$tmp/f1.tum" >"$tmp/eval-no-model.out"
+ate_no_model=$(awk '$1 == "ate_rmse_m:" {print $2}' "$tmp/eval-no-model.out")
+echo "check: --no-model ATE $ate_no_model m < $ATE_BOUND_M m"
+awk -v a="$ate_no_model" -v b="$ATE_BOUND_M" 'BEGIN {exit !(a == a + 0 && a < b)}' ||
+  fail "--no-model ATE $ate_no_model m not below $ATE_BOUND_M m"
 
 echo "== simulate the wall: its default exposure leaves the pixels valid; a saturating one warns"
 "$SL" simulate "$tmp/wall" --scene wall --trajectory lateral 2>"$tmp/wall.err" | tee "$tmp/wall.out"
