@@ -47,6 +47,86 @@ int TsdfVolume::FindOrAdd(int bx, int by, int bz) {
   return it->second;
 }
 
+// Most of Integrate's time: built for AVX2 too, whose 8 lanes take a row of voxels at once.
+// Defined before its first use: clang allows multiversioning only then.
+SIGHTLINE_AVX2_CLONE void TsdfVolume::UpdateBlock(int index, const BlockCoord& coord,
+                                                  const std::vector<float>& range_m,
+                                                  const CameraModel& camera,
+                                                  const Eigen::Isometry3d& T_sensor_world) {
+  static_assert(kBlockSide == 8, "a row of voxels is one 8-lane vector");
+  // One AVX2 register, or two SSE2 ones in the baseline build. Lane arithmetic is IEEE single
+  // precision either way, so the map does not depend on the CPU.
+  using Float8 = float __attribute__((vector_size(32)));
+  using Int8 = int __attribute__((vector_size(32)));
+  Block& block = blocks_[index];
+  const double voxel = config_.voxel_m;
+  const Eigen::Vector3d first_centre =
+      (Eigen::Vector3d(coord.x, coord.y, coord.z) * kBlockSide + Eigen::Vector3d::Constant(0.5)) *
+      voxel;
+  const Eigen::Vector3f origin = (T_sensor_world * first_centre).cast<float>();
+  const Eigen::Matrix3f step = (T_sensor_world.linear() * voxel).cast<float>();  // per voxel index
+  // Float8{} + s: s in every lane.
+  const Float8 fx = Float8{} + static_cast<float>(camera.fx);
+  const Float8 fy = Float8{} + static_cast<float>(camera.fy);
+  // + 0.5: truncation then rounds to the nearest pixel (negative coordinates are masked out).
+  const Float8 cx = Float8{} + (static_cast<float>(camera.cx) + 0.5f);
+  const Float8 cy = Float8{} + (static_cast<float>(camera.cy) + 0.5f);
+  const float trunc = static_cast<float>(config_.truncation_m);
+  const Float8 inv_trunc = Float8{} + 1.0f / trunc, one = Float8{} + 1.0f, zero = {};
+  const Float8 max_weight = Float8{} + config_.max_weight, nan = Float8{} + kInvalidRange;
+  const float max_range = static_cast<float>(config_.max_range_m);
+  const bool radial = camera.range_kind == RangeKind::kRadial;
+  const int w = camera.width, h = camera.height;
+  const Float8 width = Float8{} + static_cast<float>(w), height = Float8{} + static_cast<float>(h);
+  const Float8 lane_x = {0, 1, 2, 3, 4, 5, 6, 7};
+  const Float8 step_x = step(0, 0) * lane_x, step_y = step(1, 0) * lane_x,
+               step_z = step(2, 0) * lane_x;
+  const float* range = range_m.data();
+  for (int z = 0; z < kBlockSide; ++z)
+    for (int y = 0; y < kBlockSide; ++y) {
+      const Eigen::Vector3f row =
+          origin + step.col(2) * static_cast<float>(z) + step.col(1) * static_cast<float>(y);
+      const Float8 px = row.x() + step_x, py = row.y() + step_y, pz = row.z() + step_z;
+      const Float8 inv_z = one / pz;
+      // The nearest pixel: the projective distance is taken along its ray.
+      const Float8 uf = fx * px * inv_z + cx, vf = fy * py * inv_z + cy;
+      const Int8 inside = (pz > 1e-3f) & (uf >= zero) & (vf >= zero) & (uf < width) & (vf < height);
+      // Lanes outside the image read pixel 0 and are then masked out: no branch per lane.
+      const Int8 pixel = (__builtin_convertvector(vf, Int8) & inside) * w +
+                         (__builtin_convertvector(uf, Int8) & inside);
+      const Float8 gathered = {range[pixel[0]], range[pixel[1]], range[pixel[2]], range[pixel[3]],
+                               range[pixel[4]], range[pixel[5]], range[pixel[6]], range[pixel[7]]};
+      const Float8 measured = (inside & (gathered <= max_range)) ? gathered : nan;
+      Float8 voxel_range = pz;
+      if (radial) {
+        const Float8 squared = px * px + py * py + pz * pz;
+        const Float4 lo = Sqrt4(__builtin_shufflevector(squared, squared, 0, 1, 2, 3));
+        const Float4 hi = Sqrt4(__builtin_shufflevector(squared, squared, 4, 5, 6, 7));
+        voxel_range = __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7);
+      }
+      const Float8 d = measured - voxel_range;
+      // Hidden behind the surface (d < -trunc) says nothing about a voxel; NaN: no measurement.
+      const Int8 update = d >= -trunc;
+      Int8 any = update;
+      any |= __builtin_shufflevector(any, any, 4, 5, 6, 7, 0, 1, 2, 3);
+      any |= __builtin_shufflevector(any, any, 2, 3, 0, 1, 6, 7, 4, 5);
+      any |= __builtin_shufflevector(any, any, 1, 0, 3, 2, 5, 4, 7, 6);
+      if (!any[0]) continue;
+      float* tsdf_row = block.tsdf + (z * kBlockSide + y) * kBlockSide;
+      float* weight_row = block.weight + (z * kBlockSide + y) * kBlockSide;
+      Float8 weight, tsdf;
+      std::memcpy(&weight, weight_row, sizeof weight);
+      std::memcpy(&tsdf, tsdf_row, sizeof tsdf);
+      const Float8 f = d * inv_trunc;
+      const Float8 fused = (tsdf * weight + (f < one ? f : one)) / (weight + one);
+      const Float8 grown = weight + one;
+      const Float8 new_tsdf = update ? fused : tsdf;
+      const Float8 new_weight = update ? (grown < max_weight ? grown : max_weight) : weight;
+      std::memcpy(tsdf_row, &new_tsdf, sizeof new_tsdf);
+      std::memcpy(weight_row, &new_weight, sizeof new_weight);
+    }
+}
+
 void TsdfVolume::Integrate(const std::vector<float>& range_m, const CameraModel& camera,
                            const Eigen::Isometry3d& T_world_sensor) {
   ++integrations_;
@@ -126,85 +206,6 @@ void TsdfVolume::Evict() {
   blocks_.resize(out);
   coords_.resize(out);
   stamp_.resize(out);
-}
-
-// Most of Integrate's time: built for AVX2 too, whose 8 lanes take a row of voxels at once.
-SIGHTLINE_AVX2_CLONE void TsdfVolume::UpdateBlock(int index, const BlockCoord& coord,
-                                                  const std::vector<float>& range_m,
-                                                  const CameraModel& camera,
-                                                  const Eigen::Isometry3d& T_sensor_world) {
-  static_assert(kBlockSide == 8, "a row of voxels is one 8-lane vector");
-  // One AVX2 register, or two SSE2 ones in the baseline build. Lane arithmetic is IEEE single
-  // precision either way, so the map does not depend on the CPU.
-  using Float8 = float __attribute__((vector_size(32)));
-  using Int8 = int __attribute__((vector_size(32)));
-  Block& block = blocks_[index];
-  const double voxel = config_.voxel_m;
-  const Eigen::Vector3d first_centre =
-      (Eigen::Vector3d(coord.x, coord.y, coord.z) * kBlockSide + Eigen::Vector3d::Constant(0.5)) *
-      voxel;
-  const Eigen::Vector3f origin = (T_sensor_world * first_centre).cast<float>();
-  const Eigen::Matrix3f step = (T_sensor_world.linear() * voxel).cast<float>();  // per voxel index
-  // Float8{} + s: s in every lane.
-  const Float8 fx = Float8{} + static_cast<float>(camera.fx);
-  const Float8 fy = Float8{} + static_cast<float>(camera.fy);
-  // + 0.5: truncation then rounds to the nearest pixel (negative coordinates are masked out).
-  const Float8 cx = Float8{} + (static_cast<float>(camera.cx) + 0.5f);
-  const Float8 cy = Float8{} + (static_cast<float>(camera.cy) + 0.5f);
-  const float trunc = static_cast<float>(config_.truncation_m);
-  const Float8 inv_trunc = Float8{} + 1.0f / trunc, one = Float8{} + 1.0f, zero = {};
-  const Float8 max_weight = Float8{} + config_.max_weight, nan = Float8{} + kInvalidRange;
-  const float max_range = static_cast<float>(config_.max_range_m);
-  const bool radial = camera.range_kind == RangeKind::kRadial;
-  const int w = camera.width, h = camera.height;
-  const Float8 width = Float8{} + static_cast<float>(w), height = Float8{} + static_cast<float>(h);
-  const Float8 lane_x = {0, 1, 2, 3, 4, 5, 6, 7};
-  const Float8 step_x = step(0, 0) * lane_x, step_y = step(1, 0) * lane_x,
-               step_z = step(2, 0) * lane_x;
-  const float* range = range_m.data();
-  for (int z = 0; z < kBlockSide; ++z)
-    for (int y = 0; y < kBlockSide; ++y) {
-      const Eigen::Vector3f row =
-          origin + step.col(2) * static_cast<float>(z) + step.col(1) * static_cast<float>(y);
-      const Float8 px = row.x() + step_x, py = row.y() + step_y, pz = row.z() + step_z;
-      const Float8 inv_z = one / pz;
-      // The nearest pixel: the projective distance is taken along its ray.
-      const Float8 uf = fx * px * inv_z + cx, vf = fy * py * inv_z + cy;
-      const Int8 inside = (pz > 1e-3f) & (uf >= zero) & (vf >= zero) & (uf < width) & (vf < height);
-      // Lanes outside the image read pixel 0 and are then masked out: no branch per lane.
-      const Int8 pixel = (__builtin_convertvector(vf, Int8) & inside) * w +
-                         (__builtin_convertvector(uf, Int8) & inside);
-      const Float8 gathered = {range[pixel[0]], range[pixel[1]], range[pixel[2]], range[pixel[3]],
-                               range[pixel[4]], range[pixel[5]], range[pixel[6]], range[pixel[7]]};
-      const Float8 measured = inside & (gathered <= max_range) ? gathered : nan;
-      Float8 voxel_range = pz;
-      if (radial) {
-        const Float8 squared = px * px + py * py + pz * pz;
-        const Float4 lo = Sqrt4(__builtin_shufflevector(squared, squared, 0, 1, 2, 3));
-        const Float4 hi = Sqrt4(__builtin_shufflevector(squared, squared, 4, 5, 6, 7));
-        voxel_range = __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7);
-      }
-      const Float8 d = measured - voxel_range;
-      // Hidden behind the surface (d < -trunc) says nothing about a voxel; NaN: no measurement.
-      const Int8 update = d >= -trunc;
-      Int8 any = update;
-      any |= __builtin_shufflevector(any, any, 4, 5, 6, 7, 0, 1, 2, 3);
-      any |= __builtin_shufflevector(any, any, 2, 3, 0, 1, 6, 7, 4, 5);
-      any |= __builtin_shufflevector(any, any, 1, 0, 3, 2, 5, 4, 7, 6);
-      if (!any[0]) continue;
-      float* tsdf_row = block.tsdf + (z * kBlockSide + y) * kBlockSide;
-      float* weight_row = block.weight + (z * kBlockSide + y) * kBlockSide;
-      Float8 weight, tsdf;
-      std::memcpy(&weight, weight_row, sizeof weight);
-      std::memcpy(&tsdf, tsdf_row, sizeof tsdf);
-      const Float8 f = d * inv_trunc;
-      const Float8 fused = (tsdf * weight + (f < one ? f : one)) / (weight + one);
-      const Float8 grown = weight + one;
-      const Float8 new_tsdf = update ? fused : tsdf;
-      const Float8 new_weight = update ? (grown < max_weight ? grown : max_weight) : weight;
-      std::memcpy(tsdf_row, &new_tsdf, sizeof new_tsdf);
-      std::memcpy(weight_row, &new_weight, sizeof new_weight);
-    }
 }
 
 std::vector<float> TsdfVolume::Render(const CameraModel& camera,
