@@ -248,6 +248,14 @@ void Spool() {
   Put("fuzz_spool_recovery", "hole-and-torn-tail",
       Fields({state2, three.substr(0, 40), Records(1, 1001, 2), Records(1, 2001, 1)}));
   Put("fuzz_spool_recovery", "fresh", Fields({}));
+  // Found by the fuzzer: acked_through 2^64-1 wrapped next_seq around to 0.
+  Put("fuzz_spool_recovery", "regression-acked-wraps",
+      Fields({"sightline-agent-spool 1\nsession fuzz\nsource sim\nepoch 1\n"
+              "acked_through 18446744073709551615\n",
+              three}));
+  Put("fuzz_spool_recovery", "largest-seq",
+      Fields({"sightline-agent-spool 1\nsession fuzz\nsource sim\nepoch 1\n"
+              "acked_through 4611686018427387904\n"}));
 }
 
 }  // namespace

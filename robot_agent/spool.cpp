@@ -67,6 +67,17 @@ struct State {
   std::vector<SpoolGap> gaps;
 };
 
+// A seq of the state file: decimal digits only, at most `limit` (a sign, a suffix or a huge
+// value is damage, not a number to wrap around).
+bool ParseSeq(std::istringstream& in, uint64_t* seq, uint64_t limit = kMaxSpoolSeq) {
+  std::string digits;
+  if (!(in >> digits) || digits.size() > 19 ||
+      digits.find_first_not_of("0123456789") != std::string::npos)
+    return false;
+  *seq = std::stoull(digits);
+  return *seq <= limit;
+}
+
 // Parses the state file; empty error on success.
 std::string ParseState(const std::string& path, State* state) {
   std::ifstream in(path);
@@ -91,13 +102,14 @@ std::string ParseState(const std::string& path, State* state) {
     } else if (key == "epoch") {
       if (!(numbers >> state->epoch) || state->epoch == 0) return bad();
     } else if (key == "next_seq") {
-      if (!(numbers >> state->next_seq) || state->next_seq == 0) return bad();
+      if (!ParseSeq(numbers, &state->next_seq, kMaxSpoolSeq + 1) || state->next_seq == 0)
+        return bad();
     } else if (key == "acked_through") {
-      if (!(numbers >> state->acked_through)) return bad();
+      if (!ParseSeq(numbers, &state->acked_through)) return bad();
     } else if (key == "gap") {
       SpoolGap gap;
-      if (!(numbers >> gap.from_seq >> gap.to_seq) || gap.from_seq == 0 ||
-          gap.to_seq < gap.from_seq)
+      if (!ParseSeq(numbers, &gap.from_seq) || !ParseSeq(numbers, &gap.to_seq) ||
+          gap.from_seq == 0 || gap.to_seq < gap.from_seq)
         return bad();
       state->gaps.push_back(gap);
     } else if (!key.empty()) {
@@ -312,6 +324,11 @@ SpoolAppendResult Spool::Append(v1::Frame frame) {
   result.seq = next_seq_;
   frame.set_seq(result.seq);
   const std::string record = EncodeSpoolRecord(epoch_, result.seq, frame.SerializeAsString());
+  if (result.seq > kMaxSpoolSeq) {  // never in practice; a forged state file could get here
+    result.error = "the spool has used up its sequence numbers";
+    Log(result.error);
+    return result;
+  }
   const auto fail = [&](std::string error) {
     // The seq is consumed either way: the server learns of the loss through a gap.
     AddGapLocked(result.seq, result.seq);

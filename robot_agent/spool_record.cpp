@@ -117,7 +117,7 @@ SegmentScan ScanSpoolSegment(const std::string& path, uint64_t expected_epoch) {
                     std::to_string(expected_epoch);
       break;
     }
-    if (h.seq == 0 || h.seq <= previous_seq) {
+    if (h.seq == 0 || h.seq <= previous_seq || h.seq > kMaxSpoolSeq) {
       scan.damage = "seq " + std::to_string(h.seq) + " after " + std::to_string(previous_seq) + at;
       break;
     }

@@ -13,6 +13,9 @@ namespace sightline::agent {
 inline constexpr size_t kSpoolRecordHeaderBytes = 24;
 // A record longer than this is damage, not data: the largest frame is about 10 MB raw.
 inline constexpr uint32_t kMaxSpoolPayloadBytes = 64u << 20;
+// A seq above this is damage: 2^62 frames outlast any robot, and the bound keeps seq + 1 and
+// the gap arithmetic far from overflow.
+inline constexpr uint64_t kMaxSpoolSeq = 1ull << 62;
 
 // CRC-32C of the little-endian epoch and seq followed by the payload.
 uint32_t SpoolRecordCrc(uint64_t epoch, uint64_t seq, std::string_view payload);

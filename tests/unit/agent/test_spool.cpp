@@ -426,6 +426,46 @@ TEST_F(SpoolTest, ConcurrentAppendSyncReadAck) {
   EXPECT_TRUE(log_.empty()) << log_.front();
 }
 
+// A state file whose numbers would wrap around (a sign, a suffix, beyond 2^62) is refused with
+// the line named, and the segments stay as they were.
+TEST_F(SpoolTest, StateFileNumbersThatWouldOverflowAreRefused) {
+  const SpoolConfig config = Config();
+  {
+    std::unique_ptr<Spool> spool = OpenOk(config);
+    for (int i = 0; i < 3; ++i) spool->Append(TestFrame(i));
+    spool->Sync();
+  }
+  const fs::path state_path = fs::path(config.dir) / "state";
+  std::string good;
+  {
+    std::ifstream in(state_path);
+    good.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const auto segment_bytes = [&] { return fs::file_size(Segments(config.dir).at(0)); };
+  const uintmax_t bytes = segment_bytes();
+  for (const std::string line :
+       {"acked_through 18446744073709551615", "acked_through -1", "next_seq 4611686018427387906",
+        "gap 2 99999999999999999999", "acked_through 2x"}) {
+    std::ofstream(state_path) << good << line << "\n";
+    const SpoolOpenResult opened = Spool::Open(config);
+    EXPECT_FALSE(opened.ok()) << line;
+    EXPECT_NE(
+        opened.error.find(":" + std::to_string(std::count(good.begin(), good.end(), '\n') + 1) +
+                          ": bad '" + line.substr(0, line.find(' ')) + "'"),
+        std::string::npos)
+        << opened.error;
+    EXPECT_EQ(segment_bytes(), bytes) << line;
+  }
+  // The largest values that do not wrap are accepted, and the next append says it cannot number.
+  std::ofstream(state_path) << good << "next_seq 4611686018427387905\n";
+  std::unique_ptr<Spool> spool = OpenOk(config);
+  ASSERT_TRUE(spool);
+  const SpoolAppendResult appended = spool->Append(TestFrame(9));
+  EXPECT_EQ(appended.seq, (1ull << 62) + 1);
+  EXPECT_NE(appended.error.find("sequence numbers"), std::string::npos) << appended.error;
+  EXPECT_EQ(Drain(*spool).size(), 4u);  // the three frames and the gap up to the forged next_seq
+}
+
 TEST_F(SpoolTest, GuardsLockAndSession) {
   const SpoolConfig config = Config();
   std::unique_ptr<Spool> spool = OpenOk(config);
