@@ -82,13 +82,8 @@ Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame,
   Pyramid pyramid;
   pyramid.reserve(cameras_.size());
   const float max_jump_m = static_cast<float>(config_.surface.continuity.noise_margin_m);
-  // max_width_px: halve before the finest level (without copying the full-size frame first).
   RangeImage image;
-  const RangeImage* finest = &frame;
-  while (finest->width > cameras_[0].width) {
-    image = Downsample2x(*finest, max_jump_m);
-    finest = &image;
-  }
+  const RangeImage* finest = &FinestImage(frame, &image);
   pyramid.push_back(
       PrepareSurface(*finest, cameras_[0], noise_, config_.surface, normal_stride(0)));
   if (finest_intensity) *finest_intensity = finest->intensity;
@@ -98,6 +93,17 @@ Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame,
         PrepareSurface(image, cameras_[level], noise_, config_.surface, normal_stride(level)));
   }
   return pyramid;
+}
+
+const RangeImage& Tracker::FinestImage(const RangeImage& frame, RangeImage* scratch) const {
+  // max_width_px: halve before the finest level (without copying the full-size frame first).
+  const float max_jump_m = static_cast<float>(config_.surface.continuity.noise_margin_m);
+  const RangeImage* finest = &frame;
+  while (finest->width > cameras_[0].width) {
+    *scratch = Downsample2x(*finest, max_jump_m);
+    finest = scratch;
+  }
+  return *finest;
 }
 
 Tracker::PyramidPtr Tracker::RenderModel(const SurfaceFrame& frame,
@@ -341,8 +347,8 @@ TrackerMotionState Tracker::MotionState() const {
   return state;
 }
 
-void Tracker::Restore(const TrackerMotionState& state, const RangeImage& reference,
-                      const RangeImage& last) {
+bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& reference,
+                      const RangeImage& last, const TrackerHistory* history) {
   frame_count_ = state.frames;
   T_world_reference_ = state.T_world_reference;
   T_world_last_ = state.T_world_last;
@@ -355,25 +361,87 @@ void Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   levels_last_ = std::make_shared<Pyramid>(BuildPyramid(last, model_ ? &last_intensity : nullptr));
   reference_.reset();
   recent_keyframes_.clear();
-  // The map is not part of the state: it restarts from the two frames the state names.
   WaitForFusion();
   if (model_) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
-  if (state.has_reference) {
-    std::vector<float> reference_intensity;
-    reference_ = state.reference_is_last ? levels_last_
-                                         : std::make_shared<Pyramid>(BuildPyramid(
-                                               reference, model_ ? &reference_intensity : nullptr));
-    if (model_) {
-      model_->Integrate(reference_->front().range_m, cameras_[0], T_world_reference_);
-      if (!state.reference_is_last && state.last_tracked)
-        model_->Integrate(levels_last_->front().range_m, cameras_[0], T_world_last_);
-      if (state.reference_is_last) reference_intensity = last_intensity;
-      reference_ = RenderModel(reference_->front(), reference_intensity, T_world_reference_);
-    }
+  if (!state.has_reference) return true;
+  if (!model_ && !config_.recovery) {
+    reference_ = state.reference_is_last
+                     ? levels_last_
+                     : std::make_shared<Pyramid>(BuildPyramid(reference, nullptr));
     MakeScene(*reference_);
-    // Older keyframes are not part of the state: recovery restarts from the reference alone.
-    if (config_.recovery) recent_keyframes_.push_back({reference_, T_world_reference_});
+    return true;
   }
+  if (history && ReplayHistory(state, *history)) return true;
+
+  // Without a usable history: the map restarts from the two frames the state names.
+  if (model_) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
+  recent_keyframes_.clear();
+  std::vector<float> reference_intensity;
+  reference_ = state.reference_is_last ? levels_last_
+                                       : std::make_shared<Pyramid>(BuildPyramid(
+                                             reference, model_ ? &reference_intensity : nullptr));
+  if (model_) {
+    model_->Integrate(reference_->front().range_m, cameras_[0], T_world_reference_);
+    if (!state.reference_is_last && state.last_tracked)
+      model_->Integrate(levels_last_->front().range_m, cameras_[0], T_world_last_);
+    if (state.reference_is_last) reference_intensity = last_intensity;
+    reference_ = RenderModel(reference_->front(), reference_intensity, T_world_reference_);
+  }
+  MakeScene(*reference_);
+  // Older keyframes: recovery restarts from the reference alone.
+  if (config_.recovery) recent_keyframes_.push_back({reference_, T_world_reference_});
+  return false;
+}
+
+bool Tracker::ReplayHistory(const TrackerMotionState& state, const TrackerHistory& history) {
+  if (!history.load) return false;
+  // The keyframes Track() would still hold: the newest (the reference, unless a fallback or a
+  // recovery moved it) and, with recovery, the ones before it.
+  const size_t keep =
+      config_.recovery ? static_cast<size_t>(std::max(config_.recovery_keyframes, 1)) : 1;
+  std::vector<int> wanted;
+  for (const int index : history.keyframes)
+    if (index >= 0 && index < state.frames) wanted.push_back(index);
+  if (wanted.empty()) return false;
+  if (wanted.size() > keep)
+    wanted.erase(wanted.begin(), wanted.end() - static_cast<ptrdiff_t>(keep));
+
+  std::vector<Keyframe> keyframes;
+  RangeImage frame, scratch;
+  TrackedFrame outcome;
+  size_t next_wanted = 0;
+  // With the map every frame is fused again, in order; without it only the keyframes are needed.
+  const int first = model_ ? 0 : wanted.front();
+  for (int index = first; index < state.frames; ++index) {
+    const bool is_wanted = next_wanted < wanted.size() && wanted[next_wanted] == index;
+    if (!model_ && !is_wanted) continue;
+    outcome = TrackedFrame{};
+    if (!history.load(index, &frame, &outcome)) return false;
+    if (frame.width != input_camera_.width || frame.height != input_camera_.height) return false;
+    if (is_wanted && !(outcome.tracked && outcome.keyframe)) return false;
+    if (model_ && outcome.tracked)
+      model_->Integrate(FinestImage(frame, &scratch).range_m, cameras_[0], outcome.T_world_sensor);
+    if (!is_wanted) continue;
+    ++next_wanted;
+    std::vector<float> intensity;
+    PyramidPtr scene = std::make_shared<Pyramid>(
+        BuildPyramid(frame, model_ ? &intensity : nullptr, /*as_scene=*/!model_));
+    if (model_) scene = RenderModel(scene->front(), intensity, outcome.T_world_sensor);
+    MakeScene(*scene);
+    keyframes.push_back({scene, outcome.T_world_sensor});
+  }
+  if (next_wanted != wanted.size()) return false;
+  // The reference is one of these keyframes (the newest, or an older one a recovery went back
+  // to); a reference that is a raw fallback frame cannot be rebuilt from keyframes.
+  for (auto kf = keyframes.rbegin(); kf != keyframes.rend(); ++kf)
+    if (kf->T_world_sensor.matrix() == state.T_world_reference.matrix()) {
+      reference_ = kf->levels;
+      break;
+    }
+  if (!reference_) return false;
+  if (state.reference_is_last && keyframes.back().levels != reference_) return false;
+  if (config_.recovery) recent_keyframes_ = std::move(keyframes);
+  return true;
 }
 
 }  // namespace sightline::core

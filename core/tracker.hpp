@@ -8,6 +8,7 @@
 // frame-to-keyframe tracking, a robust kernel and the degeneracy freeze (IcpConfig), and
 // tracking-loss detection with recovery against recent keyframes; each can be switched on
 // separately and is measured against it. DefaultTrackerConfig() is the measured best of them.
+#include <functional>
 #include <future>
 #include <memory>
 #include <optional>
@@ -89,6 +90,15 @@ struct TrackerMotionState {
   bool last_tracked = true;        // the newest frame registered (false: its pose is predicted)
 };
 
+// The frames before a stop as Track() received them, with what it gave for each: what
+// Tracker::Restore needs to rebuild the map and the recent keyframes exactly as they were.
+struct TrackerHistory {
+  std::vector<int> keyframes;  // indices of the frames that became keyframes, ascending
+  // Loads frame `index` (0-based, below the state's frame count) and the outcome Track() gave
+  // it (its pose and the tracked and keyframe flags are read). False: no longer available.
+  std::function<bool(int index, RangeImage* frame, TrackedFrame* outcome)> load;
+};
+
 // A frame made ready for Tracker::Track by Tracker::Prepare: its image pyramid with surfaces.
 class PreparedFrame {
  public:
@@ -131,11 +141,14 @@ class Tracker {
   // The state after the newest Track() call (with the reference and newest frames, restorable).
   TrackerMotionState MotionState() const;
   // Continues from a saved state, with the frames it names: `reference` (ignored when
-  // !state.has_reference or state.reference_is_last) and `last` (the newest frame). Track() then
-  // gives bit-identical results to a tracker that never stopped, except with `model` on: the map
-  // then restarts from these two frames.
-  void Restore(const TrackerMotionState& state, const RangeImage& reference,
-               const RangeImage& last);
+  // !state.has_reference or state.reference_is_last) and `last` (the newest frame). With
+  // `history`, the map (`model` on) is fused again from every frame before the stop and the
+  // recent keyframes (`recovery` on) are rebuilt, so Track() then gives bit-identical results to
+  // a tracker that never stopped; true when it does. Without the history, or when it cannot be
+  // loaded or does not match the state, the map restarts from these two frames and recovery from
+  // the reference alone (false); without `model` and `recovery` no history is needed.
+  bool Restore(const TrackerMotionState& state, const RangeImage& reference, const RangeImage& last,
+               const TrackerHistory* history = nullptr);
   int frames() const { return frame_count_; }
   // Pyramid levels in use (from the finest tracked down): pyramid_levels, or fewer where the
   // coarsest would be under 32x24 px.
@@ -152,6 +165,11 @@ class Tracker {
   // completes them. `as_scene`: every normal at once.
   Pyramid BuildPyramid(const RangeImage& frame, std::vector<float>* finest_intensity = nullptr,
                        bool as_scene = false) const;
+  // The frame at the finest level tracked: `frame` itself, or halved into `scratch`.
+  const RangeImage& FinestImage(const RangeImage& frame, RangeImage* scratch) const;
+  // Restore's exact part: fuses the history's frames again (model) and renders or rebuilds the
+  // recent keyframes. False when the history is incomplete or does not lead to `state`.
+  bool ReplayHistory(const TrackerMotionState& state, const TrackerHistory& history);
   // With `model` on, what a frame that becomes the reference is replaced by: the map rendered at
   // its pose, with the frame's intensities (so that the noise model gives the same sigma).
   PyramidPtr RenderModel(const SurfaceFrame& frame, const std::vector<float>& intensity,

@@ -169,33 +169,80 @@ TEST(Tracker, RestoredFromItsStateContinuesBitIdentically) {
   }
 }
 
-// With frame-to-model tracking the map is not part of the state: a restored tracker rebuilds it
-// from the reference and the newest frame, and continues within a centimetre of one that never
-// stopped (the service's restart of a --model session).
-TEST(Tracker, RestoredWithModelRebuildsTheMapAndContinues) {
-  const sim::Dp200Config sensor;
-  TrackerConfig config = DefaultTrackerConfig();
-  config.model = true;
-  const std::vector<RangeImage> frames = RobotRunFrames(/*seed=*/5, 40);
-  Tracker uninterrupted(sensor.camera, sensor.noise, config);
-  int reference_index = -1;
-  const int stop_after = 20;
-  for (int i = 0; i < stop_after; ++i)
-    if (uninterrupted.Track(frames[i]).keyframe) reference_index = i;
-  ASSERT_GE(reference_index, 0);
-  Tracker resumed(sensor.camera, sensor.noise, config);
-  resumed.Restore(uninterrupted.MotionState(), frames[reference_index], frames[stop_after - 1]);
+// A tracker stopped after `stop_after` frames and restored from its state, the reference and
+// newest frames and, when `with_history`, every earlier frame with its outcome; then both track
+// the rest. Returns the largest translation between their poses; `exact` says whether every pose
+// was bit-identical, `restored_exactly` what Restore() returned.
+struct RestoreRun {
   double max_difference_m = 0;
-  for (int i = stop_after; i < 40; ++i) {
+  bool exact = true;
+  bool restored_exactly = false;
+};
+RestoreRun StopAndRestore(const TrackerConfig& config, const std::vector<RangeImage>& frames,
+                          int stop_after, bool with_history, int unreadable_frame = -1) {
+  const sim::Dp200Config sensor;
+  Tracker uninterrupted(sensor.camera, sensor.noise, config);
+  std::vector<TrackedFrame> outcomes;
+  TrackerHistory history;
+  for (int i = 0; i < stop_after; ++i) {
+    outcomes.push_back(uninterrupted.Track(frames[i]));
+    if (outcomes.back().keyframe) history.keyframes.push_back(i);
+  }
+  history.load = [&](int index, RangeImage* frame, TrackedFrame* outcome) {
+    if (index == unreadable_frame) return false;
+    *frame = frames[static_cast<size_t>(index)];
+    *outcome = outcomes[static_cast<size_t>(index)];
+    return true;
+  };
+  EXPECT_FALSE(history.keyframes.empty());
+  const int reference_index = history.keyframes.empty() ? 0 : history.keyframes.back();
+  Tracker resumed(sensor.camera, sensor.noise, config);
+  RestoreRun run;
+  run.restored_exactly = resumed.Restore(uninterrupted.MotionState(), frames[reference_index],
+                                         frames[stop_after - 1], with_history ? &history : nullptr);
+  for (size_t i = static_cast<size_t>(stop_after); i < frames.size(); ++i) {
     const TrackedFrame a = uninterrupted.Track(frames[i]);
     const TrackedFrame b = resumed.Track(frames[i]);
     EXPECT_TRUE(b.tracked) << "frame " << i;
-    max_difference_m = std::max(
-        max_difference_m, (a.T_world_sensor.translation() - b.T_world_sensor.translation()).norm());
+    run.exact = run.exact && a.T_world_sensor.matrix() == b.T_world_sensor.matrix() &&
+                a.keyframe == b.keyframe && a.icp.iterations == b.icp.iterations;
+    run.max_difference_m =
+        std::max(run.max_difference_m,
+                 (a.T_world_sensor.translation() - b.T_world_sensor.translation()).norm());
   }
-  std::printf("restored --model tracker: at most %.2f mm from the uninterrupted one\n",
-              1000 * max_difference_m);
-  EXPECT_LT(max_difference_m, 0.01);  // measured 4.1 mm: the two maps differ by 18 frames
+  return run;
+}
+
+// With the frames before the stop, a restored tracker fuses its map again and rebuilds its recent
+// keyframes: it continues bit-identically to one that never stopped (the service's restart),
+// whether it stopped on a keyframe or between them, with and without the map.
+TEST(Tracker, RestoredWithItsHistoryContinuesBitIdentically) {
+  const std::vector<RangeImage> frames = RobotRunFrames(/*seed=*/5, 40);
+  TrackerConfig no_model = DefaultTrackerConfig();
+  no_model.model = false;
+  for (const TrackerConfig& config : {DefaultTrackerConfig(), no_model})
+    for (const int stop_after : {1, 2, 9, 20, 31}) {
+      const RestoreRun run = StopAndRestore(config, frames, stop_after, /*with_history=*/true);
+      EXPECT_TRUE(run.restored_exactly) << "model " << config.model << ", stop " << stop_after;
+      EXPECT_TRUE(run.exact) << "model " << config.model << ", stop " << stop_after << ": "
+                             << 1000 * run.max_difference_m << " mm";
+    }
+}
+
+// Without the history (a session that keeps only keyframes), or with a frame of it unreadable, the
+// map restarts from the reference and the newest frame, which Restore() reports; the poses then
+// stay within a centimetre of the uninterrupted ones.
+TEST(Tracker, RestoredWithoutItsHistoryRebuildsTheMapFromTwoFrames) {
+  const std::vector<RangeImage> frames = RobotRunFrames(/*seed=*/5, 40);
+  for (const int unreadable : {-1, 7}) {
+    const RestoreRun run = StopAndRestore(DefaultTrackerConfig(), frames, /*stop_after=*/20,
+                                          /*with_history=*/unreadable >= 0, unreadable);
+    EXPECT_FALSE(run.restored_exactly) << unreadable;
+    EXPECT_FALSE(run.exact) << unreadable;
+    std::printf("restored tracker without its history (unreadable frame %d): at most %.2f mm off\n",
+                unreadable, 1000 * run.max_difference_m);
+    EXPECT_LT(run.max_difference_m, 0.01);  // measured 4.1 mm: the two maps differ by 18 frames
+  }
 }
 
 // Fusing into the map on another thread (sightline track --model --threads 2) changes nothing.
