@@ -51,4 +51,15 @@ Vector6d SolveConstrained(const Matrix6d& H, const Vector6d& g, const Degeneracy
   return s.asDiagonal() * (C * a);
 }
 
+Vector6d ProjectConstrained(const Vector6d& x, const Degeneracy& degeneracy) {
+  const int free_directions = degeneracy.degenerate_directions;
+  if (free_directions >= 6) return Vector6d::Zero();
+  const Vector6d s = Scaling(degeneracy.length_scale_m);
+  const Eigen::Matrix<double, 6, Eigen::Dynamic> C =
+      degeneracy.eigenvectors.rightCols(6 - free_directions);
+  // z = S^-1 x in the scaled coordinates the eigenvectors live in.
+  const Vector6d z = x.cwiseQuotient(s);
+  return s.asDiagonal() * (C * (C.transpose() * z));
+}
+
 }  // namespace sightline::core

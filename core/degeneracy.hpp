@@ -23,4 +23,8 @@ Degeneracy AnalyzeDegeneracy(const Matrix6d& H, double length_scale_m, double ra
 // the unconstrained ones (solution remapping): those keep their prior (initial) value.
 Vector6d SolveConstrained(const Matrix6d& H, const Vector6d& g, const Degeneracy& degeneracy);
 
+// The part of the update x (in [v; w] coordinates) that lies in the directions `degeneracy`
+// found constrained; along the unconstrained ones it is zero.
+Vector6d ProjectConstrained(const Vector6d& x, const Degeneracy& degeneracy);
+
 }  // namespace sightline::core

@@ -151,7 +151,16 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
     const IcpResult r = AlignLineOfSight(model[level], scene[level], T,
                                          LevelIcpConfig(level, coarse_distance_scale));
     coarse_iterations += r.iterations;
-    if (r.converged) T = r.T_scene_model;  // a coarse level that did not converge proves nothing
+    if (!r.converged) continue;  // a coarse level that did not converge proves nothing
+    if (config_.icp.freeze_degenerate && r.degeneracy.degenerate) {
+      // What the coarse level's pairs do not constrain stays at the prior: a coarse image of a
+      // few hundred pairs often leaves directions free, and sliding along one put the finer
+      // level into a wrong minimum (the agent's simulated robot run, frame 29: 8 cm sideways).
+      const Vector6d step = LogSE3(r.T_scene_model * T.inverse());
+      T = Orthonormalized(ExpSE3(ProjectConstrained(step, r.degeneracy)) * T);
+    } else {
+      T = r.T_scene_model;
+    }
   }
   IcpResult fine = AlignLineOfSight(model[0], scene[0], T, config_.icp);
   fine.iterations += coarse_iterations;

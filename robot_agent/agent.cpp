@@ -120,7 +120,7 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
   uplink_config.security = options.security;
   uplink_config.sensor = sensor;
   uplink_config.tracker.set_method(options.method);
-  uplink_config.tracker.set_model(options.model);
+  if (options.model) uplink_config.tracker.set_model(*options.model);
   uplink_config.retention = options.retention;
   uplink_config.log = LogLine;
   uplink_config.ack_ledger = &ack_ledger;

@@ -38,9 +38,9 @@ constexpr FlagSpec kFlags[] = {
     {"no-window", nullptr, "keep pixels outside the noise model's valid intensity window"},
     {"no-bias", nullptr, "do not subtract the noise model's range bias"},
     {"method", "M", "default | paper: the session's tracker (default: the server's)"},
-    {"model", nullptr,
-     "the session tracks frame-to-model, against a TSDF map (sightline track's default; "
-     "off by default in the service, see docs/server.md)"},
+    {"no-model", nullptr,
+     "the session aligns to raw keyframes, without the TSDF map the default tracks against"},
+    {"model", nullptr, "frame-to-model even with --method paper"},
     {"modulation-mhz", "F", "usb: modulation frequency, MHz (default 20: unambiguous 7.49 m)"},
     {"shutter-us", "N", "usb: exposure / shutter time, microseconds (default 1000)"},
     {"cmr", "N", "usb: ambient-light cancellations (CMR count) per frame (default 1)"},
@@ -91,7 +91,8 @@ std::string AgentUsage() {
       "usage: sightline-agent --server HOST:PORT --session NAME --source sim|replay:DIR|usb\n"
       "                       [--sensor FILE|PRESET] [--frames N] [--rate HZ|max] [--spool DIR]\n"
       "                       [--spool-max-mb N] [--median XxYxT] [--no-window] [--no-bias]\n"
-      "                       [--method default|paper] [--model] [--retention all|keyframes|none]\n"
+      "                       [--method default|paper] [--[no-]model] [--retention "
+      "all|keyframes|none]\n"
       "                       [--modulation-mhz F] [--shutter-us N] [--cmr N]   (usb)\n"
       "Captures range frames, filters them (validity window, bias correction, optional median),\n"
       "spools them durably on disk and streams them to a sightline-server, which registers and\n"
@@ -286,7 +287,10 @@ AgentFlagsResult ParseAgentFlags(std::span<const std::string> args, const std::s
     else
       return fail("--method: expected default or paper, got '" + method + "'");
   }
-  options.model = values.count("model") > 0;
+  if (values.count("model") && values.count("no-model"))
+    return fail("--model and --no-model contradict each other");
+  if (values.count("model")) options.model = true;
+  if (values.count("no-model")) options.model = false;
   if (values.count("retention")) {
     const std::string& retention = values["retention"];
     if (retention == "all")

@@ -26,8 +26,8 @@ struct AgentOptions {
   uint64_t spool_max_bytes = 256ull << 20;
   FilterConfig filter;
   v1::TrackingMethod method = v1::TRACKING_METHOD_UNSPECIFIED;
-  bool model = false;        // frame-to-model tracking (TrackerParameters.model)
-  usb::Dp200Settings dp200;  // usb: --modulation-mhz, --shutter-us, --cmr
+  std::optional<bool> model;  // --[no-]model: TrackerParameters.model; unset: the method's default
+  usb::Dp200Settings dp200;   // usb: --modulation-mhz, --shutter-us, --cmr
   v1::FrameRetention retention = v1::FRAME_RETENTION_UNSPECIFIED;  // the server's default: all
   std::string ack_ledger;  // --ack-ledger FILE: one "session epoch seq" line per acked frame
 };

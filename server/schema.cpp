@@ -109,6 +109,12 @@ CREATE TABLE tokens (
   revoked_unix_ns INTEGER
 );
 )sql",
+    // 2 -> 3: each pose also as the tracker held it, the 4x4 matrix's 16 doubles (column-major,
+    // host order), so that a restart fuses the map again at exactly these poses (docs/server.md).
+    // NULL for poses stored before: such a session's map is rebuilt from two frames.
+    R"sql(
+ALTER TABLE poses ADD COLUMN world_sensor BLOB;
+)sql",
 };
 
 }  // namespace

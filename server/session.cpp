@@ -25,10 +25,15 @@ const bool kTestNoDedupe = [] {
 constexpr size_t kRecentFrames = 64;
 constexpr size_t kIcpTimesKept = 1000;
 
-// core::TrackerMotionState as stored in sessions.tracker_state: int64 frames, three 4x4
-// column-major double matrices, two flag bytes (host little-endian, like the frame payloads).
+// core::TrackerMotionState as stored in sessions.tracker_state (host little-endian, like the
+// frame payloads): int64 frames, three 4x4 column-major double matrices, the flags
+// has_reference and reference_is_last (a byte each), then int64 last_interval_ns and the byte
+// last_tracked. States stored before the last two were added end after the first two flags.
+constexpr size_t kMotionStateV1Bytes = sizeof(int64_t) + 3 * 16 * sizeof(double) + 2;
+constexpr size_t kMotionStateBytes = kMotionStateV1Bytes + sizeof(int64_t) + 1;
+
 std::string SaveMotionState(const core::TrackerMotionState& s) {
-  std::string out(sizeof(int64_t) + 3 * 16 * sizeof(double) + 2, '\0');
+  std::string out(kMotionStateBytes, '\0');
   char* p = out.data();
   const int64_t frames = s.frames;
   std::memcpy(p, &frames, sizeof frames);
@@ -37,13 +42,16 @@ std::string SaveMotionState(const core::TrackerMotionState& s) {
     std::memcpy(p, T->matrix().data(), 16 * sizeof(double));
     p += 16 * sizeof(double);
   }
-  p[0] = s.has_reference ? 1 : 0;
-  p[1] = s.reference_is_last ? 1 : 0;
+  *p++ = s.has_reference ? 1 : 0;
+  *p++ = s.reference_is_last ? 1 : 0;
+  std::memcpy(p, &s.last_interval_ns, sizeof s.last_interval_ns);
+  p += sizeof s.last_interval_ns;
+  *p = s.last_tracked ? 1 : 0;
   return out;
 }
 
 bool LoadMotionState(const std::string& in, core::TrackerMotionState* s) {
-  if (in.size() != sizeof(int64_t) + 3 * 16 * sizeof(double) + 2) return false;
+  if (in.size() != kMotionStateV1Bytes && in.size() != kMotionStateBytes) return false;
   const char* p = in.data();
   int64_t frames = 0;
   std::memcpy(&frames, p, sizeof frames);
@@ -53,8 +61,13 @@ bool LoadMotionState(const std::string& in, core::TrackerMotionState* s) {
     std::memcpy(T->matrix().data(), p, 16 * sizeof(double));
     p += 16 * sizeof(double);
   }
-  s->has_reference = p[0] != 0;
-  s->reference_is_last = p[1] != 0;
+  s->has_reference = *p++ != 0;
+  s->reference_is_last = *p++ != 0;
+  if (in.size() == kMotionStateBytes) {
+    std::memcpy(&s->last_interval_ns, p, sizeof s->last_interval_ns);
+    p += sizeof s->last_interval_ns;
+    s->last_tracked = *p != 0;
+  }
   return true;
 }
 
@@ -261,8 +274,7 @@ void Session::Restore() {
   if (row_.tracker_state.empty() || !LoadMotionState(row_.tracker_state, &state)) return;
   FrameRecord last, reference;
   core::RangeImage last_image, reference_image;
-  const auto decode = [&](int64_t index, FrameRecord* record, core::RangeImage* image) {
-    if (!store_->LoadFrame(row_.id, index, record).empty()) return false;
+  const auto decode_record = [&](const FrameRecord* record, core::RangeImage* image) {
     v1::Frame frame;
     frame.set_seq(record->seq);
     frame.set_capture_time_ns(record->capture_time_ns);
@@ -273,6 +285,9 @@ void Session::Restore() {
     frame.set_intensity(record->intensity_data);
     frame.set_crc32c(record->crc32c);
     return wire::DecodeFrame(frame, camera_, image).ok();
+  };
+  const auto decode = [&](int64_t index, FrameRecord* record, core::RangeImage* image) {
+    return store_->LoadFrame(row_.id, index, record).empty() && decode_record(record, image);
   };
   const bool frames_ok = decode(row_.last_frame_index, &last, &last_image) &&
                          (!state.has_reference || state.reference_is_last ||
@@ -289,7 +304,47 @@ void Session::Restore() {
     state.T_last_motion = Eigen::Isometry3d::Identity();
     last_image = core::RangeImage(camera_.width, camera_.height);  // all invalid
   }
-  tracker_->Restore(state, reference_image, last_image);
+  // The history lets the tracker fuse its map again and rebuild its recent keyframes, so it
+  // continues exactly (with `model` or recovery on, and every frame stored: retention all).
+  core::TrackerHistory history;
+  std::vector<int64_t> keyframes;
+  if (frames_ok && store_->LoadKeyframeIndexes(row_.id, &keyframes).empty())
+    for (const int64_t index : keyframes) history.keyframes.push_back(static_cast<int>(index));
+  std::string history_error;
+  history.load = [&](int index, core::RangeImage* image, core::TrackedFrame* outcome) {
+    Store::TrackedRecord record;
+    history_error = store_->LoadTrackedFrame(row_.id, index, &record);
+    if (history_error.empty() && !decode_record(&record.frame, image))
+      history_error = "frame " + std::to_string(index) + " does not decode";
+    if (!history_error.empty()) return false;
+    outcome->T_world_sensor.matrix() = record.T_world_sensor;
+    outcome->tracked = record.tracked;
+    outcome->keyframe = record.keyframe;
+    return true;
+  };
+  const bool needs_history = tracker_config_.model || tracker_config_.recovery;
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool exact =
+      tracker_->Restore(state, reference_image, last_image, frames_ok ? &history : nullptr);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (needs_history && frames_ok && exact) {
+    std::fprintf(stderr,
+                 "sightline-server: session '%s': tracker restored from %d frames in %.1f s%s\n",
+                 row_.name.c_str(), state.frames, seconds,
+                 tracker_config_.model ? " (map fused again)" : "");
+  } else if (needs_history && frames_ok) {
+    std::fprintf(
+        stderr,
+        "sightline-server: session '%s': tracker restored without its full history "
+        "(%s); %s\n",
+        row_.name.c_str(),
+        history_error.empty() ? "it does not lead to the stored state" : history_error.c_str(),
+        tracker_config_.model
+            ? "the map restarts from the reference and the newest frame, so the poses "
+              "continue close to, not exactly as, an uninterrupted run's"
+            : "recovery restarts from the current keyframe alone");
+  }
 }
 
 void Session::Process(IngestItem& item) {
@@ -407,6 +462,7 @@ void Session::ProcessFrame(IngestItem& item) {
   commit.frame = std::move(item.record);
   commit.frame_index = frame_index;
   commit.pose = wire::ToPose(tracked, item.epoch, commit.frame.seq, icp_ms, true);
+  commit.T_world_sensor = tracked.T_world_sensor.matrix();
   const v1::TrackerParameters& p = row_.tracker;
   const bool meshable = tracked.tracked && (!tracker_config_.keyframes || tracked.keyframe);
   if (meshable && keyframes_since_mesh_++ % std::max<uint32_t>(1, p.mesh_every()) == 0) {

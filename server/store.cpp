@@ -71,10 +71,10 @@ v1::Pose ReadPose(const Statement& q, int first, bool with_information) {
 }
 
 std::string InsertPose(Db& db, int64_t frame_id, int64_t session_id, int64_t frame_index,
-                       const v1::Pose& p) {
-  Statement s =
-      db.Prepare(std::string("INSERT INTO poses (frame_id, session_id, frame_index, ") +
-                 kPoseColumns + ") VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+                       const v1::Pose& p, const Eigen::Matrix4d& T_world_sensor) {
+  Statement s = db.Prepare(
+      std::string("INSERT INTO poses (frame_id, session_id, frame_index, ") + kPoseColumns +
+      ", world_sensor) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
   const v1::PoseHealth& h = p.health();
   const std::vector<double> information(p.information().begin(), p.information().end());
   s.Bind(1, frame_id).Bind(2, session_id).Bind(3, frame_index);
@@ -86,6 +86,8 @@ std::string InsertPose(Db& db, int64_t frame_id, int64_t session_id, int64_t fra
   s.Bind(17, int64_t{h.iterations()}).Bind(18, int64_t{h.inliers()});
   s.Bind(19, h.rms_residual_m()).Bind(20, h.min_eigen_ratio()).Bind(21, int64_t{h.degenerate()});
   s.Bind(22, h.icp_ms()).BindBlob(23, PackVector(information));
+  s.BindBlob(
+      24, std::string(reinterpret_cast<const char*>(T_world_sensor.data()), 16 * sizeof(double)));
   return s.Run();
 }
 
@@ -142,7 +144,8 @@ std::string ApplyRegistered(Db& db, const RegisteredFrame& r) {
     return e;
   std::string e = InsertFrame(db, r.session_id, r.frame, r.frame_index, "registered", "",
                               /*with_payload=*/true, &frame_id);
-  if (e.empty()) e = InsertPose(db, frame_id, r.session_id, r.frame_index, r.pose);
+  if (e.empty())
+    e = InsertPose(db, frame_id, r.session_id, r.frame_index, r.pose, r.T_world_sensor);
   if (e.empty() && r.pose.health().keyframe())
     e = db.Prepare("INSERT INTO keyframes (frame_id, session_id, frame_index) VALUES (?,?,?)")
             .Bind(1, frame_id)
@@ -507,6 +510,45 @@ std::string Store::LoadFrame(int64_t session_id, int64_t frame_index, FrameRecor
   if (q.IsNull(6)) return "frame " + std::to_string(frame_index) + " has no stored payload";
   *out = ReadFrame(q);
   return "";
+}
+
+std::string Store::LoadTrackedFrame(int64_t session_id, int64_t frame_index,
+                                    TrackedRecord* out) const {
+  std::string error;
+  std::unique_ptr<Db> db = Reader(&error);
+  if (!db) return error;
+  // kFrameColumns' order, then the pose's.
+  Statement q = db->Prepare(
+      "SELECT f.epoch, f.seq, f.capture_time_ns, f.width, f.height, f.crc32c, f.encoding, "
+      "f.range_data, f.intensity_data, p.world_sensor, p.tracked, p.keyframe "
+      "FROM frames f JOIN poses p ON p.frame_id = f.id "
+      "WHERE f.session_id = ? AND f.frame_index = ?");
+  q.Bind(1, session_id).Bind(2, frame_index);
+  const int rc = q.Step();
+  const std::string name = "frame " + std::to_string(frame_index);
+  if (rc == SQLITE_DONE) return name + " is not stored";
+  if (rc != SQLITE_ROW) return db->LastError();
+  if (q.IsNull(6)) return name + " has no stored payload";
+  const std::string matrix = q.IsNull(9) ? std::string() : q.Blob(9);
+  if (matrix.size() != 16 * sizeof(double)) return name + " has no exact pose stored";
+  out->frame = ReadFrame(q);
+  std::memcpy(out->T_world_sensor.data(), matrix.data(), matrix.size());
+  out->tracked = q.Int(10) != 0;
+  out->keyframe = q.Int(11) != 0;
+  return "";
+}
+
+std::string Store::LoadKeyframeIndexes(int64_t session_id, std::vector<int64_t>* out) const {
+  std::string error;
+  std::unique_ptr<Db> db = Reader(&error);
+  if (!db) return error;
+  Statement q = db->Prepare(
+      "SELECT frame_index FROM poses WHERE session_id = ? AND keyframe = 1 ORDER BY frame_index");
+  q.Bind(1, session_id);
+  out->clear();
+  int rc;
+  while ((rc = q.Step()) == SQLITE_ROW) out->push_back(q.Int(0));
+  return rc == SQLITE_DONE ? "" : db->LastError();
 }
 
 std::string Store::FindFrame(int64_t session_id, uint64_t epoch, uint64_t seq,

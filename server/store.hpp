@@ -79,7 +79,8 @@ struct RegisteredFrame {
   int64_t session_id = 0;
   FrameRecord frame;
   int64_t frame_index = 0;
-  v1::Pose pose;  // with its information matrix
+  v1::Pose pose;                                                 // with its information matrix
+  Eigen::Matrix4d T_world_sensor = Eigen::Matrix4d::Identity();  // the pose, exactly as tracked
   std::optional<MeshPiece> mesh;
   std::string tracker_state;  // after this frame
   int64_t reference_frame_index = 0;
@@ -135,6 +136,17 @@ class Store {
   std::string LoadResumeState(int64_t session_id, SessionRow* row) const;
   std::string LoadCounts(int64_t session_id, SessionCounts* out) const;
   std::string LoadFrame(int64_t session_id, int64_t frame_index, FrameRecord* out) const;
+  // A registered frame with what the tracker gave it: what a restart fuses into the map again.
+  struct TrackedRecord {
+    FrameRecord frame;
+    Eigen::Matrix4d T_world_sensor = Eigen::Matrix4d::Identity();
+    bool tracked = false;
+    bool keyframe = false;
+  };
+  // Fails when the frame's payload or its exact pose is not stored (retention, an older schema).
+  std::string LoadTrackedFrame(int64_t session_id, int64_t frame_index, TrackedRecord* out) const;
+  // The frame indices of the session's keyframes, ascending.
+  std::string LoadKeyframeIndexes(int64_t session_id, std::vector<int64_t>* out) const;
   // The stored frame with this key, if any (for dedupe of re-sent frames).
   std::string FindFrame(int64_t session_id, uint64_t epoch, uint64_t seq,
                         std::optional<FrameRecord>* out) const;

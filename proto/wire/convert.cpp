@@ -121,9 +121,8 @@ std::string ValidateSensor(const v1::SensorDescription& sensor) {
 v1::TrackerParameters DefaultTrackerParameters() {
   // Beyond the paper: coarse-to-fine, constant velocity, keyframes, a per-frame sample budget,
   // inverse-variance weights (core::DefaultTrackerConfig; docs/registration.md and
-  // docs/benchmarks.md have the measurements behind this choice). Frame-to-model stays off
-  // unless asked for (model = true), unlike sightline track's default: the map is not stored, so
-  // with it a server restart would not continue bit-identically (docs/server.md).
+  // docs/benchmarks.md have the measurements behind this choice), and frame-to-model tracking as
+  // in sightline track: a restart fuses the map again from the stored frames (docs/server.md).
   v1::TrackerParameters p;
   p.set_method(v1::TRACKING_METHOD_CUSTOM);
   p.set_weighting(v1::WEIGHTING_INVERSE_VARIANCE);
@@ -134,6 +133,7 @@ v1::TrackerParameters DefaultTrackerParameters() {
   p.set_max_iterations(30);
   p.set_mesh_every(1);
   p.set_mesh_width(160);
+  p.set_model(true);
   return p;
 }
 
@@ -143,9 +143,10 @@ v1::TrackerParameters Resolved(const v1::TrackerParameters& in) {
     p = DefaultTrackerParameters();
     if (in.mesh_every() > 0) p.set_mesh_every(in.mesh_every());
     if (in.mesh_width() > 0) p.set_mesh_width(in.mesh_width());
-    p.set_model(in.model());
+    if (in.has_model()) p.set_model(in.model());
     return p;
   }
+  p.set_model(in.has_model() && in.model());
   if (in.method() == v1::TRACKING_METHOD_PAPER) {
     p.set_weighting(v1::WEIGHTING_INVERSE_SIGMA);
     p.set_pyramid_levels(1);

@@ -35,8 +35,10 @@ command -v sqlite3 >/dev/null || fail "sqlite3 is needed"
 # Development mode (loopback plaintext, no tokens: docs/security.md), as the integration tests,
 # when the binaries have it (before the security work landed they spoke plaintext only).
 SERVER_DEV=() AGENT_DEV=()
-"$SERVER" --help 2>/dev/null | grep -q -- --insecure-plaintext && SERVER_DEV=(--insecure-plaintext --no-auth)
-"$AGENT" --help 2>/dev/null | grep -q -- --insecure-plaintext && AGENT_DEV=(--insecure-plaintext)
+# (The help is read whole first: `--help | grep -q` under pipefail fails at random once the help
+# is longer than one write, the binary then getting SIGPIPE when grep exits at the match.)
+grep -q -- --insecure-plaintext <<<"$("$SERVER" --help 2>/dev/null)" && SERVER_DEV=(--insecure-plaintext --no-auth)
+grep -q -- --insecure-plaintext <<<"$("$AGENT" --help 2>/dev/null)" && AGENT_DEV=(--insecure-plaintext)
 
 # start_server NAME DB PORT [extra flags...]: starts sightline-server in the background as NAME
 # (logs NAME.out / NAME.err); PORT 0 picks one. Sets PORT_<NAME> and PIDS[NAME].

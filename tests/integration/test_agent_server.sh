@@ -175,16 +175,16 @@ kept=$((150 - gap_to))
   fail "expected poses $((gap_to + 1))..150 once each, got '$stored'"
 grep -q "dropped $gap_to" "$tmp/run5.err" || fail "the summary does not report $gap_to dropped"
 
-echo "== agent --model: the session tracks frame-to-model"
-agent run6 --frames 40 --model || fail "agent --model exited $?"
+echo "== agent --no-model: the session aligns to raw keyframes, without the map"
+agent run6 --frames 40 --no-model || fail "agent --no-model exited $?"
 expect_exactly_once run6 40
 "$SL" sessions show run6 --server "127.0.0.1:$PORT" >"$tmp/run6.show" || fail "sessions show run6"
-echo "check: the session's tracker has model: $(grep -E '^tracker\.model *:' "$tmp/run6.show")"
-grep -Eq '^tracker\.model *: *true$' "$tmp/run6.show" || fail "run6: tracker.model is not true"
-grep -Eq '^tracker\.model *: *false$' <("$SL" sessions show run1 --server "127.0.0.1:$PORT") ||
-  fail "run1: tracker.model is not false"
+echo "check: the --no-model session's tracker has model: $(grep -E '^tracker\.model *:' "$tmp/run6.show")"
+grep -Eq '^tracker\.model *: *false$' "$tmp/run6.show" || fail "run6: tracker.model is not false"
+grep -Eq '^tracker\.model *: *true$' <("$SL" sessions show run1 --server "127.0.0.1:$PORT") ||
+  fail "run1 (the default): tracker.model is not true"
 failed=$(sed -n 's/^stats\.frames_failed *: *//p' "$tmp/run6.show")
-echo "check: every --model frame registered (frames_failed: $failed)"
+echo "check: every --no-model frame registered (frames_failed: $failed)"
 [ "$failed" = 0 ] || fail "run6: $failed frames failed"
 
 # Runs the command, expecting exit 2 and exactly one non-empty line on stderr.
@@ -203,5 +203,7 @@ expect_usage_error "bad --source" "$AGENT" --server 127.0.0.1:1 --session a --so
 expect_usage_error "bad --median" "$AGENT" --server 127.0.0.1:1 --session a --source sim \
   --median 3x2x1
 expect_usage_error "bad --rate" "$AGENT" --server 127.0.0.1:1 --session a --source sim --rate 0
+expect_usage_error "--model with --no-model" "$AGENT" --server 127.0.0.1:1 --session a --source sim \
+  --model --no-model
 
 echo "PASS: agent_server"

@@ -82,6 +82,6 @@ grep -q "no session named 'nope'" "$tmp/err" || fail "unclear error: $(cat "$tmp
 [ ! -e "$tmp/x.png" ] || fail "a failed render left a file"
 rc=0; "$SL" plot pics --server "$addr" 2>/dev/null || rc=$?
 [ "$rc" -eq 2 ] || fail "plot without -o exited $rc, expected 2"
-"$SL" plot --help | grep -q "usage: sightline plot" || fail "plot --help"
-"$SL" render --help | grep -q "usage: sightline render" || fail "render --help"
+grep -q "usage: sightline plot" <<<"$("$SL" plot --help)" || fail "plot --help"
+grep -q "usage: sightline render" <<<"$("$SL" render --help)" || fail "render --help"
 echo "PASS: cli pictures"

@@ -65,7 +65,7 @@ expect_refusal "missing key file" 2 "--tls-key: cannot read '$tmp/nope.key'" \
 expect_refusal "a key that is no key" 2 "holds no PEM private key" \
   "$SERVER" --db "$DB" --listen 127.0.0.1:0 --tls-cert "$tmp/pki/server.pem" \
   --tls-key "$tmp/pki/server.pem"
-"$SERVER" --help | grep -q -- '--insecure-plaintext' || fail "--help does not list --insecure-plaintext"
+grep -q -- '--insecure-plaintext' <<<"$("$SERVER" --help)" || fail "--help does not list --insecure-plaintext"
 
 echo "== tokens"
 expect_refusal "tokens: unknown scope" 2 "unknown scope 'write'" \

@@ -9,6 +9,9 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <map>
+#include <optional>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -64,7 +67,8 @@ std::unique_ptr<grpc::ClientContext> Context(int deadline_ms = 10000) {
 
 v1::Session CreateSession(grpc::Channel* channel, const std::string& name,
                           grpc::Status* status_out = nullptr,
-                          v1::FrameRetention retention = v1::FRAME_RETENTION_ALL) {
+                          v1::FrameRetention retention = v1::FRAME_RETENTION_ALL,
+                          std::optional<bool> model = std::nullopt) {
   auto stub = v1::Sessions::NewStub(std::shared_ptr<grpc::Channel>(channel, [](auto*) {}));
   v1::CreateSessionRequest request;
   request.set_name(name);
@@ -72,6 +76,7 @@ v1::Session CreateSession(grpc::Channel* channel, const std::string& name,
   *request.mutable_sensor()->mutable_camera() = wire::ToProto(RobotRun().sensor.camera);
   *request.mutable_sensor()->mutable_noise() = wire::ToProto(RobotRun().sensor.noise);
   request.set_retention(retention);
+  if (model) request.mutable_tracker()->set_model(*model);
   v1::Session session;
   const grpc::Status status = stub->Create(Context().get(), request, &session);
   if (status_out)
@@ -385,10 +390,12 @@ TEST(Service, LiveSubscribersGetPosesAndAStuckOneDoesNotStallIngest) {
   EXPECT_EQ(server.Stop(SIGTERM), 0) << "shutdown with open subscriptions must not hang";
 }
 
+// With frame-to-model tracking (the default): the restarted tracker fuses its map again from the
+// stored frames (tests/fault/test_kill9_server.sh does the same with 20 kills).
 TEST(Service, ResumesAfterKill9WithoutLosingOrDuplicatingAcknowledgedFrames) {
   ServerProcess server;
   auto channel = server.Channel();
-  CreateSession(channel.get(), "crash");
+  CreateSession(channel.get(), "crash", nullptr, v1::FRAME_RETENTION_ALL, /*model=*/true);
   const auto& frames = RobotRun().frames;
   std::vector<v1::Pose> acked;
   {
@@ -422,7 +429,7 @@ TEST(Service, ResumesAfterKill9WithoutLosingOrDuplicatingAcknowledgedFrames) {
   for (size_t i = 0; i < stored.size(); ++i) EXPECT_TRUE(SamePose(stored[i], acked[i])) << i;
   // And the poses equal an uninterrupted run: the tracker resumed from the committed state.
   ServerProcess reference;
-  CreateSession(reference.Channel().get(), "crash");
+  CreateSession(reference.Channel().get(), "crash", nullptr, v1::FRAME_RETENTION_ALL, true);
   const std::vector<v1::Pose> uninterrupted = StreamRobotRun(reference.Channel(), "crash", 80);
   for (size_t i = 0; i < stored.size(); ++i)
     EXPECT_TRUE(SamePose(stored[i], uninterrupted[i])) << "pose " << i << " differs after resume";
@@ -431,11 +438,17 @@ TEST(Service, ResumesAfterKill9WithoutLosingOrDuplicatingAcknowledgedFrames) {
   EXPECT_EQ(IntegrityCheck(server.db()), "ok");
 }
 
-TEST(Service, RetentionNoneKeepsOnlyWhatResumingNeedsAndStillResumesExactly) {
+// Retention none keeps the newest frame and the current keyframe. Without the map that is all a
+// restart needs to continue exactly; with it (the default) the map restarts from those two
+// frames and the poses continue within a centimetre.
+TEST(Service, RetentionNoneKeepsOnlyWhatResumingNeedsAndStillResumes) {
   ServerProcess server;
-  CreateSession(server.Channel().get(), "lean", nullptr, v1::FRAME_RETENTION_NONE);
+  CreateSession(server.Channel().get(), "lean", nullptr, v1::FRAME_RETENTION_NONE, false);
+  CreateSession(server.Channel().get(), "lean-model", nullptr, v1::FRAME_RETENTION_NONE);
   CreateSession(server.Channel().get(), "keyframes", nullptr, v1::FRAME_RETENTION_KEYFRAMES);
-  std::vector<v1::Pose> first = StreamRobotRun(server.Channel(), "lean", 50);
+  std::map<std::string, std::vector<v1::Pose>> first;
+  for (const char* name : {"lean", "lean-model"})
+    first[name] = StreamRobotRun(server.Channel(), name, 50);
   StreamRobotRun(server.Channel(), "keyframes", 50);
   const auto payloads = [&](const char* name) {
     return Count(server.db(), std::string("SELECT COUNT(*) FROM frames f JOIN sessions s ON "
@@ -443,28 +456,46 @@ TEST(Service, RetentionNoneKeepsOnlyWhatResumingNeedsAndStillResumesExactly) {
                                   name + "' AND f.range_data IS NOT NULL");
   };
   // The newest frame and the current keyframe, nothing else.
-  EXPECT_LE(payloads("lean"), 2);
-  EXPECT_GE(payloads("lean"), 1);
+  for (const char* name : {"lean", "lean-model"}) {
+    EXPECT_LE(payloads(name), 2) << name;
+    EXPECT_GE(payloads(name), 1) << name;
+  }
   const int64_t keyframes = Count(server.db(),
                                   "SELECT COUNT(*) FROM keyframes k JOIN sessions s ON s.id = "
                                   "k.session_id WHERE s.name = 'keyframes'");
   EXPECT_GE(keyframes, 2);
   EXPECT_GE(payloads("keyframes"), keyframes);
   EXPECT_LE(payloads("keyframes"), keyframes + 1);
-  // Killed and restarted, the lean session's tracker resumes from those two frames alone.
+  // Killed and restarted, the lean sessions' trackers resume from those two frames alone.
   server.Stop(SIGKILL);
   server.Restart();
-  uint64_t committed = 0;
-  Ingest ingest(server.Channel(), "lean", 1, &committed);
-  ASSERT_EQ(committed, 50u);
-  for (uint64_t seq = 51; seq <= 70; ++seq)
-    first.push_back(ingest.Send(wire::EncodeFrame(RobotRun().frames[seq - 1], seq)).ack().pose());
-  EXPECT_TRUE(ingest.Close().ok());
   ServerProcess reference;
-  CreateSession(reference.Channel().get(), "lean");
-  const std::vector<v1::Pose> uninterrupted = StreamRobotRun(reference.Channel(), "lean", 70);
-  for (size_t i = 0; i < uninterrupted.size(); ++i)
-    EXPECT_TRUE(SamePose(first[i], uninterrupted[i])) << "pose " << i;
+  for (const char* name : {"lean", "lean-model"}) {
+    uint64_t committed = 0;
+    Ingest ingest(server.Channel(), name, 1, &committed);
+    ASSERT_EQ(committed, 50u) << name;
+    for (uint64_t seq = 51; seq <= 70; ++seq)
+      first[name].push_back(
+          ingest.Send(wire::EncodeFrame(RobotRun().frames[seq - 1], seq)).ack().pose());
+    EXPECT_TRUE(ingest.Close().ok());
+    CreateSession(reference.Channel().get(), name, nullptr, v1::FRAME_RETENTION_ALL,
+                  std::string(name) == "lean" ? std::optional<bool>(false) : std::nullopt);
+    const std::vector<v1::Pose> uninterrupted = StreamRobotRun(reference.Channel(), name, 70);
+    double max_difference_m = 0;
+    for (size_t i = 0; i < uninterrupted.size(); ++i) {
+      const v1::Pose& a = first[name][i];
+      const v1::Pose& b = uninterrupted[i];
+      if (std::string(name) == "lean") {
+        EXPECT_TRUE(SamePose(a, b)) << "pose " << i;
+      }
+      max_difference_m =
+          std::max(max_difference_m,
+                   Eigen::Vector3d(a.tx() - b.tx(), a.ty() - b.ty(), a.tz() - b.tz()).norm());
+    }
+    std::printf("retention none, %s: resumed at most %.2f mm from the uninterrupted run\n", name,
+                1000 * max_difference_m);
+    EXPECT_LT(max_difference_m, 0.01) << name;
+  }
 }
 
 TEST(Service, AResumeWithoutReadableFramesRestartsAtTheLastPoseNotTheOrigin) {

@@ -109,8 +109,23 @@ TEST(Convert, PaperAndDefaultTrackerParametersResolve) {
   EXPECT_EQ(config.pyramid_levels, 3);
   EXPECT_TRUE(config.constant_velocity);
   EXPECT_TRUE(config.keyframes);
+  EXPECT_TRUE(config.model);  // frame-to-model, as sightline track
+  v1::TrackerParameters no_model;
+  no_model.set_model(false);
+  EXPECT_TRUE(Resolved(no_model).has_model());
+  EXPECT_FALSE(Resolved(no_model).model());
+  ASSERT_EQ(FromProto(no_model, &config), "");
   EXPECT_FALSE(config.model);
-  // Frame-to-model is kept whatever the method, including the service default's.
+  EXPECT_TRUE(config.keyframes);
+  // The paper's method and a custom one have no map unless asked for.
+  for (const v1::TrackingMethod method : {v1::TRACKING_METHOD_PAPER, v1::TRACKING_METHOD_CUSTOM}) {
+    v1::TrackerParameters unset;
+    unset.set_method(method);
+    EXPECT_TRUE(Resolved(unset).has_model()) << method;  // every default explicit
+    ASSERT_EQ(FromProto(unset, &config), "");
+    EXPECT_FALSE(config.model) << method;
+  }
+  // Frame-to-model when asked for is kept whatever the method.
   for (const v1::TrackingMethod method :
        {v1::TRACKING_METHOD_UNSPECIFIED, v1::TRACKING_METHOD_PAPER, v1::TRACKING_METHOD_CUSTOM}) {
     v1::TrackerParameters with_model;
