@@ -224,7 +224,8 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
       MakeScene(*scene);
       reference_ = scene;
       T_world_reference_ = T_world_last_;
-      if (config_.recovery) recent_keyframes_.assign(1, {scene, T_world_last_});
+      reference_index_ = out.index;
+      if (config_.recovery) recent_keyframes_.assign(1, {scene, T_world_last_, out.index});
     }
     reference_is_last_ = out.keyframe;
     levels_last_ = std::move(pyramid);
@@ -248,6 +249,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     if (Healthy(to_last)) {
       reference_ = levels_last_;
       T_world_reference_ = T_world_last_;
+      reference_index_ = out.index - 1;
       out.icp = to_last;
       out.tracked = true;
     }
@@ -287,6 +289,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
         if (unconverged_plausible && r.inliers <= unconverged.inliers) continue;
         reference_ = kf->levels;
         T_world_reference_ = kf->T_world_sensor;
+        reference_index_ = kf->index;
         out.icp = r;
         out.tracked = out.recovered = true;
       }
@@ -328,8 +331,9 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
       MakeScene(*scene);
       reference_ = scene;
       T_world_reference_ = out.T_world_sensor;
+      reference_index_ = out.index;
       if (config_.recovery) {
-        recent_keyframes_.push_back({scene, out.T_world_sensor});
+        recent_keyframes_.push_back({scene, out.T_world_sensor, out.index});
         const size_t keep = static_cast<size_t>(std::max(config_.recovery_keyframes, 1));
         if (recent_keyframes_.size() > keep)
           recent_keyframes_.erase(recent_keyframes_.begin(),
@@ -353,6 +357,7 @@ TrackerMotionState Tracker::MotionState() const {
   state.reference_is_last = reference_is_last_;
   state.last_interval_ns = last_interval_ns_;
   state.last_tracked = last_tracked_;
+  state.reference_index = reference_ ? reference_index_ : -1;
   return state;
 }
 
@@ -360,6 +365,7 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
                       const RangeImage& last, const TrackerHistory* history) {
   frame_count_ = state.frames;
   T_world_reference_ = state.T_world_reference;
+  reference_index_ = state.reference_index;
   T_world_last_ = state.T_world_last;
   T_last_motion_ = state.T_last_motion;
   reference_is_last_ = state.reference_is_last;
@@ -380,7 +386,7 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
     MakeScene(*reference_);
     return true;
   }
-  if (history && ReplayHistory(state, *history)) return true;
+  if (history && ReplayHistory(state, reference, *history)) return true;
 
   // Without a usable history: the map restarts from the two frames the state names.
   if (model_) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
@@ -398,11 +404,13 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   }
   MakeScene(*reference_);
   // Older keyframes: recovery restarts from the reference alone.
-  if (config_.recovery) recent_keyframes_.push_back({reference_, T_world_reference_});
+  if (config_.recovery)
+    recent_keyframes_.push_back({reference_, T_world_reference_, reference_index_});
   return false;
 }
 
-bool Tracker::ReplayHistory(const TrackerMotionState& state, const TrackerHistory& history) {
+bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& reference,
+                            const TrackerHistory& history) {
   if (!history.load) return false;
   // The keyframes Track() would still hold: the newest (the reference, unless a fallback or a
   // recovery moved it) and, with recovery, the ones before it.
@@ -437,16 +445,24 @@ bool Tracker::ReplayHistory(const TrackerMotionState& state, const TrackerHistor
         BuildPyramid(frame, model_ ? &intensity : nullptr, /*as_scene=*/!model_));
     if (model_) scene = RenderModel(scene->front(), intensity, outcome.T_world_sensor);
     MakeScene(*scene);
-    keyframes.push_back({scene, outcome.T_world_sensor});
+    keyframes.push_back({scene, outcome.T_world_sensor, index});
   }
   if (next_wanted != wanted.size()) return false;
   // The reference is one of these keyframes (the newest, or an older one a recovery went back
-  // to); a reference that is a raw fallback frame cannot be rebuilt from keyframes.
+  // to), or the raw frame before the one that fell back to it (not a keyframe: Track() aligned
+  // to that frame's own pyramid, which `reference` is).
   for (auto kf = keyframes.rbegin(); kf != keyframes.rend(); ++kf)
-    if (kf->T_world_sensor.matrix() == state.T_world_reference.matrix()) {
+    if (kf->index == state.reference_index &&
+        kf->T_world_sensor.matrix() == state.T_world_reference.matrix()) {
       reference_ = kf->levels;
       break;
     }
+  if (!reference_ && !state.reference_is_last && state.reference_index >= 0 &&
+      state.reference_index < state.frames && reference.width == input_camera_.width &&
+      reference.height == input_camera_.height) {
+    reference_ = std::make_shared<Pyramid>(BuildPyramid(reference, nullptr, /*as_scene=*/true));
+    MakeScene(*reference_);
+  }
   if (!reference_) return false;
   if (state.reference_is_last && keyframes.back().levels != reference_) return false;
   if (config_.recovery) recent_keyframes_ = std::move(keyframes);

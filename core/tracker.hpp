@@ -88,6 +88,8 @@ struct TrackerMotionState {
   int64_t last_interval_ns = 0;    // capture interval T_last_motion spans; 0 = unknown (the
                                    // prior then assumes the next interval is the same)
   bool last_tracked = true;        // the newest frame registered (false: its pose is predicted)
+  int reference_index = -1;        // the reference's frame index (a keyframe, or the frame before
+                                   // the one that fell back to it); -1 while there is none
 };
 
 // The frames before a stop as Track() received them, with what it gave for each: what
@@ -140,8 +142,9 @@ class Tracker {
 
   // The state after the newest Track() call (with the reference and newest frames, restorable).
   TrackerMotionState MotionState() const;
-  // Continues from a saved state, with the frames it names: `reference` (ignored when
-  // !state.has_reference or state.reference_is_last) and `last` (the newest frame). With
+  // Continues from a saved state, with the frames it names: `reference`, the frame
+  // state.reference_index (ignored when !state.has_reference or state.reference_is_last), and
+  // `last` (the newest frame). With
   // `history`, the map (`model` on) is fused again from every frame before the stop and the
   // recent keyframes (`recovery` on) are rebuilt, so Track() then gives bit-identical results to
   // a tracker that never stopped; true when it does. Without the history, or when it cannot be
@@ -169,7 +172,8 @@ class Tracker {
   const RangeImage& FinestImage(const RangeImage& frame, RangeImage* scratch) const;
   // Restore's exact part: fuses the history's frames again (model) and renders or rebuilds the
   // recent keyframes. False when the history is incomplete or does not lead to `state`.
-  bool ReplayHistory(const TrackerMotionState& state, const TrackerHistory& history);
+  bool ReplayHistory(const TrackerMotionState& state, const RangeImage& reference,
+                     const TrackerHistory& history);
   // With `model` on, what a frame that becomes the reference is replaced by: the map rendered at
   // its pose, with the frame's intensities (so that the noise model gives the same sigma).
   PyramidPtr RenderModel(const SurfaceFrame& frame, const std::vector<float>& intensity,
@@ -190,6 +194,7 @@ class Tracker {
   struct Keyframe {
     PyramidPtr levels;
     Eigen::Isometry3d T_world_sensor;
+    int index = -1;  // frame index
   };
 
   CameraModel input_camera_;
@@ -200,6 +205,7 @@ class Tracker {
   PyramidPtr levels_last_;  // the newest frame
   PyramidPtr reference_;    // the frame new ones are aligned to; null before the first
   Eigen::Isometry3d T_world_reference_ = Eigen::Isometry3d::Identity();
+  int reference_index_ = -1;
   bool reference_is_last_ = false;  // the reference is the newest frame itself
   Eigen::Isometry3d T_world_last_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_last_motion_ = Eigen::Isometry3d::Identity();  // T_{i-2} -> T_{i-1}

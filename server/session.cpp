@@ -272,6 +272,7 @@ void Session::Restore() {
   reference_frame_index_ = row_.reference_frame_index;
   core::TrackerMotionState state;
   if (row_.tracker_state.empty() || !LoadMotionState(row_.tracker_state, &state)) return;
+  state.reference_index = static_cast<int>(row_.reference_frame_index);  // its own column
   FrameRecord last, reference;
   core::RangeImage last_image, reference_image;
   const auto decode_record = [&](const FrameRecord* record, core::RangeImage* image) {
@@ -474,7 +475,9 @@ void Session::ProcessFrame(IngestItem& item) {
   const core::TrackerMotionState state = tracker_->MotionState();
   commit.tracker_state = SaveMotionState(state);
   const int64_t previous_reference = reference_frame_index_;
-  if (tracked.keyframe) reference_frame_index_ = frame_index;
+  // The newest keyframe, or the frame before one that fell back to it (frame indices are the
+  // tracker's: both count registered frames from 0).
+  if (state.reference_index >= 0) reference_frame_index_ = state.reference_index;
   commit.reference_frame_index = reference_frame_index_;
   // Retention: the newest frame and the current reference are always kept (resuming needs them).
   if (row_.retention != v1::FRAME_RETENTION_ALL && frame_index > 0) {

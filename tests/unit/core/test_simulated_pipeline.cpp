@@ -2,6 +2,7 @@
 // a static plane (Fig. 7), calibration of sigma(I) (§2.2), and the robot run tracked end to end.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -195,11 +196,12 @@ RestoreRun StopAndRestore(const TrackerConfig& config, const std::vector<RangeIm
     return true;
   };
   EXPECT_FALSE(history.keyframes.empty());
-  const int reference_index = history.keyframes.empty() ? 0 : history.keyframes.back();
+  const TrackerMotionState state = uninterrupted.MotionState();
+  const int reference_index = std::max(state.reference_index, 0);
   Tracker resumed(sensor.camera, sensor.noise, config);
   RestoreRun run;
-  run.restored_exactly = resumed.Restore(uninterrupted.MotionState(), frames[reference_index],
-                                         frames[stop_after - 1], with_history ? &history : nullptr);
+  run.restored_exactly = resumed.Restore(state, frames[reference_index], frames[stop_after - 1],
+                                         with_history ? &history : nullptr);
   for (size_t i = static_cast<size_t>(stop_after); i < frames.size(); ++i) {
     const TrackedFrame a = uninterrupted.Track(frames[i]);
     const TrackedFrame b = resumed.Track(frames[i]);
@@ -227,6 +229,44 @@ TEST(Tracker, RestoredWithItsHistoryContinuesBitIdentically) {
       EXPECT_TRUE(run.exact) << "model " << config.model << ", stop " << stop_after << ": "
                              << 1000 * run.max_difference_m << " mm";
     }
+}
+
+// Keyframes kept until their alignment fails (no distance, turn or overlap rule): on a sideways
+// run the keyframe falls behind, the tracker falls back to the previous (raw) frame and aligns
+// to it from then on. Stopped there and restored, it continues bit-identically too.
+TEST(Tracker, RestoredWhileAlignedToAFallbackFrameContinuesBitIdentically) {
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  sim::Dp200Config sensor;
+  sensor.exposure = 3.0;
+  sensor.seed = 4;
+  sim::Dp200Simulator dp200(sensor);
+  const Trajectory truth = sim::LateralTrajectory(/*step_m=*/0.06, /*frames=*/25);
+  std::vector<RangeImage> frames;
+  for (const StampedPose& pose : truth)
+    frames.push_back(CorrectRange(dp200.Capture(room, pose.T_world_sensor), sensor.noise).image);
+  for (const bool model : {true, false}) {
+    TrackerConfig config = DefaultTrackerConfig();
+    config.model = model;
+    config.keyframe_translation_m = 1.0;
+    config.keyframe_rotation_rad = 1.0;
+    config.keyframe_min_inlier_ratio = 0.0;
+    // The first stop at which the reference is no keyframe (measured: after 12 frames).
+    Tracker probe(sensor.camera, sensor.noise, config);
+    std::vector<int> keyframes;
+    int stop_after = -1;
+    for (int i = 0; i < static_cast<int>(frames.size()) && stop_after < 0; ++i) {
+      if (probe.Track(frames[i]).keyframe) keyframes.push_back(i);
+      const int reference = probe.MotionState().reference_index;
+      if (reference >= 0 &&
+          std::find(keyframes.begin(), keyframes.end(), reference) == keyframes.end())
+        stop_after = i + 1;
+    }
+    ASSERT_GT(stop_after, 0) << "no fallback in this run (model " << model << ")";
+    const RestoreRun run = StopAndRestore(config, frames, stop_after, /*with_history=*/true);
+    EXPECT_TRUE(run.restored_exactly) << "model " << model << ", stop " << stop_after;
+    EXPECT_TRUE(run.exact) << "model " << model << ", stop " << stop_after << ": "
+                           << 1000 * run.max_difference_m << " mm";
+  }
 }
 
 // Without the history (a session that keeps only keyframes), or with a frame of it unreadable, the
