@@ -457,9 +457,11 @@ bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& r
       reference_ = kf->levels;
       break;
     }
-  if (!reference_ && !state.reference_is_last && state.reference_index >= 0 &&
-      state.reference_index < state.frames && reference.width == input_camera_.width &&
-      reference.height == input_camera_.height) {
+  const bool reference_is_keyframe = std::find(history.keyframes.begin(), history.keyframes.end(),
+                                               state.reference_index) != history.keyframes.end();
+  if (!reference_ && !reference_is_keyframe && !state.reference_is_last &&
+      state.reference_index >= 0 && state.reference_index < state.frames &&
+      reference.width == input_camera_.width && reference.height == input_camera_.height) {
     reference_ = std::make_shared<Pyramid>(BuildPyramid(reference, nullptr, /*as_scene=*/true));
     MakeScene(*reference_);
   }
