@@ -379,14 +379,9 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   WaitForFusion();
   if (model_) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
   if (!state.has_reference) return true;
-  if (!model_ && !config_.recovery) {
-    reference_ = state.reference_is_last
-                     ? levels_last_
-                     : std::make_shared<Pyramid>(BuildPyramid(reference, nullptr));
-    MakeScene(*reference_);
-    return true;
-  }
-  if (history && ReplayHistory(state, reference, *history)) return true;
+  // Only the map and the recent keyframes need the frames before the stop.
+  const bool needs_history = model_ || config_.recovery;
+  if (needs_history && history && ReplayHistory(state, reference, *history)) return true;
 
   // Without a usable history: the map restarts from the two frames the state names.
   if (model_) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
@@ -406,7 +401,7 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   // Older keyframes: recovery restarts from the reference alone.
   if (config_.recovery)
     recent_keyframes_.push_back({reference_, T_world_reference_, reference_index_});
-  return false;
+  return !needs_history;
 }
 
 bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& reference,

@@ -517,12 +517,12 @@ std::string Store::LoadTrackedFrame(int64_t session_id, int64_t frame_index,
   std::string error;
   std::unique_ptr<Db> db = Reader(&error);
   if (!db) return error;
-  // kFrameColumns' order, then the pose's.
-  Statement q = db->Prepare(
-      "SELECT f.epoch, f.seq, f.capture_time_ns, f.width, f.height, f.crc32c, f.encoding, "
-      "f.range_data, f.intensity_data, p.world_sensor, p.tracked, p.keyframe "
-      "FROM frames f JOIN poses p ON p.frame_id = f.id "
-      "WHERE f.session_id = ? AND f.frame_index = ?");
+  // The pose's columns come from a subquery that names only them, so kFrameColumns stay
+  // unambiguous (frames and poses share epoch, seq and capture_time_ns).
+  Statement q = db->Prepare(std::string("SELECT ") + kFrameColumns +
+                            ", p.world_sensor, p.tracked, p.keyframe FROM frames JOIN (SELECT "
+                            "frame_id, world_sensor, tracked, keyframe FROM poses) p ON "
+                            "p.frame_id = frames.id WHERE session_id = ? AND frame_index = ?");
   q.Bind(1, session_id).Bind(2, frame_index);
   const int rc = q.Step();
   const std::string name = "frame " + std::to_string(frame_index);
