@@ -16,6 +16,11 @@ add_executable(sightline_bench_export export_frames.cpp)
 target_link_libraries(sightline_bench_export PRIVATE sightline_core sightline_sim)
 sightline_warnings(sightline_bench_export)
 
+# Writes a dataset's range-corrected frames as points for the Open3D peer (bench/peers.sh).
+add_executable(sightline_bench_points export_points.cpp)
+target_link_libraries(sightline_bench_points PRIVATE sightline_core sightline_io)
+sightline_warnings(sightline_bench_points)
+
 # The service under load: a real sightline-server fed by N paced simulated agents over gRPC.
 add_executable(sightline_bench_service service_load.cpp)
 target_link_libraries(sightline_bench_service PRIVATE sightline_wire sightline_sim)
@@ -45,4 +50,11 @@ if(SIGHTLINE_PCL_INCLUDE_DIR AND SIGHTLINE_PCL_REGISTRATION AND SIGHTLINE_PCL_FE
   sightline_warnings(sightline_peer_pcl)
 else()
   message(STATUS "libpcl-dev not found: sightline_peer_pcl (bench/peers.sh's PCL peer) not built")
+endif()
+
+if(SIGHTLINE_BUILD_TESTS)
+  add_test(NAME bench.export_points
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_export_points.sh
+                   $<TARGET_FILE:sightline_bench_points> $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(bench.export_points PROPERTIES LABELS integration TIMEOUT 300)
 endif()

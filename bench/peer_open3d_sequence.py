@@ -2,11 +2,15 @@
 """Peer run on a whole dataset: Open3D frame-to-frame point-to-plane ICP, as a KinectFusion-less
 Open3D user would track a depth sequence, written as a TUM trajectory for `sightline evaluate`.
 
-Usage: peer_open3d_sequence.py DATASET_DIR OUT.tum [--voxel M] [--max-frames N]
-DATASET_DIR is a TUM-layout folder (depth.txt naming 16-bit PNG depth in millimetres,
-groundtruth.txt) with the 7-Scenes intrinsics (fx = fy = 585, cx = 320, cy = 240, 0 and 65535
-invalid). Each frame: depth -> point cloud, voxel down-sampling (default 2 cm, which Open3D's own
-pipelines use to stay interactive), normals (hybrid 5 cm / 30), ICP of the new frame onto the
+Usage: peer_open3d_sequence.py DATASET_DIR OUT.tum [--points DIR] [--voxel M]
+                                [--normal-radius M] [--max-frames N]
+DATASET_DIR is a TUM-layout folder with groundtruth.txt. Without --points its depth.txt names
+16-bit PNG depth in millimetres with the 7-Scenes intrinsics (fx = fy = 585, cx = 320, cy = 240,
+0 and 65535 invalid), which Open3D reads itself. With --points DIR the frames are the points
+`sightline_bench_points DATASET_DIR DIR` wrote: range-corrected as `sightline track` corrects
+them, for sensors Open3D cannot read (the simulated DP200's radial ranges). Each frame: depth ->
+point cloud, voxel down-sampling (default 2 cm, which Open3D's own pipelines use to stay
+interactive), normals (hybrid search, default 5 cm / 30 neighbours), ICP of the new frame onto the
 previous one from the previous relative motion's identity (the paper's start), point-to-plane,
 10 cm correspondence distance, 30 iterations at most. The trajectory starts at ground truth's
 first pose, as `sightline track` does. Single-threaded (OMP_NUM_THREADS=1). Prints ms/frame
@@ -56,29 +60,40 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("dataset")
     p.add_argument("out")
+    p.add_argument("--points", help="frames as written by sightline_bench_points")
     p.add_argument("--voxel", type=float, default=0.02)
+    p.add_argument("--normal-radius", type=float, default=0.05)
     p.add_argument("--max-frames", type=int, default=0)
     args = p.parse_args()
 
-    frames = read_list(os.path.join(args.dataset, "depth.txt"))
+    if args.points:
+        frames = read_list(os.path.join(args.points, "points.txt"))
+    else:
+        frames = read_list(os.path.join(args.dataset, "depth.txt"))
     if args.max_frames > 0:
         frames = frames[: args.max_frames]
     gt = read_list(os.path.join(args.dataset, "groundtruth.txt"))
     first = gt[0]
     T_world = quat_to_matrix([float(v) for v in first[1:4]], [float(v) for v in first[4:8]])
     intrinsic = o3d.camera.PinholeCameraIntrinsic(640, 480, 585.0, 585.0, 320.0, 240.0)
-    search = o3d.geometry.KDTreeSearchParamHybrid(radius=0.05, max_nn=30)
+    search = o3d.geometry.KDTreeSearchParamHybrid(radius=args.normal_radius, max_nn=30)
     method = o3d.pipelines.registration.TransformationEstimationPointToPlane()
     criteria = o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=30)
 
     lines, times, previous = [], [], None
     for stamp, path in frames:
-        raw = np.asarray(o3d.io.read_image(os.path.join(args.dataset, path)), dtype=np.uint16)
-        raw = np.where(raw == 65535, 0, raw).astype(np.uint16)
-        depth = o3d.geometry.Image(raw)
-        start = time.perf_counter()
-        cloud = o3d.geometry.PointCloud.create_from_depth_image(depth, intrinsic, depth_scale=1000.0,
-                                                                depth_trunc=5.0)
+        if args.points:
+            xyz = np.fromfile(os.path.join(args.points, path), dtype="<f4").reshape(-1, 3)
+            xyz = xyz[np.isfinite(xyz).all(axis=1)]  # invalid pixels are NaN
+            start = time.perf_counter()
+            cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz.astype(np.float64)))
+        else:
+            raw = np.asarray(o3d.io.read_image(os.path.join(args.dataset, path)), dtype=np.uint16)
+            raw = np.where(raw == 65535, 0, raw).astype(np.uint16)
+            depth = o3d.geometry.Image(raw)
+            start = time.perf_counter()
+            cloud = o3d.geometry.PointCloud.create_from_depth_image(
+                depth, intrinsic, depth_scale=1000.0, depth_trunc=5.0)
         cloud = cloud.voxel_down_sample(args.voxel)
         cloud.estimate_normals(search)
         cloud.orient_normals_towards_camera_location(np.zeros(3))

@@ -30,13 +30,13 @@
 #include <string>
 #include <vector>
 
+#include "bench/sensor_argument.hpp"
 #include "core/range_correction.hpp"
 #include "core/range_image.hpp"
 #include "core/se3.hpp"
 #include "core/tum_format.hpp"
 #include "io/dataset.hpp"
 #include "io/frame_memory.hpp"
-#include "io/sensor_file.hpp"
 
 namespace {
 
@@ -141,14 +141,11 @@ int main(int argc, char** argv) {
   }
   std::optional<io::SensorDescription> sensor;
   if (argc == 5) {
-    sensor = io::SensorPreset(argv[4]);
+    std::string error;
+    sensor = bench::SensorArgument(argv[4], &error);
     if (!sensor) {
-      const io::SensorLoadResult loaded = io::LoadSensorFile(argv[4]);
-      if (!loaded.ok()) {
-        std::fprintf(stderr, "sightline_peer_pcl: %s\n", loaded.error.c_str());
-        return 1;
-      }
-      sensor = loaded.sensor;
+      std::fprintf(stderr, "sightline_peer_pcl: %s\n", error.c_str());
+      return 1;
     }
   }
   const io::DatasetOpenResult opened = io::DatasetReader::Open(argv[1], sensor);

@@ -3,11 +3,12 @@
 #   - Sightline's default tracker (frame-to-model), the default without the map (`--no-model`)
 #     and the paper's variant (`sightline track`);
 #   - a projective point-to-plane ICP from PCL 1.13 parts (bench/peer_pcl.cpp; needs libpcl-dev);
-#   - Open3D's point-to-plane ICP (bench/peer_open3d_sequence.py; needs python3-open3d; its
-#     reader takes 7-Scenes-style millimetre z-depth only, so it runs on 7-Scenes alone).
+#   - Open3D's point-to-plane ICP (bench/peer_open3d_sequence.py; needs python3-open3d). It reads
+#     7-Scenes' millimetre z-depth itself; the simulated DP200 sequences (radial ranges) reach it
+#     as the range-corrected points bench/sightline_bench_points writes, what the others track.
 # Datasets: ../shared/data/7scenes-redkitchen-300 when present, and simulated 64x64 DP200
 # sequences written by `sightline simulate`: the robot run, sideways steps, a flat wall seen
-# while moving sideways, a corridor walked forward.
+# while moving sideways and while standing still, a corridor walked forward.
 #   bash bench/peers.sh BUILD_DIR [ROUNDS]      (ROUNDS alternating runs per tracker, default 3)
 # Prints, per dataset, each tracker's ms/frame (median of the rounds' medians, min-max; loading
 # excluded), ATE and RPE per 1 s from `sightline evaluate`, and the ratios to the default.
@@ -18,12 +19,14 @@ ROUNDS=${2:-3}
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 SL="$BUILD/clients/cli/sightline"
 PCL="$BUILD/bench/sightline_peer_pcl"
+POINTS="$BUILD/bench/sightline_bench_points"
 [ -x "$SL" ] || { echo "peers.sh: $SL not built" >&2; exit 1; }
 PIN=()
 command -v taskset >/dev/null && PIN=(taskset -c 0)
 export OMP_NUM_THREADS=1
 HAVE_PCL=0; [ -x "$PCL" ] && HAVE_PCL=1
 HAVE_O3D=0; /usr/bin/python3 -c "import open3d" 2>/dev/null && HAVE_O3D=1
+HAVE_POINTS=0; [ -x "$POINTS" ] && HAVE_POINTS=1
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 
@@ -31,22 +34,29 @@ echo "== machine: $(nproc --all) CPUs, $(lscpu | sed -n 's/Model name: *//p'), l
 echo "== commit $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown), $ROUNDS rounds"
 [ $HAVE_PCL = 1 ] || echo "note: PCL peer skipped ($PCL not built: apt-get install -y libpcl-dev, then rebuild)"
 [ $HAVE_O3D = 1 ] || echo "note: Open3D peer skipped (apt-get install -y python3-open3d)"
+[ $HAVE_O3D = 0 ] || [ $HAVE_POINTS = 1 ] ||
+  echo "note: Open3D peer skipped on the simulated sequences ($POINTS not built)"
 
-# name|folder|--sensor value or ''|open3d (1 = the Open3D peer can read it)
+# name|folder|--sensor value or ''|how the Open3D peer gets the frames: depth (reads them itself)
+# or points (from sightline_bench_points, with a normal radius of 20 cm: a 64x64 frame's points lie
+# 3-5 cm apart, and Open3D's 30-neighbour cap then decides, as it does on 7-Scenes; of 5, 8, 10,
+# 15 and 20 cm, 20 gave Open3D its lowest ATE on the sideways sequence)
 DATASETS=()
 SEVEN="$ROOT/../shared/data/7scenes-redkitchen-300"
 if [ -d "$SEVEN" ]; then
-  DATASETS+=("7scenes-redkitchen-300|$SEVEN|7scenes|1")
+  DATASETS+=("7scenes-redkitchen-300|$SEVEN|7scenes|depth")
 else
   echo "note: $SEVEN absent: 7-Scenes skipped"
 fi
-# name:scene:trajectory:exposure (the wall is 1 m away: at the room's exposure 3 it saturates)
+# name:scene:trajectory:exposure (the wall is 1 m away: at the room's exposure 3 it saturates).
+# Along a flat wall the motion cannot be observed, so the moving wall's ATE mostly says whether a
+# tracker's drift happens to point the way the robot went; the still wall shows the drift itself.
 for spec in "robot-run:room:robot-run:3" "sideways:room:lateral:3" "flat-wall:wall:lateral:1" \
-  "corridor:corridor:forward:3"; do
+  "still-wall:wall:stationary:1" "corridor:corridor:forward:3"; do
   IFS=: read -r name scene trajectory exposure <<<"$spec"
   "$SL" simulate "$WORK/$name" --scene "$scene" --trajectory "$trajectory" --seed 3 \
     --exposure "$exposure" >/dev/null 2>&1
-  DATASETS+=("sim-$name|$WORK/$name||0")
+  DATASETS+=("sim-$name|$WORK/$name||points")
 done
 
 RESULTS="$WORK/results.tsv"  # dataset tracker round ms ate rpe_m rpe_deg
@@ -59,6 +69,12 @@ for entry in "${DATASETS[@]}"; do
   IFS='|' read -r name folder sensor o3d <<<"$entry"
   sensor_flag=(); [ -n "$sensor" ] && sensor_flag=(--sensor "$sensor")
   echo "-- $name"
+  o3d_flags=()
+  if [ "$o3d" = points ] && [ $HAVE_O3D = 1 ] && [ $HAVE_POINTS = 1 ]; then
+    mkdir -p "$WORK/$name.points"
+    "$POINTS" "$folder" "$WORK/$name.points" "${sensor_flag[@]}" >/dev/null
+    o3d_flags=(--points "$WORK/$name.points" --normal-radius 0.2)
+  fi
   for round in $(seq "$ROUNDS"); do
     for tracker in default no-model paper pcl open3d; do
       out="$WORK/$name.$tracker.$round.tum"
@@ -74,8 +90,8 @@ for entry in "${DATASETS[@]}"; do
           [ $HAVE_PCL = 1 ] || continue
           ms=$("${PIN[@]}" "$PCL" "$folder" "$out" "${sensor_flag[@]}" | sed -n 's/.* \([0-9.]*\) ms\/frame median.*/\1/p') ;;
         open3d)
-          [ $HAVE_O3D = 1 ] && [ "$o3d" = 1 ] || continue
-          ms=$("${PIN[@]}" /usr/bin/python3 "$ROOT/bench/peer_open3d_sequence.py" "$folder" "$out" | sed -n 's/.* \([0-9.]*\) ms\/frame median.*/\1/p') ;;
+          [ $HAVE_O3D = 1 ] && { [ "$o3d" = depth ] || [ ${#o3d_flags[@]} -gt 0 ]; } || continue
+          ms=$("${PIN[@]}" /usr/bin/python3 "$ROOT/bench/peer_open3d_sequence.py" "$folder" "$out" "${o3d_flags[@]}" | sed -n 's/.* \([0-9.]*\) ms\/frame median.*/\1/p') ;;
       esac
       read -r ate rpe_m rpe_deg <<<"$(evaluate "$folder/groundtruth.txt" "$out")"
       printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$tracker" "$round" "$ms" "$ate" "$rpe_m" "$rpe_deg" >>"$RESULTS"
