@@ -358,6 +358,12 @@ TrackerMotionState Tracker::MotionState() const {
   state.last_interval_ns = last_interval_ns_;
   state.last_tracked = last_tracked_;
   state.reference_index = reference_ ? reference_index_ : -1;
+  state.rebuilt_at = rebuilt_at_;
+  state.rebuilt_reference_index = rebuilt_reference_index_;
+  state.rebuilt_reference_is_last = rebuilt_reference_is_last_;
+  state.rebuilt_last_tracked = rebuilt_last_tracked_;
+  state.T_world_rebuilt_reference = T_world_rebuilt_reference_;
+  state.T_world_rebuilt_last = T_world_rebuilt_last_;
   return state;
 }
 
@@ -371,6 +377,12 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   reference_is_last_ = state.reference_is_last;
   last_interval_ns_ = state.last_interval_ns;
   last_tracked_ = state.last_tracked;
+  rebuilt_at_ = state.rebuilt_at;
+  rebuilt_reference_index_ = state.rebuilt_reference_index;
+  rebuilt_reference_is_last_ = state.rebuilt_reference_is_last;
+  rebuilt_last_tracked_ = state.rebuilt_last_tracked;
+  T_world_rebuilt_reference_ = state.T_world_rebuilt_reference;
+  T_world_rebuilt_last_ = state.T_world_rebuilt_last;
   t_last_ns_ = last.t_capture_ns;
   std::vector<float> last_intensity;
   levels_last_ = std::make_shared<Pyramid>(BuildPyramid(last, model_ ? &last_intensity : nullptr));
@@ -384,24 +396,74 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   if (needs_history && history && ReplayHistory(state, reference, *history)) return true;
 
   // Without a usable history: the map restarts from the two frames the state names.
-  if (model_) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
-  recent_keyframes_.clear();
   std::vector<float> reference_intensity;
-  reference_ = state.reference_is_last ? levels_last_
-                                       : std::make_shared<Pyramid>(BuildPyramid(
-                                             reference, model_ ? &reference_intensity : nullptr));
+  PyramidPtr reference_levels = state.reference_is_last
+                                    ? levels_last_
+                                    : std::make_shared<Pyramid>(BuildPyramid(
+                                          reference, model_ ? &reference_intensity : nullptr));
+  if (state.reference_is_last) reference_intensity = last_intensity;
+  RebuildFromTwoFrames(std::move(reference_levels), reference_intensity, *levels_last_,
+                       !state.reference_is_last && state.last_tracked, T_world_reference_,
+                       T_world_last_, reference_index_);
+  if (!needs_history) return true;
+  // Noted in the state, so that a later restore rebuilds the same map from here.
+  rebuilt_at_ = state.frames;
+  rebuilt_reference_index_ = state.reference_index;
+  rebuilt_reference_is_last_ = state.reference_is_last;
+  rebuilt_last_tracked_ = state.last_tracked;
+  T_world_rebuilt_reference_ = T_world_reference_;
+  T_world_rebuilt_last_ = T_world_last_;
+  return false;
+}
+
+void Tracker::RebuildFromTwoFrames(PyramidPtr reference_levels,
+                                   const std::vector<float>& reference_intensity,
+                                   const Pyramid& last_levels, bool fuse_last,
+                                   const Eigen::Isometry3d& T_world_reference,
+                                   const Eigen::Isometry3d& T_world_last, int reference_index) {
+  recent_keyframes_.clear();
+  reference_ = std::move(reference_levels);
   if (model_) {
-    model_->Integrate(reference_->front().range_m, cameras_[0], T_world_reference_);
-    if (!state.reference_is_last && state.last_tracked)
-      model_->Integrate(levels_last_->front().range_m, cameras_[0], T_world_last_);
-    if (state.reference_is_last) reference_intensity = last_intensity;
-    reference_ = RenderModel(reference_->front(), reference_intensity, T_world_reference_);
+    model_ = std::make_unique<TsdfVolume>(config_.tsdf);
+    model_->Integrate(reference_->front().range_m, cameras_[0], T_world_reference);
+    if (fuse_last) model_->Integrate(last_levels.front().range_m, cameras_[0], T_world_last);
+    reference_ = RenderModel(reference_->front(), reference_intensity, T_world_reference);
   }
   MakeScene(*reference_);
   // Older keyframes: recovery restarts from the reference alone.
   if (config_.recovery)
-    recent_keyframes_.push_back({reference_, T_world_reference_, reference_index_});
-  return !needs_history;
+    recent_keyframes_.push_back({reference_, T_world_reference, reference_index});
+}
+
+bool Tracker::ReplayRebuild(const TrackerMotionState& state, const TrackerHistory& history,
+                            std::vector<Keyframe>* keyframes) {
+  const int newest = state.rebuilt_at - 1;
+  const bool is_last = state.rebuilt_reference_is_last;
+  auto load = [&](int index, RangeImage* frame) {
+    TrackedFrame ignored;  // the poses are the state's
+    return (history.load_frame ? history.load_frame(index, frame)
+                               : history.load(index, frame, &ignored)) &&
+           frame->width == input_camera_.width && frame->height == input_camera_.height;
+  };
+  RangeImage reference, last;
+  if (state.rebuilt_reference_index < 0 || state.rebuilt_reference_index > newest ||
+      is_last != (state.rebuilt_reference_index == newest) || !load(newest, &last) ||
+      (!is_last && !load(state.rebuilt_reference_index, &reference)))
+    return false;
+  std::vector<float> last_intensity, reference_intensity;
+  const PyramidPtr last_levels =
+      std::make_shared<Pyramid>(BuildPyramid(last, model_ ? &last_intensity : nullptr));
+  PyramidPtr reference_levels = is_last ? last_levels
+                                        : std::make_shared<Pyramid>(BuildPyramid(
+                                              reference, model_ ? &reference_intensity : nullptr));
+  if (is_last) reference_intensity = last_intensity;
+  RebuildFromTwoFrames(std::move(reference_levels), reference_intensity, *last_levels,
+                       !is_last && state.rebuilt_last_tracked, state.T_world_rebuilt_reference,
+                       state.T_world_rebuilt_last, state.rebuilt_reference_index);
+  keyframes->push_back(
+      {reference_, state.T_world_rebuilt_reference, state.rebuilt_reference_index});
+  reference_.reset();  // chosen among the keyframes, like any other
+  return true;
 }
 
 bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& reference,
@@ -411,19 +473,24 @@ bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& r
   // recovery moved it) and, with recovery, the ones before it.
   const size_t keep =
       config_.recovery ? static_cast<size_t>(std::max(config_.recovery_keyframes, 1)) : 1;
+  // An earlier restore rebuilt the map from two frames at `start`: the frames before were never
+  // fused into the map the tracker went on with, nor were their keyframes kept.
+  const int start = state.rebuilt_at;
+  if (start < 0 || start > state.frames) return false;
   std::vector<int> wanted;
   for (const int index : history.keyframes)
-    if (index >= 0 && index < state.frames) wanted.push_back(index);
-  if (wanted.empty()) return false;
+    if (index >= start && index < state.frames) wanted.push_back(index);
+  if (wanted.empty() && start == 0) return false;
   if (wanted.size() > keep)
     wanted.erase(wanted.begin(), wanted.end() - static_cast<ptrdiff_t>(keep));
 
   std::vector<Keyframe> keyframes;
   RangeImage frame, scratch;
   TrackedFrame outcome;
+  if (start > 0 && !ReplayRebuild(state, history, &keyframes)) return false;
   size_t next_wanted = 0;
   // With the map every frame is fused again, in order; without it only the keyframes are needed.
-  const int first = model_ ? 0 : wanted.front();
+  const int first = model_ ? start : wanted.empty() ? state.frames : wanted.front();
   for (int index = first; index < state.frames; ++index) {
     const bool is_wanted = next_wanted < wanted.size() && wanted[next_wanted] == index;
     if (!model_ && !is_wanted) continue;
@@ -443,6 +510,8 @@ bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& r
     keyframes.push_back({scene, outcome.T_world_sensor, index});
   }
   if (next_wanted != wanted.size()) return false;
+  if (keyframes.size() > keep)
+    keyframes.erase(keyframes.begin(), keyframes.end() - static_cast<ptrdiff_t>(keep));
   // The reference is one of these keyframes (the newest, or an older one a recovery went back
   // to), or the raw frame before the one that fell back to it (not a keyframe: Track() aligned
   // to that frame's own pyramid, which `reference` is).

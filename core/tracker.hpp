@@ -90,6 +90,18 @@ struct TrackerMotionState {
   bool last_tracked = true;        // the newest frame registered (false: its pose is predicted)
   int reference_index = -1;        // the reference's frame index (a keyframe, or the frame before
                                    // the one that fell back to it); -1 while there is none
+  // Where a restore without the full history rebuilt the map (model) and recovery's keyframes
+  // from the reference and the newest frame: the frame count then (0: never; every frame since
+  // the first is in the map), that reference's index, pose and whether it was the newest frame,
+  // the newest frame's pose and whether it was tracked (so fused). A later restore replays from
+  // there the same way, so it is exact again; it needs only those two frames' images, not their
+  // stored poses (which an older database may lack: the reason for the rebuild).
+  int rebuilt_at = 0;
+  int rebuilt_reference_index = -1;
+  bool rebuilt_reference_is_last = false;
+  bool rebuilt_last_tracked = false;
+  Eigen::Isometry3d T_world_rebuilt_reference = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_world_rebuilt_last = Eigen::Isometry3d::Identity();
 };
 
 // The frames before a stop as Track() received them, with what it gave for each: what
@@ -99,6 +111,9 @@ struct TrackerHistory {
   // Loads frame `index` (0-based, below the state's frame count) and the outcome Track() gave
   // it (its pose and the tracked and keyframe flags are read). False: no longer available.
   std::function<bool(int index, RangeImage* frame, TrackedFrame* outcome)> load;
+  // Loads frame `index` alone, whether or not its outcome is still known (for a replay of an
+  // earlier restore's two-frame rebuild, whose poses the state holds). Empty: load() is used.
+  std::function<bool(int index, RangeImage* frame)> load_frame;
 };
 
 // A frame made ready for Tracker::Track by Tracker::Prepare: its image pyramid with surfaces.
@@ -162,6 +177,11 @@ class Tracker {
   // is ~10 MB); modified only once, by MakeScene, before its first use as a scene.
   using Pyramid = std::vector<SurfaceFrame>;
   using PyramidPtr = std::shared_ptr<Pyramid>;
+  struct Keyframe {
+    PyramidPtr levels;
+    Eigen::Isometry3d T_world_sensor;
+    int index = -1;  // frame index
+  };
   // `finest_intensity`, when not null, receives the finest level's intensities. A frame's
   // pyramid gets normals only where its registrations sample it (with keyframes most frames
   // never become a scene; a normal per pixel was a fifth of a 640x480 frame's cost); MakeScene
@@ -171,9 +191,24 @@ class Tracker {
   // The frame at the finest level tracked: `frame` itself, or halved into `scratch`.
   const RangeImage& FinestImage(const RangeImage& frame, RangeImage* scratch) const;
   // Restore's exact part: fuses the history's frames again (model) and renders or rebuilds the
-  // recent keyframes. False when the history is incomplete or does not lead to `state`.
+  // recent keyframes, from state.rebuilt_at on. False when the history is incomplete or does not
+  // lead to `state`.
   bool ReplayHistory(const TrackerMotionState& state, const RangeImage& reference,
                      const TrackerHistory& history);
+  // The two-frame rebuild of an earlier restore (state.rebuilt_*) done again from the history;
+  // appends the reference it rendered to `keyframes`.
+  bool ReplayRebuild(const TrackerMotionState& state, const TrackerHistory& history,
+                     std::vector<Keyframe>* keyframes);
+  // What a restore without the full history starts from: the map (model) fused from two frames
+  // only, `reference_levels` (the reference frame's pyramid) at T_world_reference and, when
+  // `fuse_last`, the newest frame's finest level at T_world_last; the reference rendered from it
+  // (with `reference_intensity`) or, without the map, the frame itself; recovery's keyframes the
+  // reference alone.
+  void RebuildFromTwoFrames(PyramidPtr reference_levels,
+                            const std::vector<float>& reference_intensity,
+                            const Pyramid& last_levels, bool fuse_last,
+                            const Eigen::Isometry3d& T_world_reference,
+                            const Eigen::Isometry3d& T_world_last, int reference_index);
   // With `model` on, what a frame that becomes the reference is replaced by: the map rendered at
   // its pose, with the frame's intensities (so that the noise model gives the same sigma).
   PyramidPtr RenderModel(const SurfaceFrame& frame, const std::vector<float>& intensity,
@@ -191,11 +226,6 @@ class Tracker {
   bool PairsHealthy(const IcpResult& result) const;
   // The constant-velocity prediction for a frame captured at t_capture_ns.
   Eigen::Isometry3d Predict(int64_t t_capture_ns) const;
-  struct Keyframe {
-    PyramidPtr levels;
-    Eigen::Isometry3d T_world_sensor;
-    int index = -1;  // frame index
-  };
 
   CameraModel input_camera_;
   std::vector<CameraModel> cameras_;  // one per pyramid level in use, finest first
@@ -213,6 +243,13 @@ class Tracker {
   int64_t last_interval_ns_ = 0;  // the interval T_last_motion_ spans (0 = unknown)
   bool last_tracked_ = true;      // the newest frame registered (its pose is not a prediction)
   std::vector<Keyframe> recent_keyframes_;  // recovery only: newest last, the reference among them
+  // TrackerMotionState's rebuilt_*: where a restore last rebuilt the map from two frames.
+  int rebuilt_at_ = 0;
+  int rebuilt_reference_index_ = -1;
+  bool rebuilt_reference_is_last_ = false;
+  bool rebuilt_last_tracked_ = false;
+  Eigen::Isometry3d T_world_rebuilt_reference_ = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_world_rebuilt_last_ = Eigen::Isometry3d::Identity();
   // Fuses a tracked frame into the map, now or (FuseInBackground) on another thread.
   void Fuse(PyramidPtr frame, const Eigen::Isometry3d& T_world_sensor);
   void WaitForFusion();  // before anything reads or replaces the map

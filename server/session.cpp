@@ -4,12 +4,12 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <future>
 
 #include "core/range_meshing.hpp"
 #include "proto/wire/convert.hpp"
 #include "proto/wire/frame_codec.hpp"
+#include "server/motion_state_codec.hpp"
 
 namespace sightline::server {
 namespace {
@@ -24,52 +24,6 @@ const bool kTestNoDedupe = [] {
 }();
 constexpr size_t kRecentFrames = 64;
 constexpr size_t kIcpTimesKept = 1000;
-
-// core::TrackerMotionState as stored in sessions.tracker_state (host little-endian, like the
-// frame payloads): int64 frames, three 4x4 column-major double matrices, the flags
-// has_reference and reference_is_last (a byte each), then int64 last_interval_ns and the byte
-// last_tracked. States stored before the last two were added end after the first two flags.
-constexpr size_t kMotionStateV1Bytes = sizeof(int64_t) + 3 * 16 * sizeof(double) + 2;
-constexpr size_t kMotionStateBytes = kMotionStateV1Bytes + sizeof(int64_t) + 1;
-
-std::string SaveMotionState(const core::TrackerMotionState& s) {
-  std::string out(kMotionStateBytes, '\0');
-  char* p = out.data();
-  const int64_t frames = s.frames;
-  std::memcpy(p, &frames, sizeof frames);
-  p += sizeof frames;
-  for (const Eigen::Isometry3d* T : {&s.T_world_reference, &s.T_world_last, &s.T_last_motion}) {
-    std::memcpy(p, T->matrix().data(), 16 * sizeof(double));
-    p += 16 * sizeof(double);
-  }
-  *p++ = s.has_reference ? 1 : 0;
-  *p++ = s.reference_is_last ? 1 : 0;
-  std::memcpy(p, &s.last_interval_ns, sizeof s.last_interval_ns);
-  p += sizeof s.last_interval_ns;
-  *p = s.last_tracked ? 1 : 0;
-  return out;
-}
-
-bool LoadMotionState(const std::string& in, core::TrackerMotionState* s) {
-  if (in.size() != kMotionStateV1Bytes && in.size() != kMotionStateBytes) return false;
-  const char* p = in.data();
-  int64_t frames = 0;
-  std::memcpy(&frames, p, sizeof frames);
-  p += sizeof frames;
-  s->frames = static_cast<int>(frames);
-  for (Eigen::Isometry3d* T : {&s->T_world_reference, &s->T_world_last, &s->T_last_motion}) {
-    std::memcpy(T->matrix().data(), p, 16 * sizeof(double));
-    p += 16 * sizeof(double);
-  }
-  s->has_reference = *p++ != 0;
-  s->reference_is_last = *p++ != 0;
-  if (in.size() == kMotionStateBytes) {
-    std::memcpy(&s->last_interval_ns, p, sizeof s->last_interval_ns);
-    p += sizeof s->last_interval_ns;
-    s->last_tracked = *p != 0;
-  }
-  return true;
-}
 
 bool SameContent(const FrameRecord& a, const FrameRecord& b) {
   return a.crc32c == b.crc32c && a.capture_time_ns == b.capture_time_ns && a.width == b.width &&
@@ -271,7 +225,25 @@ void Session::Restore() {
   recent_.clear();
   reference_frame_index_ = row_.reference_frame_index;
   core::TrackerMotionState state;
-  if (row_.tracker_state.empty() || !LoadMotionState(row_.tracker_state, &state)) return;
+  if (row_.tracker_state.empty()) return;  // nothing registered yet
+  if (!LoadMotionState(row_.tracker_state, &state)) {
+    // Damaged (or written by a server this one does not know): continue at the last committed
+    // pose, as after unreadable frames below, so the trajectory stays continuous.
+    Store::TrackedRecord record;
+    const std::string error = store_->LoadTrackedFrame(row_.id, row_.last_frame_index, &record);
+    std::fprintf(stderr,
+                 "sightline-server: session '%s': its stored tracker state (%zu bytes) is not one "
+                 "this server reads; registration restarts at %s\n",
+                 row_.name.c_str(), row_.tracker_state.size(),
+                 error.empty() ? "the last pose" : ("the origin (" + error + ")").c_str());
+    if (!error.empty()) return;
+    state = core::TrackerMotionState{};
+    state.frames = static_cast<int>(next_frame_index_);
+    state.T_world_last.matrix() = record.T_world_sensor;
+    tracker_->Restore(state, core::RangeImage(camera_.width, camera_.height),
+                      core::RangeImage(camera_.width, camera_.height));
+    return;
+  }
   state.reference_index = static_cast<int>(row_.reference_frame_index);  // its own column
   FrameRecord last, reference;
   core::RangeImage last_image, reference_image;
@@ -323,13 +295,25 @@ void Session::Restore() {
     outcome->keyframe = record.keyframe;
     return true;
   };
+  history.load_frame = [&](int index, core::RangeImage* image) {
+    FrameRecord record;
+    if (decode(index, &record, image)) return true;
+    history_error = "frame " + std::to_string(index) + " is not readable";
+    return false;
+  };
   const bool needs_history = tracker_config_.model || tracker_config_.recovery;
   const auto t0 = std::chrono::steady_clock::now();
   const bool exact =
       tracker_->Restore(state, reference_image, last_image, frames_ok ? &history : nullptr);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (needs_history && frames_ok && exact) {
+  if (needs_history && frames_ok && exact && state.rebuilt_at > 0) {
+    std::fprintf(stderr,
+                 "sightline-server: session '%s': tracker restored from frames %d-%d in %.1f s "
+                 "(%s from frame %d on, where an earlier restart rebuilt it from two frames)\n",
+                 row_.name.c_str(), state.rebuilt_at, state.frames - 1, seconds,
+                 tracker_config_.model ? "map fused again" : "keyframes rebuilt", state.rebuilt_at);
+  } else if (needs_history && frames_ok && exact) {
     std::fprintf(stderr,
                  "sightline-server: session '%s': tracker restored from %d frames in %.1f s%s\n",
                  row_.name.c_str(), state.frames, seconds,

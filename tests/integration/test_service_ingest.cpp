@@ -498,6 +498,77 @@ TEST(Service, RetentionNoneKeepsOnlyWhatResumingNeedsAndStillResumes) {
   }
 }
 
+// A database an older server wrote (poses without their exact matrices) lets a restart only
+// rebuild the map from two frames, and the session notes where. The next restart replays from
+// that point the same way: the session goes on bit-identically to one restarted only the first
+// time (before, the second restart fused frames the live map never held).
+TEST(Service, ARestartAfterAnApproximateOneIsExactAgain) {
+  const auto forget_exact_poses = [](const std::string& db_path) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(db_path.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "UPDATE poses SET world_sensor = NULL", nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  };
+  const auto resume = [](ServerProcess& server, uint64_t from, uint64_t to,
+                         std::vector<v1::Pose>* poses) {
+    uint64_t committed = 0;
+    Ingest ingest(server.Channel(), "s", 1, &committed);
+    ASSERT_EQ(committed, from - 1);
+    for (uint64_t seq = from; seq <= to; ++seq) {
+      const v1::IngestResponse r = ingest.Send(wire::EncodeFrame(RobotRun().frames[seq - 1], seq));
+      ASSERT_TRUE(r.has_ack()) << "frame " << seq << ": " << r.DebugString();
+      poses->push_back(r.ack().pose());
+    }
+    EXPECT_TRUE(ingest.Close().ok());
+  };
+  ServerProcess twice, once;
+  std::vector<v1::Pose> twice_poses, once_poses;
+  for (auto [server, poses] : {std::pair{&twice, &twice_poses}, std::pair{&once, &once_poses}}) {
+    CreateSession(server->Channel().get(), "s");
+    StreamRobotRun(server->Channel(), "s", 30);
+    server->Stop(SIGKILL);
+    forget_exact_poses(server->db());
+    server->Restart();
+    resume(*server, 31, 45, poses);
+  }
+  twice.Stop(SIGKILL);
+  twice.Restart();
+  resume(twice, 46, 60, &twice_poses);
+  resume(once, 46, 60, &once_poses);
+  ASSERT_EQ(twice_poses.size(), once_poses.size());
+  for (size_t i = 0; i < twice_poses.size(); ++i)
+    EXPECT_TRUE(SamePose(twice_poses[i], once_poses[i])) << "pose " << twice_poses[i].seq();
+}
+
+// A tracker state the server cannot read (damaged, or from an unknown server) is reported, and
+// the session continues at its last committed pose; nothing stored is lost.
+TEST(Service, AnUnreadableTrackerStateRestartsAtTheLastPoseAndKeepsWhatIsStored) {
+  ServerProcess server;
+  CreateSession(server.Channel().get(), "damaged-state");
+  const std::vector<v1::Pose> first = StreamRobotRun(server.Channel(), "damaged-state", 40);
+  server.Stop(SIGKILL);
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(server.db().c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(
+        sqlite3_exec(db, "UPDATE sessions SET tracker_state = x'0102'", nullptr, nullptr, nullptr),
+        SQLITE_OK);
+    sqlite3_close(db);
+  }
+  server.Restart();
+  Ingest ingest(server.Channel(), "damaged-state", 1);
+  const v1::IngestResponse r = ingest.Send(wire::EncodeFrame(RobotRun().frames[40], 41));
+  ASSERT_TRUE(r.has_ack()) << r.DebugString();
+  EXPECT_EQ(r.ack().committed_through(), 41u);
+  EXPECT_TRUE(ingest.Close().ok());
+  const Eigen::Vector3d last(first.back().tx(), first.back().ty(), first.back().tz());
+  const Eigen::Vector3d next(r.ack().pose().tx(), r.ack().pose().ty(), r.ack().pose().tz());
+  EXPECT_LT((next - last).norm(), 1e-9) << "the trajectory jumped after the restart";
+  EXPECT_GT(last.norm(), 0.05) << "the run moved too little to tell the origin from the last pose";
+  EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM poses"), 41);
+}
+
 TEST(Service, AResumeWithoutReadableFramesRestartsAtTheLastPoseNotTheOrigin) {
   ServerProcess server;
   CreateSession(server.Channel().get(), "damaged");

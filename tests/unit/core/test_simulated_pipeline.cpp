@@ -281,8 +281,67 @@ TEST(Tracker, RestoredWithoutItsHistoryRebuildsTheMapFromTwoFrames) {
     EXPECT_FALSE(run.exact) << unreadable;
     std::printf("restored tracker without its history (unreadable frame %d): at most %.2f mm off\n",
                 unreadable, 1000 * run.max_difference_m);
-    EXPECT_LT(run.max_difference_m, 0.01);  // measured 4.1 mm: the two maps differ by 18 frames
+    EXPECT_LT(run.max_difference_m, 0.01);  // measured 4.25 mm: the two maps differ by 18 frames
   }
+}
+
+// A restore without the history (an older database, or retention) rebuilds the map and recovery's
+// keyframes from two frames and notes where. A later restore with the frames since then replays
+// from that point the same way: it continues bit-identically to the tracker that went on after
+// the first restore, and says so; without the history again it notes its own rebuild instead.
+TEST(Tracker, RestoredAgainAfterATwoFrameRebuildContinuesBitIdentically) {
+  const sim::Dp200Config sensor;
+  const std::vector<RangeImage> frames = RobotRunFrames(/*seed=*/5, 40);
+  TrackerConfig no_model = DefaultTrackerConfig();
+  no_model.model = false;
+  for (const TrackerConfig& config : {DefaultTrackerConfig(), no_model})
+    for (const auto& [first_stop, second_stop] :
+         {std::pair{12, 20}, std::pair{12, 13}, std::pair{9, 31}}) {
+      SCOPED_TRACE(::testing::Message() << "model " << config.model << ", stops " << first_stop
+                                        << " and " << second_stop);
+      std::vector<TrackedFrame> outcomes;
+      TrackerHistory history;
+      auto track = [&](Tracker& tracker, int i) {
+        outcomes.push_back(tracker.Track(frames[static_cast<size_t>(i)]));
+        if (outcomes.back().keyframe) history.keyframes.push_back(i);
+      };
+      history.load = [&](int index, RangeImage* frame, TrackedFrame* outcome) {
+        *frame = frames[static_cast<size_t>(index)];
+        *outcome = outcomes[static_cast<size_t>(index)];
+        return true;
+      };
+      auto restore = [&](Tracker& tracker, const TrackerMotionState& state, int stop,
+                         const TrackerHistory* with) {
+        return tracker.Restore(state,
+                               frames[static_cast<size_t>(std::max(state.reference_index, 0))],
+                               frames[static_cast<size_t>(stop - 1)], with);
+      };
+      Tracker before(sensor.camera, sensor.noise, config);
+      for (int i = 0; i < first_stop; ++i) track(before, i);
+      EXPECT_EQ(before.MotionState().rebuilt_at, 0);
+      Tracker rebuilt(sensor.camera, sensor.noise, config);
+      EXPECT_FALSE(restore(rebuilt, before.MotionState(), first_stop, nullptr));
+      for (int i = first_stop; i < second_stop; ++i) track(rebuilt, i);
+      const TrackerMotionState state = rebuilt.MotionState();
+      EXPECT_EQ(state.rebuilt_at, first_stop);
+
+      Tracker resumed(sensor.camera, sensor.noise, config);
+      EXPECT_TRUE(restore(resumed, state, second_stop, &history));
+      EXPECT_EQ(resumed.MotionState().rebuilt_at, first_stop);
+      Tracker rebuilt_again(sensor.camera, sensor.noise, config);
+      EXPECT_FALSE(restore(rebuilt_again, state, second_stop, nullptr));
+      EXPECT_EQ(rebuilt_again.MotionState().rebuilt_at, second_stop);
+      for (size_t i = static_cast<size_t>(second_stop); i < frames.size(); ++i) {
+        const TrackedFrame a = rebuilt.Track(frames[i]);
+        const TrackedFrame b = resumed.Track(frames[i]);
+        EXPECT_TRUE(b.tracked) << "frame " << i;
+        ASSERT_TRUE(a.T_world_sensor.matrix() == b.T_world_sensor.matrix() &&
+                    a.keyframe == b.keyframe && a.icp.iterations == b.icp.iterations)
+            << "frame " << i << ": "
+            << 1000 * (a.T_world_sensor.translation() - b.T_world_sensor.translation()).norm()
+            << " mm";
+      }
+    }
 }
 
 // Fusing into the map on another thread (sightline track --model --threads 2) changes nothing.
