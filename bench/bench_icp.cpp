@@ -152,20 +152,26 @@ void BM_TsdfIntegrate(benchmark::State& state, Resolution r) {
   state.counters["blocks"] = static_cast<double>(volume.block_count());
 }
 
-void BM_TsdfRender(benchmark::State& state, Resolution r) {
+// threads 2: the render of `sightline track --model --threads 2` (half the rows on each core).
+void BM_TsdfRender(benchmark::State& state, Resolution r, int threads) {
   const PreparedPair& p = Pair(r);
   core::TsdfVolume volume{core::TsdfConfig{}};
   const Eigen::Isometry3d at = Eigen::Isometry3d::Identity();
   volume.Integrate(p.scene_image.range_m, p.camera, at);
-  for (auto _ : state) benchmark::DoNotOptimize(volume.Render(p.camera, at, p.scene_image.range_m));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(volume.Render(p.camera, at, p.scene_image.range_m, threads));
 }
 
 void Register() {
   for (const Resolution& r : {Resolution{64, 64}, Resolution{320, 240}}) {
     benchmark::RegisterBenchmark(Name("BM_TsdfIntegrate", r).c_str(), BM_TsdfIntegrate, r)
         ->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(Name("BM_TsdfRender", r).c_str(), BM_TsdfRender, r)
+    benchmark::RegisterBenchmark(Name("BM_TsdfRender", r).c_str(), BM_TsdfRender, r, 1)
         ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(Name("BM_TsdfRender", r, "/2threads").c_str(), BM_TsdfRender, r,
+                                 2)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();  // CPU time would count only the calling thread
   }
   for (const Resolution& r : kResolutions) {
     benchmark::RegisterBenchmark(Name("BM_IcpIteration", r).c_str(), BM_IcpIteration, r)

@@ -115,7 +115,8 @@ Tracker::PyramidPtr Tracker::RenderModel(const SurfaceFrame& frame,
   rendered.height = frame.height();
   // The frame just fused from this pose says where each ray meets the surface (to within the
   // noise): the render searches only there.
-  rendered.range_m = model_->Render(frame.camera, T_world_sensor, frame.range_m);
+  rendered.range_m =
+      model_->Render(frame.camera, T_world_sensor, frame.range_m, fuse_in_background_ ? 2 : 1);
   rendered.intensity = intensity;
   return std::make_shared<Pyramid>(BuildPyramid(rendered, nullptr, /*as_scene=*/true));
 }

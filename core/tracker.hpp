@@ -136,8 +136,9 @@ class Tracker {
   Tracker& operator=(const Tracker&) = delete;
 
   // With `model` on: fuse each frame into the map on another thread while the next frame
-  // registers (registration reads only its reference, never the map). Fusions still run one
-  // after another in frame order, and a render waits for them, so results are identical.
+  // registers (registration reads only its reference, never the map), and render a new
+  // keyframe's reference on both threads. Fusions still run one after another in frame order,
+  // and a render waits for them, so results are identical.
   void FuseInBackground(bool on) { fuse_in_background_ = on; }
 
   // Registers the next frame. Precondition: frame size equals the camera's.

@@ -4,6 +4,7 @@
 #include <climits>
 #include <cmath>
 #include <cstring>
+#include <future>
 #include <limits>
 
 #include "core/simd4.hpp"
@@ -210,7 +211,7 @@ void TsdfVolume::Evict() {
 
 std::vector<float> TsdfVolume::Render(const CameraModel& camera,
                                       const Eigen::Isometry3d& T_world_sensor,
-                                      const std::vector<float>& hint_range_m) const {
+                                      const std::vector<float>& hint_range_m, int threads) const {
   const int w = camera.width, h = camera.height;
   std::vector<float> out(static_cast<size_t>(w) * h, kInvalidRange);
   if (!T_world_sensor.matrix().allFinite()) return out;  // no pose, nothing seen
@@ -239,90 +240,103 @@ std::vector<float> TsdfVolume::Render(const CameraModel& camera,
   const float trunc = static_cast<float>(config_.truncation_m);
   const float half_block = 0.5f * voxel * kBlockSide;
 
-  // One block lookup per block a ray passes through, not per voxel read.
-  struct CachedBlock {
-    int x = INT_MIN, y = INT_MIN, z = INT_MIN;
-    const Block* block = nullptr;
-  } cache;
-  auto block_of = [&](int bx, int by, int bz) {
-    if (bx != cache.x || by != cache.y || bz != cache.z) cache = {bx, by, bz, Find(bx, by, bz)};
-    return cache.block;
-  };
-  auto voxel_at = [&](int ix, int iy, int iz, float& f) {
-    const Block* block = block_of(ix >> 3, iy >> 3, iz >> 3);  // >> floors negatives too
-    if (!block) return SampleStatus::kNoBlock;
-    const int k = ((iz & 7) * kBlockSide + (iy & 7)) * kBlockSide + (ix & 7);
-    if (!(block->weight[k] > 0)) return SampleStatus::kUnobserved;
-    f = block->tsdf[k];
-    return SampleStatus::kOk;
-  };
-  // Trilinear interpolation between the 8 voxel centres around x, over those observed: a voxel
-  // whose nearest pixel was a hole in every frame so far has no value, and scattered holes (22 %
-  // of a noisy 640x480 frame halved to 320x240) left most samples unusable when all 8 had to be
-  // observed. At least half of the interpolation weight must be observed.
-  auto sample = [&](const Eigen::Vector3f& x, float& tsdf) {
-    const Eigen::Vector3f g = x * inv_voxel_ - Eigen::Vector3f::Constant(0.5f);
-    const int ix = FloorToInt(g.x()), iy = FloorToInt(g.y()), iz = FloorToInt(g.z());
-    const float fx = g.x() - ix, fy = g.y() - iy, fz = g.z() - iz;
-    float c[8];
-    unsigned observed = 0;
-    for (int n = 0; n < 8; ++n) {
-      const SampleStatus s = voxel_at(ix + (n & 1), iy + ((n >> 1) & 1), iz + (n >> 2), c[n]);
-      if (s == SampleStatus::kNoBlock && n == 0) return s;  // the caller may step a block
-      if (s == SampleStatus::kOk) observed |= 1u << n;
-    }
-    if (observed == 0xFF) {
-      const float c00 = c[0] + fx * (c[1] - c[0]), c10 = c[2] + fx * (c[3] - c[2]);
-      const float c01 = c[4] + fx * (c[5] - c[4]), c11 = c[6] + fx * (c[7] - c[6]);
-      const float c0 = c00 + fy * (c10 - c00), c1 = c01 + fy * (c11 - c01);
-      tsdf = c0 + fz * (c1 - c0);
+  // Rows [v_begin, v_end); each ray is independent of the others, so any split of the rows
+  // gives the same image.
+  auto render_rows = [&](int v_begin, int v_end) {
+    // One block lookup per block a ray passes through, not per voxel read.
+    struct CachedBlock {
+      int x = INT_MIN, y = INT_MIN, z = INT_MIN;
+      const Block* block = nullptr;
+    } cache;
+    auto block_of = [&](int bx, int by, int bz) {
+      if (bx != cache.x || by != cache.y || bz != cache.z) cache = {bx, by, bz, Find(bx, by, bz)};
+      return cache.block;
+    };
+    auto voxel_at = [&](int ix, int iy, int iz, float& f) {
+      const Block* block = block_of(ix >> 3, iy >> 3, iz >> 3);  // >> floors negatives too
+      if (!block) return SampleStatus::kNoBlock;
+      const int k = ((iz & 7) * kBlockSide + (iy & 7)) * kBlockSide + (ix & 7);
+      if (!(block->weight[k] > 0)) return SampleStatus::kUnobserved;
+      f = block->tsdf[k];
       return SampleStatus::kOk;
-    }
-    float sum = 0, weight = 0;
-    for (int n = 0; n < 8; ++n) {
-      if (!(observed & (1u << n))) continue;
-      const float w = ((n & 1) ? fx : 1 - fx) * ((n & 2) ? fy : 1 - fy) * ((n & 4) ? fz : 1 - fz);
-      sum += w * c[n];
-      weight += w;
-    }
-    if (!(weight >= 0.5f)) return SampleStatus::kUnobserved;
-    tsdf = sum / weight;
-    return SampleStatus::kOk;
-  };
-
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      const size_t k = static_cast<size_t>(v) * w + u;
-      const Eigen::Vector3d ray =
-          camera.range_kind == RangeKind::kRadial ? camera.UnitRay(u, v) : camera.RayZ1(u, v);
-      const Eigen::Vector3f direction = R * ray.cast<float>();
-      const bool has_hint = hinted && is_hint(hint_range_m[k]);
-      float s = std::max(static_cast<float>(config_.min_range_m),
-                         (has_hint ? hint_range_m[k] : nearest_hint) - trunc);
-      const float end = (has_hint ? hint_range_m[k] : farthest_hint) + trunc;
-      bool have_front = false;  // the previous sample was observed and in front of a surface
-      float s_front = 0, f_front = 0;
-      while (s <= end) {
-        float f = 0;
-        const SampleStatus status = sample(t + direction * s, f);
-        if (status != SampleStatus::kOk) {
-          have_front = false;
-          s += status == SampleStatus::kNoBlock && !has_hint ? half_block : voxel;
-          continue;
-        }
-        if (f <= 0) {
-          // The first crossing from in front to behind is the surface; a ray that starts behind
-          // one (f <= 0 at once) found none it can trust.
-          if (have_front) out[k] = s_front + (s - s_front) * f_front / (f_front - f);
-          break;
-        }
-        have_front = true;
-        s_front = s;
-        f_front = f;
-        // f * truncation is about the distance to the surface: step most of it.
-        s += std::max(0.5f * voxel, 0.8f * f * trunc);
+    };
+    // Trilinear interpolation between the 8 voxel centres around x, over those observed: a voxel
+    // whose nearest pixel was a hole in every frame so far has no value, and scattered holes (22 %
+    // of a noisy 640x480 frame halved to 320x240) left most samples unusable when all 8 had to be
+    // observed. At least half of the interpolation weight must be observed.
+    auto sample = [&](const Eigen::Vector3f& x, float& tsdf) {
+      const Eigen::Vector3f g = x * inv_voxel_ - Eigen::Vector3f::Constant(0.5f);
+      const int ix = FloorToInt(g.x()), iy = FloorToInt(g.y()), iz = FloorToInt(g.z());
+      const float fx = g.x() - ix, fy = g.y() - iy, fz = g.z() - iz;
+      float c[8];
+      unsigned observed = 0;
+      for (int n = 0; n < 8; ++n) {
+        const SampleStatus s = voxel_at(ix + (n & 1), iy + ((n >> 1) & 1), iz + (n >> 2), c[n]);
+        if (s == SampleStatus::kNoBlock && n == 0) return s;  // the caller may step a block
+        if (s == SampleStatus::kOk) observed |= 1u << n;
       }
-    }
+      if (observed == 0xFF) {
+        const float c00 = c[0] + fx * (c[1] - c[0]), c10 = c[2] + fx * (c[3] - c[2]);
+        const float c01 = c[4] + fx * (c[5] - c[4]), c11 = c[6] + fx * (c[7] - c[6]);
+        const float c0 = c00 + fy * (c10 - c00), c1 = c01 + fy * (c11 - c01);
+        tsdf = c0 + fz * (c1 - c0);
+        return SampleStatus::kOk;
+      }
+      float sum = 0, weight = 0;
+      for (int n = 0; n < 8; ++n) {
+        if (!(observed & (1u << n))) continue;
+        const float w = ((n & 1) ? fx : 1 - fx) * ((n & 2) ? fy : 1 - fy) * ((n & 4) ? fz : 1 - fz);
+        sum += w * c[n];
+        weight += w;
+      }
+      if (!(weight >= 0.5f)) return SampleStatus::kUnobserved;
+      tsdf = sum / weight;
+      return SampleStatus::kOk;
+    };
+
+    for (int v = v_begin; v < v_end; ++v)
+      for (int u = 0; u < w; ++u) {
+        const size_t k = static_cast<size_t>(v) * w + u;
+        const Eigen::Vector3d ray =
+            camera.range_kind == RangeKind::kRadial ? camera.UnitRay(u, v) : camera.RayZ1(u, v);
+        const Eigen::Vector3f direction = R * ray.cast<float>();
+        const bool has_hint = hinted && is_hint(hint_range_m[k]);
+        float s = std::max(static_cast<float>(config_.min_range_m),
+                           (has_hint ? hint_range_m[k] : nearest_hint) - trunc);
+        const float end = (has_hint ? hint_range_m[k] : farthest_hint) + trunc;
+        bool have_front = false;  // the previous sample was observed and in front of a surface
+        float s_front = 0, f_front = 0;
+        while (s <= end) {
+          float f = 0;
+          const SampleStatus status = sample(t + direction * s, f);
+          if (status != SampleStatus::kOk) {
+            have_front = false;
+            s += status == SampleStatus::kNoBlock && !has_hint ? half_block : voxel;
+            continue;
+          }
+          if (f <= 0) {
+            // The first crossing from in front to behind is the surface; a ray that starts behind
+            // one (f <= 0 at once) found none it can trust.
+            if (have_front) out[k] = s_front + (s - s_front) * f_front / (f_front - f);
+            break;
+          }
+          have_front = true;
+          s_front = s;
+          f_front = f;
+          // f * truncation is about the distance to the surface: step most of it.
+          s += std::max(0.5f * voxel, 0.8f * f * trunc);
+        }
+      }
+  };
+  if (threads > 1 && h > 1) {
+    // The lower half on another core (Tracker::FuseInBackground's second thread is idle then:
+    // a render waits for the fusions first). Find() only reads the block index.
+    std::future<void> lower = std::async(std::launch::async, render_rows, h / 2, h);
+    render_rows(0, h / 2);
+    lower.get();
+  } else {
+    render_rows(0, h);
+  }
   return out;
 }
 

@@ -48,8 +48,9 @@ class TsdfVolume {
   // just fused from this pose; a ray then searches only within 2 truncation distances of it,
   // and a ray without a hint searches the range the hints span (min_range_m to max_range_m when
   // there are no hints).
+  // `threads` 2: half the rows on another thread (the same image).
   std::vector<float> Render(const CameraModel& camera, const Eigen::Isometry3d& T_world_sensor,
-                            const std::vector<float>& hint_range_m) const;
+                            const std::vector<float>& hint_range_m, int threads = 1) const;
 
   size_t block_count() const { return blocks_.size(); }
   size_t memory_bytes() const { return blocks_.size() * sizeof(Block); }

@@ -50,6 +50,7 @@ class DatasetReader {
  private:
   std::string folder_;
   SensorDescription sensor_;
+  std::vector<float> range_of_raw_;  // every raw depth value's range, m (NaN: listed invalid)
   std::vector<double> timestamps_s_;
   std::vector<std::string> depth_paths_;      // absolute or folder-joined
   std::vector<std::string> intensity_paths_;  // per depth frame; empty = no match

@@ -74,7 +74,7 @@ constexpr FlagSpec kTrackFlags[] = {
     {"threads", "N",
      "1 | 2: with 2, the next frame is corrected, filtered and prepared on a second thread while "
      "this one registers, and --model fuses each frame into the map while the next registers "
-     "(the same results; default 1)"},
+     "and renders each keyframe's reference on both threads (the same results; default 1)"},
 };
 
 void PrintTrackUsage(std::FILE* out) {

@@ -94,15 +94,21 @@ TEST_P(TsdfVolumeTest, FusedNoisyFramesRenderTheSurfaceWithLessNoise) {
   EXPECT_GT(error.valid_fraction, 0.9);
 }
 
-TEST_P(TsdfVolumeTest, RendersTheSurfaceFromAPoseItWasNotSeenFrom) {
-  const CameraModel camera = Camera();
-  std::mt19937 rng(4);
+// The plane fused from three views 10 cm apart sideways, with 3 mm of noise.
+TsdfVolume PlaneFromThreeViews(const CameraModel& camera, std::mt19937& rng) {
   TsdfVolume volume{TsdfConfig{}};
   for (const double x : {-0.1, 0.0, 0.1}) {
     Eigen::Isometry3d at = Eigen::Isometry3d::Identity();
     at.translation().x() = x;
     volume.Integrate(NoisyPlane(camera, at, 0.003, rng).range_m, camera, at);
   }
+  return volume;
+}
+
+TEST_P(TsdfVolumeTest, RendersTheSurfaceFromAPoseItWasNotSeenFrom) {
+  const CameraModel camera = Camera();
+  std::mt19937 rng(4);
+  const TsdfVolume volume = PlaneFromThreeViews(camera, rng);
   // 5 cm sideways, 10 cm closer and turned 3 degrees, with no hint: every ray marches.
   Eigen::Isometry3d novel = Eigen::Isometry3d::Identity();
   novel.translation() = Eigen::Vector3d(0.05, 0.0, 0.1);
@@ -112,6 +118,28 @@ TEST_P(TsdfVolumeTest, RendersTheSurfaceFromAPoseItWasNotSeenFrom) {
               100 * error.valid_fraction);
   EXPECT_LT(error.rms_m, 0.003);
   EXPECT_GT(error.valid_fraction, 0.9);
+}
+
+// Two threads (Tracker::FuseInBackground) split the rows; every ray is the same, hinted or not.
+TEST_P(TsdfVolumeTest, RendersTheSameImageOnTwoThreads) {
+  const CameraModel camera = Camera();
+  std::mt19937 rng(5);
+  const TsdfVolume volume = PlaneFromThreeViews(camera, rng);
+  Eigen::Isometry3d novel = Eigen::Isometry3d::Identity();
+  novel.translation() = Eigen::Vector3d(0.05, 0.0, 0.1);
+  RangeImage hints = NoisyPlane(camera, novel, 0.003, rng);
+  for (size_t k = 0; k < hints.range_m.size(); k += 3) hints.range_m[k] = kInvalidRange;
+  for (const std::vector<float>& hint : {std::vector<float>{}, hints.range_m}) {
+    const std::vector<float> one = volume.Render(camera, novel, hint, 1);
+    const std::vector<float> two = volume.Render(camera, novel, hint, 2);
+    ASSERT_EQ(one.size(), two.size());
+    int rendered = 0;
+    for (size_t k = 0; k < one.size(); ++k) {
+      rendered += std::isfinite(one[k]) ? 1 : 0;
+      ASSERT_TRUE(one[k] == two[k] || (std::isnan(one[k]) && std::isnan(two[k]))) << "pixel " << k;
+    }
+    EXPECT_GT(rendered, static_cast<int>(0.9 * one.size()));  // not two empty images
+  }
 }
 
 TEST_P(TsdfVolumeTest, AFrameWithScatteredHolesStillRenders) {
