@@ -101,14 +101,10 @@ DatasetOpenResult DatasetReader::Open(const std::string& folder,
     }
     reader.sensor_ = std::move(loaded.sensor);
   }
-  // Every raw value's range once: a search of the invalid values per pixel took 6 % of a
-  // 7-Scenes run (perf).
-  const double m_per_raw = 1.0 / reader.sensor_.depth_scale;
-  reader.range_of_raw_.resize(size_t{1} << 16);
-  for (size_t raw = 0; raw < reader.range_of_raw_.size(); ++raw)
-    reader.range_of_raw_[raw] = reader.sensor_.IsInvalidRaw(static_cast<uint16_t>(raw))
-                                    ? core::kInvalidRange
-                                    : static_cast<float>(static_cast<double>(raw) * m_per_raw);
+  // A bit per raw value: a search of the invalid values per pixel took 6 % of a 7-Scenes run
+  // (perf). Not a table of all 65536 ranges: building that per Open cost the dataset fuzzer
+  // 60 % of its inputs per second.
+  for (const uint16_t raw : reader.sensor_.invalid_raw_values) reader.invalid_raw_.set(raw);
 
   const std::string depth_index = (fs::path(folder) / "depth.txt").string();
   if (!fs::exists(depth_index, ec)) {
@@ -210,8 +206,12 @@ FrameLoadResult DatasetReader::LoadFrame(int i) const {
   const bool with_intensity = !intensity_paths_[i].empty();
   core::RangeImage image(camera.width, camera.height, with_intensity);
   image.t_capture_ns = std::llround(timestamps_s_[i] * 1e9);
-  for (size_t k = 0; k < depth.image.pixels.size(); ++k)
-    image.range_m[k] = range_of_raw_[depth.image.pixels[k]];
+  const double m_per_raw = 1.0 / sensor_.depth_scale;
+  for (size_t k = 0; k < depth.image.pixels.size(); ++k) {
+    const uint16_t raw = depth.image.pixels[k];
+    image.range_m[k] =
+        invalid_raw_[raw] ? core::kInvalidRange : static_cast<float>(raw * m_per_raw);
+  }
   if (with_intensity) {
     Png16ReadResult intensity = ReadPng16(intensity_paths_[i]);
     if (!intensity.ok()) {

@@ -5,6 +5,7 @@
 //   intensity.txt    optional, same form; matched to depth frames by nearest stamp (<= 0.02 s)
 //   groundtruth.txt  optional TUM trajectory (T_world_sensor)
 //   sensor.json      the SensorDescription (docs/sensor-format.md), unless the caller supplies one
+#include <bitset>
 #include <cstdint>
 #include <fstream>
 #include <optional>
@@ -50,7 +51,7 @@ class DatasetReader {
  private:
   std::string folder_;
   SensorDescription sensor_;
-  std::vector<float> range_of_raw_;  // every raw depth value's range, m (NaN: listed invalid)
+  std::bitset<65536> invalid_raw_;  // sensor_.invalid_raw_values, one bit per raw depth value
   std::vector<double> timestamps_s_;
   std::vector<std::string> depth_paths_;      // absolute or folder-joined
   std::vector<std::string> intensity_paths_;  // per depth frame; empty = no match
