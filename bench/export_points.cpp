@@ -12,7 +12,7 @@
 #include <fstream>
 #include <string>
 
-#include "bench/sensor_argument.hpp"
+#include "bench/dataset_argument.hpp"
 #include "core/range_correction.hpp"
 #include "core/range_image.hpp"
 #include "io/dataset.hpp"
@@ -39,21 +39,14 @@ int main(int argc, char** argv) {
                  "(bench/peers.sh)\n");
     return 2;
   }
-  std::optional<io::SensorDescription> sensor;
-  if (argc == 5) {
-    std::string error;
-    sensor = bench::SensorArgument(argv[4], &error);
-    if (!sensor) {
-      std::fprintf(stderr, "sightline_bench_points: %s\n", error.c_str());
-      return 1;
-    }
-  }
-  const io::DatasetOpenResult opened = io::DatasetReader::Open(argv[1], sensor);
-  if (!opened.ok()) {
-    std::fprintf(stderr, "sightline_bench_points: %s\n", opened.error.c_str());
+  std::string error;
+  const std::optional<io::DatasetReader> opened =
+      bench::OpenDatasetArgument(argv[1], argc == 5 ? argv[4] : nullptr, &error);
+  if (!opened) {
+    std::fprintf(stderr, "sightline_bench_points: %s\n", error.c_str());
     return 1;
   }
-  const io::DatasetReader& dataset = *opened.reader;
+  const io::DatasetReader& dataset = *opened;
   const std::string dir = argv[2];
   const core::CameraModel& camera = dataset.Sensor().camera;
   std::ofstream list(dir + "/points.txt");

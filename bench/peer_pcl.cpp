@@ -30,7 +30,7 @@
 #include <string>
 #include <vector>
 
-#include "bench/sensor_argument.hpp"
+#include "bench/dataset_argument.hpp"
 #include "core/range_correction.hpp"
 #include "core/range_image.hpp"
 #include "core/se3.hpp"
@@ -139,21 +139,14 @@ int main(int argc, char** argv) {
                  "  PCL 1.13 projective point-to-plane ICP, frame to frame (bench/peers.sh)\n");
     return 2;
   }
-  std::optional<io::SensorDescription> sensor;
-  if (argc == 5) {
-    std::string error;
-    sensor = bench::SensorArgument(argv[4], &error);
-    if (!sensor) {
-      std::fprintf(stderr, "sightline_peer_pcl: %s\n", error.c_str());
-      return 1;
-    }
-  }
-  const io::DatasetOpenResult opened = io::DatasetReader::Open(argv[1], sensor);
-  if (!opened.ok()) {
-    std::fprintf(stderr, "sightline_peer_pcl: %s\n", opened.error.c_str());
+  std::string error;
+  const std::optional<io::DatasetReader> opened =
+      bench::OpenDatasetArgument(argv[1], argc == 5 ? argv[4] : nullptr, &error);
+  if (!opened) {
+    std::fprintf(stderr, "sightline_peer_pcl: %s\n", error.c_str());
     return 1;
   }
-  const io::DatasetReader& dataset = *opened.reader;
+  const io::DatasetReader& dataset = *opened;
   const core::CameraModel& camera = dataset.Sensor().camera;
   const core::NoiseModel& noise = dataset.Sensor().noise;
 

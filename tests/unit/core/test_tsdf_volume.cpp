@@ -2,8 +2,8 @@
 // the noise away, the map renders the surface from poses it was never seen from and through a
 // frame's scattered holes, nothing is allocated away from surfaces or from frames and poses
 // without data, ranges beyond the maximum are ignored, the oldest blocks go beyond the block
-// budget, and an empty map or a pose that is not finite or beyond the map's extent renders
-// nothing. Both range kinds.
+// budget, an empty map or a pose that is not finite or beyond the map's extent renders
+// nothing, and two threads render the same image. Both range kinds.
 #include <gtest/gtest.h>
 
 #include <algorithm>
