@@ -27,6 +27,7 @@ TrackerConfig DefaultTrackerConfig() {
   config.max_width_px = 320;
   config.coarse_budget_scales = true;
   config.model = true;
+  config.wide_starts = true;
   return config;
 }
 
@@ -168,6 +169,27 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
   return fine;
 }
 
+int Tracker::AlignFromWideStarts(const Pyramid& pyramid, const Eigen::Isometry3d& T_world_start,
+                                 IcpResult* best) const {
+  int iterations = 0;
+  const int first_inliers = best->inliers;
+  for (int axis = 0; axis < 3; ++axis)
+    for (const double shift_m : {config_.wide_start_shift_m, -config_.wide_start_shift_m,
+                                 2 * config_.wide_start_shift_m, -2 * config_.wide_start_shift_m}) {
+      Eigen::Isometry3d shift = Eigen::Isometry3d::Identity();
+      shift.translation()[axis] = shift_m;
+      const IcpResult r =
+          AlignPyramid(pyramid, *reference_,
+                       Orthonormalized(T_world_reference_.inverse() * T_world_start * shift));
+      iterations += r.iterations;
+      if (!Healthy(r)) continue;
+      if (r.inliers <= (1 + config_.wide_start_min_gain) * first_inliers) continue;
+      if (r.inliers <= best->inliers) continue;
+      *best = r;
+    }
+  return iterations;
+}
+
 bool Tracker::Healthy(const IcpResult& r) const {
   if (!r.converged) return false;
   if (!config_.recovery) return true;  // the paper: converged is tracked
@@ -300,6 +322,15 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
       out.icp = unconverged;
       out.tracked = out.recovered = true;
     }
+  }
+  if (out.tracked && config_.wide_starts) {
+    // The start is only a guess when no motion is known (the second frame, or the first after a
+    // lost one): a step from rest larger than the ICP's basin then converges near the start, with
+    // fewer pairs but healthy (measured: 22.5 cm sideways at 64x64, 57 % paired instead of 71 %).
+    const bool start_is_guess = !config_.constant_velocity || last_interval_ns_ <= 0;
+    const double inlier_ratio = static_cast<double>(out.icp.inliers) / std::max(1, out.icp.samples);
+    if (start_is_guess || inlier_ratio < config_.wide_start_below_inlier_ratio)
+      attempts_iterations += AlignFromWideStarts(*pyramid, T_world_predicted, &out.icp);
   }
   out.icp.iterations = attempts_iterations;
   // Composition multiplies rounding errors: without re-orthonormalising, R^T R drifts from I by

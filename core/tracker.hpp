@@ -50,6 +50,16 @@ struct TrackerConfig {
   int recovery_keyframes = 4;              // recent keyframes kept for re-alignment
   double recovery_max_distance_scale = 4;  // wider pairing distance at coarse recovery levels
   double recovery_turn_rad = 0.2;          // turned starts tried when re-aligning (and twice it)
+  // Wide starts. Off = the paper: one alignment from the start pose. On: when that start is only a
+  // guess (no motion is known yet: the first frames, or after a lost frame) or the alignment
+  // paired fewer than wide_start_below_inlier_ratio of its samples, the frame is aligned again
+  // from the start shifted by +-wide_start_shift_m and twice that along each sensor axis; a
+  // healthy result that pairs wide_start_min_gain more than the first replaces it (a wrong
+  // minimum pairs fewer: a step of the robot larger than the ICP's basin stays near the start).
+  bool wide_starts = false;
+  double wide_start_below_inlier_ratio = 0.5;
+  double wide_start_shift_m = 0.1;
+  double wide_start_min_gain = 0.1;
   // Frame-to-model. Off = the paper: the reference is a raw frame. On: every tracked frame is
   // fused into a TSDF map (core/tsdf_volume.hpp) at the tracked width, and a frame that becomes
   // the reference is replaced by the map rendered at its pose. With keyframes off that is
@@ -219,6 +229,11 @@ class Tracker {
   void MakeScene(Pyramid& pyramid) const;
   // The ICP settings of pyramid level `level` (0 = finest) for frames aligned to a scene.
   IcpConfig LevelIcpConfig(size_t level, double coarse_distance_scale = 1.0) const;
+  // Aligns `pyramid` to the reference from T_world_start shifted along each sensor axis (wide
+  // starts); replaces *best with the result that pairs most, if it pairs enough more. Returns the
+  // iterations spent.
+  int AlignFromWideStarts(const Pyramid& pyramid, const Eigen::Isometry3d& T_world_start,
+                          IcpResult* best) const;
   IcpResult AlignPyramid(const Pyramid& model, const Pyramid& scene,
                          const Eigen::Isometry3d& T_scene_model_init,
                          double coarse_distance_scale = 1.0) const;

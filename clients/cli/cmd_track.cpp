@@ -39,7 +39,9 @@ constexpr FlagSpec kTrackFlags[] = {
     {"sensor", "FILE|NAME", "sensor.json path or preset (tum | 7scenes); default DATASET_DIR's"},
     {"method", "M",
      "default | paper: the measured best tracker (pyramid 3, motion prior, keyframes, inv-var, "
-     "huber, degeneracy freeze, recovery, 8000 samples, at most 320 px wide) or the paper's "
+     "huber, degeneracy freeze, recovery, wide starts, frame-to-model, 8000 samples, at most 320 "
+     "px "
+     "wide) or the paper's "
      "(1 level, previous pose, previous frame, inv-sigma, every pixel); the flags below change "
      "either"},
     {"weighting", "W", "none | inv-sigma | inv-var"},
@@ -59,6 +61,10 @@ constexpr FlagSpec kTrackFlags[] = {
     {"no-freeze-degenerate", "", "solve all six directions (the paper)"},
     {"recovery", "", "detect tracking loss and re-align to recent keyframes"},
     {"no-recovery", "", "accept any converged ICP (the paper)"},
+    {"wide-starts", "",
+     "when no motion is known yet or a frame pairs under half its samples, align it again from "
+     "starts 10 and 20 cm along each axis and keep the one that pairs clearly more"},
+    {"no-wide-starts", "", "one alignment from the start pose (the paper)"},
     {"model", "",
      "frame-to-model: fuse tracked frames into a TSDF map and align to the map rendered at the "
      "reference pose (the default, except with --method paper)"},
@@ -87,7 +93,7 @@ void PrintTrackUsage(std::FILE* out) {
       "                       [--kernel none|huber|tukey|cauchy] [--kernel-scale S] "
       "[--median XxYxT] [--pyramid L] [--max-width W]\n"
       "                       [--[no-]motion-prior] [--[no-]keyframes] "
-      "[--[no-]freeze-degenerate] [--[no-]recovery]\n"
+      "[--[no-]freeze-degenerate] [--[no-]recovery] [--[no-]wide-starts]\n"
       "                       [--keyframe-distance M] [--keyframe-angle DEG] [--[no-]model] "
       "[--voxel M] [--truncation M]\n"
       "                       [--stride N] [--max-samples N] [--max-frames N] [--threads 1|2] "
@@ -236,7 +242,8 @@ int RunTrack(std::span<const std::string> args) {
        {std::pair{"motion-prior", &config.constant_velocity},
         std::pair{"keyframes", &config.keyframes},
         std::pair{"freeze-degenerate", &config.icp.freeze_degenerate},
-        std::pair{"recovery", &config.recovery}, std::pair{"model", &config.model}}) {
+        std::pair{"recovery", &config.recovery}, std::pair{"wide-starts", &config.wide_starts},
+        std::pair{"model", &config.model}}) {
     const std::string off = std::string("no-") + name;
     if (flags.Has(name) && flags.Has(off))
       return report.Usage(std::string("--") + name + " and --" + off + " contradict each other");

@@ -171,8 +171,8 @@ std::string FromProto(const v1::TrackerParameters& in, core::TrackerConfig* out)
   if (p.max_iterations() > 1000) return "tracker: max_iterations must be 1..1000";
   if (p.max_samples() > 10'000'000) return "tracker: max_samples must be at most 10000000";
   if (p.mesh_width() > 4096) return "tracker: mesh_width must be at most 4096";
-  // What the parameters do not name (robust kernel, degeneracy freeze, loss recovery, the
-  // tracked width) is the paper's for PAPER and core::DefaultTrackerConfig()'s otherwise.
+  // What the parameters do not name (robust kernel, degeneracy freeze, loss recovery, wide starts,
+  // the tracked width) is the paper's for PAPER and core::DefaultTrackerConfig()'s otherwise.
   core::TrackerConfig config = p.method() == v1::TRACKING_METHOD_PAPER
                                    ? core::PaperTrackerConfig()
                                    : core::DefaultTrackerConfig();

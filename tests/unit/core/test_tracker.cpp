@@ -1,7 +1,7 @@
 // The tracker's improvements beyond the paper on simulated sequences with known truth: the
-// degeneracy freeze in front of a flat wall, fast sideways motion, and recovery after dropped
-// frames, frame-to-model tracking. Each test also runs with its feature switched off and requires
-// that to be worse.
+// degeneracy freeze in front of a flat wall, fast sideways motion, recovery after dropped
+// frames, wide starts for a large step from rest, frame-to-model tracking. Each test also runs with
+// its feature switched off and requires that to be worse.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -246,6 +246,36 @@ TEST(Tracker, AnUnconvergedAlignmentIsReplacedOnlyByOneThatPairsMore) {
       run.untracked, run.lost, run.recovered, 1000 * max_step_error_m);
   EXPECT_EQ(run.untracked, 0);
   EXPECT_LT(max_step_error_m, 0.02);
+}
+
+TEST(Tracker, AStepFromRestBeyondTheBasinIsFoundFromWideStarts) {
+  // Two frames of the room 22.5 cm sideways (150 cm/s at the paper's 150 ms sampling) or 38 cm
+  // forward (253 cm/s) apart, so there is no motion yet for the prior to extrapolate. From the
+  // previous pose alone the ICP converges near it on some seeds, healthy but with fewer pairs
+  // (bench/speed_limits.cpp, from rest); the wide starts find the step.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  TrackerConfig single_start = DefaultTrackerConfig();
+  ASSERT_TRUE(single_start.wide_starts);
+  single_start.wide_starts = false;
+  for (const Eigen::Vector3d& step_m :
+       {Eigen::Vector3d(0.225, 0, 0), Eigen::Vector3d(0, 0, 0.38)}) {
+    Trajectory truth(2);
+    truth[1].t_s = 0.15;
+    truth[1].T_world_sensor.translation() = step_m;
+    double worst_wide_m = 0, worst_single_m = 0;
+    for (uint64_t seed = 1; seed <= 5; ++seed) {
+      const SequenceRun wide = TrackSequence(room, truth, DefaultTrackerConfig(), seed);
+      const SequenceRun single = TrackSequence(room, truth, single_start, seed);
+      EXPECT_EQ(wide.untracked, 0) << seed;
+      worst_wide_m = std::max(worst_wide_m, wide.max_translation_error_m);
+      worst_single_m = std::max(worst_single_m, single.max_translation_error_m);
+    }
+    std::printf(
+        "step (%.3f %.3f %.3f) m from rest, worst of 5 seeds: %.1f mm, single start %.1f mm\n",
+        step_m.x(), step_m.y(), step_m.z(), 1000 * worst_wide_m, 1000 * worst_single_m);
+    EXPECT_LT(worst_wide_m, 0.01);    // the speed limit's bound
+    EXPECT_GT(worst_single_m, 0.05);  // a wrong minimum, not noise
+  }
 }
 
 TEST(Tracker, FrameToModelDriftsLessOnTheRobotRun) {
