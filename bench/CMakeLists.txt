@@ -57,4 +57,8 @@ if(SIGHTLINE_BUILD_TESTS)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_export_points.sh
                    $<TARGET_FILE:sightline_bench_points> $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})
   set_tests_properties(bench.export_points PROPERTIES LABELS integration TIMEOUT 300)
+  add_test(NAME bench.reference_steps
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_reference_steps.sh
+                   $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(bench.reference_steps PROPERTIES LABELS integration TIMEOUT 60)
 endif()

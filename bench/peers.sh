@@ -11,7 +11,8 @@
 # while moving sideways and while standing still, a corridor walked forward.
 #   bash bench/peers.sh BUILD_DIR [ROUNDS]      (ROUNDS alternating runs per tracker, default 3)
 # Prints, per dataset, each tracker's ms/frame (median of the rounds' medians, min-max; loading
-# excluded), ATE and RPE per 1 s from `sightline evaluate`, and the ratios to the default.
+# excluded), ATE and RPE per 1 s from `sightline evaluate`, and the ratios to the default; then,
+# on 7-Scenes, where its reference poses jump and each tracker's ATE on either side.
 # Every run is pinned to CPU 0 and single-threaded.
 set -euo pipefail
 BUILD=${1:?usage: bash bench/peers.sh BUILD_DIR [ROUNDS]}
@@ -127,3 +128,18 @@ for d, t in order:
     print(f"{d:24} {t:8} {spread:>20} {100 * ate:8.2f} {100 * rpe_m:8.2f}, {rpe_deg:6.2f}"
           f" {ms / b_ms:13.1f}x {ate / b_ate:14.2f}x")
 EOF
+
+# 7-Scenes' reference poses come from dense tracking themselves: where they jump between two
+# frames further than the camera moves, no smooth trajectory can match both sides, and the ATE's
+# one rigid alignment splits the difference. Each tracker's round-1 trajectory, per stretch.
+SEVEN_RUNS=()
+for tracker in default no-model paper pcl open3d; do
+  f="$WORK/7scenes-redkitchen-300.$tracker.1.tum"
+  [ -f "$f" ] && SEVEN_RUNS+=("$f")
+done
+if [ ${#SEVEN_RUNS[@]} -gt 0 ]; then
+  echo
+  echo "== 7-Scenes: the reference's jumps and the ATE per stretch between them (round 1; bench/reference_steps.py)"
+  (cd "$WORK" && /usr/bin/python3 "$ROOT/bench/reference_steps.py" "$SEVEN/groundtruth.txt" \
+    "${SEVEN_RUNS[@]##*/}")
+fi
