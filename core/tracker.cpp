@@ -171,22 +171,33 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
 
 int Tracker::AlignFromWideStarts(const Pyramid& pyramid, const Eigen::Isometry3d& T_world_start,
                                  IcpResult* best) const {
+  // Shifted along and turned about each sensor axis by one and two steps either way: a step
+  // from rest beyond the basin is a translation (sideways, forward) or a turn (a robot turning
+  // on the spot), and the image alone does not say which.
+  std::vector<Eigen::Isometry3d> offsets;
+  for (int axis = 0; axis < 3; ++axis)
+    for (const double steps : {1.0, -1.0, 2.0, -2.0}) {
+      Eigen::Isometry3d shift = Eigen::Isometry3d::Identity();
+      shift.translation()[axis] = steps * config_.wide_start_shift_m;
+      offsets.push_back(shift);
+      Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+      turn.linear() =
+          Eigen::AngleAxisd(steps * config_.wide_start_turn_rad, Eigen::Vector3d::Unit(axis))
+              .toRotationMatrix();
+      offsets.push_back(turn);
+    }
   int iterations = 0;
   const int first_inliers = best->inliers;
-  for (int axis = 0; axis < 3; ++axis)
-    for (const double shift_m : {config_.wide_start_shift_m, -config_.wide_start_shift_m,
-                                 2 * config_.wide_start_shift_m, -2 * config_.wide_start_shift_m}) {
-      Eigen::Isometry3d shift = Eigen::Isometry3d::Identity();
-      shift.translation()[axis] = shift_m;
-      const IcpResult r =
-          AlignPyramid(pyramid, *reference_,
-                       Orthonormalized(T_world_reference_.inverse() * T_world_start * shift));
-      iterations += r.iterations;
-      if (!Healthy(r)) continue;
-      if (r.inliers <= (1 + config_.wide_start_min_gain) * first_inliers) continue;
-      if (r.inliers <= best->inliers) continue;
-      *best = r;
-    }
+  for (const Eigen::Isometry3d& offset : offsets) {
+    const IcpResult r =
+        AlignPyramid(pyramid, *reference_,
+                     Orthonormalized(T_world_reference_.inverse() * T_world_start * offset));
+    iterations += r.iterations;
+    if (!Healthy(r)) continue;
+    if (r.inliers <= (1 + config_.wide_start_min_gain) * first_inliers) continue;
+    if (r.inliers <= best->inliers) continue;
+    *best = r;
+  }
   return iterations;
 }
 

@@ -53,12 +53,14 @@ struct TrackerConfig {
   // Wide starts. Off = the paper: one alignment from the start pose. On: when that start is only a
   // guess (no motion is known yet: the first frames, or after a lost frame) or the alignment
   // paired fewer than wide_start_below_inlier_ratio of its samples, the frame is aligned again
-  // from the start shifted by +-wide_start_shift_m and twice that along each sensor axis; a
+  // from the start shifted by +-wide_start_shift_m and twice that along each sensor axis, and
+  // turned by +-wide_start_turn_rad and twice that about each; a
   // healthy result that pairs wide_start_min_gain more than the first replaces it (a wrong
   // minimum pairs fewer: a step of the robot larger than the ICP's basin stays near the start).
   bool wide_starts = false;
   double wide_start_below_inlier_ratio = 0.5;
   double wide_start_shift_m = 0.1;
+  double wide_start_turn_rad = 0.15;
   double wide_start_min_gain = 0.1;
   // Frame-to-model. Off = the paper: the reference is a raw frame. On: every tracked frame is
   // fused into a TSDF map (core/tsdf_volume.hpp) at the tracked width, and a frame that becomes

@@ -63,7 +63,8 @@ constexpr FlagSpec kTrackFlags[] = {
     {"no-recovery", "", "accept any converged ICP (the paper)"},
     {"wide-starts", "",
      "when no motion is known yet or a frame pairs under half its samples, align it again from "
-     "starts 10 and 20 cm along each axis and keep the one that pairs clearly more"},
+     "starts 10 and 20 cm along and 0.15 and 0.3 rad about each axis and keep the one that pairs "
+     "clearly more"},
     {"no-wide-starts", "", "one alignment from the start pose (the paper)"},
     {"model", "",
      "frame-to-model: fuse tracked frames into a TSDF map and align to the map rendered at the "

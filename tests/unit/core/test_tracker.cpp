@@ -248,11 +248,11 @@ TEST(Tracker, AnUnconvergedAlignmentIsReplacedOnlyByOneThatPairsMore) {
   EXPECT_LT(max_step_error_m, 0.02);
 }
 
-TEST(Tracker, AStepFromRestBeyondTheBasinIsFoundFromWideStarts) {
+TEST(Tracker, AStepOrTurnFromRestBeyondTheBasinIsFoundFromWideStarts) {
   // Two frames of the room 22.5 cm sideways (150 cm/s at the paper's 150 ms sampling) or 38 cm
-  // forward (253 cm/s) apart, so there is no motion yet for the prior to extrapolate. From the
-  // previous pose alone the ICP converges near it on some seeds, healthy but with fewer pairs
-  // (bench/speed_limits.cpp, from rest); the wide starts find the step.
+  // forward (253 cm/s) apart, or turned by 15 deg, so there is no motion yet for the prior to
+  // extrapolate. From the previous pose alone the ICP converges near it on some seeds, healthy but
+  // with fewer pairs (bench/speed_limits.cpp, from rest); the wide starts find the step.
   const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
   TrackerConfig single_start = DefaultTrackerConfig();
   ASSERT_TRUE(single_start.wide_starts);
@@ -276,6 +276,27 @@ TEST(Tracker, AStepFromRestBeyondTheBasinIsFoundFromWideStarts) {
     EXPECT_LT(worst_wide_m, 0.01);    // the speed limit's bound
     EXPECT_GT(worst_single_m, 0.05);  // a wrong minimum, not noise
   }
+  // A robot turning on the spot by 15 deg between two frames: the image shifts as for a sideways
+  // step, and from the previous pose some seeds end with the turn right but 20-50 cm sideways.
+  Trajectory turn(2);
+  turn[1].t_s = 0.15;
+  turn[1].T_world_sensor = MakePose(Eigen::Vector3d::Zero(), {0, 15 * M_PI / 180, 0});
+  double worst_wide_m = 0, worst_single_m = 0;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    const SequenceRun wide = TrackSequence(room, turn, DefaultTrackerConfig(), seed);
+    const SequenceRun single = TrackSequence(room, turn, single_start, seed);
+    EXPECT_EQ(wide.untracked, 0) << seed;
+    EXPECT_LT(RotationAngle(wide.frames[1].T_world_sensor.linear().transpose() *
+                            turn[1].T_world_sensor.linear()),
+              0.5 * M_PI / 180)
+        << seed;
+    worst_wide_m = std::max(worst_wide_m, wide.max_translation_error_m);
+    worst_single_m = std::max(worst_single_m, single.max_translation_error_m);
+  }
+  std::printf("15 deg turn from rest, worst of 5 seeds: %.1f mm, single start %.1f mm\n",
+              1000 * worst_wide_m, 1000 * worst_single_m);
+  EXPECT_LT(worst_wide_m, 0.01);
+  EXPECT_GT(worst_single_m, 0.05);
 }
 
 TEST(Tracker, FrameToModelDriftsLessOnTheRobotRun) {
