@@ -54,9 +54,9 @@ struct TrackerConfig {
   // guess (no motion is known yet: the first frames, or after a lost frame) or the alignment
   // paired fewer than wide_start_below_inlier_ratio of its samples, the frame is aligned again
   // from the start shifted by +-wide_start_shift_m and twice that along each sensor axis, and
-  // turned by +-wide_start_turn_rad and twice that about each; a
-  // healthy result that pairs wide_start_min_gain more than the first replaces it (a wrong
-  // minimum pairs fewer: a step of the robot larger than the ICP's basin stays near the start).
+  // turned by +-wide_start_turn_rad and twice that about each; a healthy result that pairs
+  // wide_start_min_gain more than the first replaces it (a wrong minimum pairs fewer: a step or
+  // turn of the robot larger than the ICP's basin stays near the start).
   bool wide_starts = false;
   double wide_start_below_inlier_ratio = 0.5;
   double wide_start_shift_m = 0.1;
@@ -231,9 +231,9 @@ class Tracker {
   void MakeScene(Pyramid& pyramid) const;
   // The ICP settings of pyramid level `level` (0 = finest) for frames aligned to a scene.
   IcpConfig LevelIcpConfig(size_t level, double coarse_distance_scale = 1.0) const;
-  // Aligns `pyramid` to the reference from T_world_start shifted along each sensor axis (wide
-  // starts); replaces *best with the result that pairs most, if it pairs enough more. Returns the
-  // iterations spent.
+  // Aligns `pyramid` to the reference from T_world_start shifted along and turned about each
+  // sensor axis (wide starts); replaces *best with the result that pairs most, if it pairs enough
+  // more. Returns the iterations spent.
   int AlignFromWideStarts(const Pyramid& pyramid, const Eigen::Isometry3d& T_world_start,
                           IcpResult* best) const;
   IcpResult AlignPyramid(const Pyramid& model, const Pyramid& scene,

@@ -39,11 +39,9 @@ constexpr FlagSpec kTrackFlags[] = {
     {"sensor", "FILE|NAME", "sensor.json path or preset (tum | 7scenes); default DATASET_DIR's"},
     {"method", "M",
      "default | paper: the measured best tracker (pyramid 3, motion prior, keyframes, inv-var, "
-     "huber, degeneracy freeze, recovery, wide starts, frame-to-model, 8000 samples, at most 320 "
-     "px "
-     "wide) or the paper's "
-     "(1 level, previous pose, previous frame, inv-sigma, every pixel); the flags below change "
-     "either"},
+     "huber, degeneracy freeze, recovery, wide starts, frame-to-model, 8000 samples, at most "
+     "320 px wide) or the paper's (1 level, previous pose, previous frame, inv-sigma, every "
+     "pixel); the flags below change either"},
     {"weighting", "W", "none | inv-sigma | inv-var"},
     {"kernel", "K", "robust kernel on top of the weights: none | huber | tukey | cauchy"},
     {"kernel-scale", "S", "kernel threshold in noise sigmas of each pixel (default 3)"},
