@@ -338,7 +338,11 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     // The start is only a guess when no motion is known (the second frame, or the first after a
     // lost one): a step from rest larger than the ICP's basin then converges near the start, with
     // fewer pairs but healthy (measured: 22.5 cm sideways at 64x64, 57 % paired instead of 71 %).
-    const bool start_is_guess = !config_.constant_velocity || last_interval_ns_ <= 0;
+    // T_last_motion_ is exactly the identity then and only then (a measured motion, even of a
+    // sensor standing still, never is); capture times do not enter, since frames without them
+    // still carry a measured motion (with them unknown, every frame of the restore tests paid).
+    const bool start_is_guess =
+        !config_.constant_velocity || T_last_motion_.matrix() == Eigen::Matrix4d::Identity();
     const double inlier_ratio = static_cast<double>(out.icp.inliers) / std::max(1, out.icp.samples);
     if (start_is_guess || inlier_ratio < config_.wide_start_below_inlier_ratio)
       attempts_iterations += AlignFromWideStarts(*pyramid, T_world_predicted, &out.icp);

@@ -299,6 +299,26 @@ TEST(Tracker, AStepOrTurnFromRestBeyondTheBasinIsFoundFromWideStarts) {
   EXPECT_GT(worst_single_m, 0.05);
 }
 
+TEST(Tracker, WideStartsRunOnlyWhereNoMotionIsKnownEvenWithoutCaptureTimes) {
+  // A sideways run whose frames carry no capture times (all 0): the motion prior still has the
+  // measured motion, so only the second frame is aligned again from the wide starts; every later
+  // frame costs what it costs without them (an interval-based test used to search every frame).
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  Trajectory truth = sim::LateralTrajectory(/*step_m=*/0.02, /*frames=*/10);
+  for (StampedPose& pose : truth) pose.t_s = 0;
+  TrackerConfig without = DefaultTrackerConfig();
+  without.wide_starts = false;
+  const SequenceRun wide = TrackSequence(room, truth, DefaultTrackerConfig(), /*seed=*/4);
+  const SequenceRun single = TrackSequence(room, truth, without, /*seed=*/4);
+  ASSERT_EQ(wide.frames.size(), single.frames.size());
+  EXPECT_GT(wide.frames[1].icp.iterations, single.frames[1].icp.iterations);
+  for (size_t k = 2; k < wide.frames.size(); ++k) {
+    EXPECT_EQ(wide.frames[k].icp.iterations, single.frames[k].icp.iterations) << "frame " << k;
+    EXPECT_TRUE(wide.frames[k].T_world_sensor.isApprox(single.frames[k].T_world_sensor, 0))
+        << "frame " << k;
+  }
+}
+
 TEST(Tracker, FrameToModelDriftsLessOnTheRobotRun) {
   // The robot run (150 frames, two turns) aligned to the TSDF map rendered at each keyframe
   // instead of to the raw keyframe: the map averages every frame that saw a surface, so each new
