@@ -344,14 +344,16 @@ TEST(Service, LiveSubscribersGetPosesAndAStuckOneDoesNotStallIngest) {
       grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), small_window);
   auto stuck_stub = v1::Poses::NewStub(stuck_channel);
   grpc::ClientContext stuck_context;
-  stuck_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(90));
+  // Far beyond the run (~10 s in release, 80-95 s under ASan, where 90 s here raced the server's
+  // cancellation once): the server, not this deadline, must end the stuck stream.
+  stuck_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(240));
   v1::SubscribeRequest request;
   request.set_session("live");
   auto stuck = stuck_stub->Subscribe(&stuck_context, request);
 
   auto reader_stub = v1::Poses::NewStub(channel);
   grpc::ClientContext reader_context;
-  reader_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  reader_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(240));
   auto reader = reader_stub->Subscribe(&reader_context, request);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // both subscriptions registered
   std::vector<uint64_t> seen;
