@@ -11,6 +11,13 @@ constexpr int kMinLevelWidthPx = 32;
 // (dropped frames, a stalled sensor): timestamp jitter must not modulate the prediction.
 constexpr double kMinIntervalChange = 0.25;
 constexpr double kMaxIntervalRatio = 10;  // beyond this the last motion says little
+
+// The pose turned by angle_rad about sensor axis `axis` (0 x, 1 y, 2 z): a start to re-align from.
+Eigen::Isometry3d TurnAbout(int axis, double angle_rad) {
+  Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+  turn.linear() = Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+  return turn;
+}
 }  // namespace
 
 TrackerConfig DefaultTrackerConfig() {
@@ -180,11 +187,7 @@ int Tracker::AlignFromWideStarts(const Pyramid& pyramid, const Eigen::Isometry3d
       Eigen::Isometry3d shift = Eigen::Isometry3d::Identity();
       shift.translation()[axis] = steps * config_.wide_start_shift_m;
       offsets.push_back(shift);
-      Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
-      turn.linear() =
-          Eigen::AngleAxisd(steps * config_.wide_start_turn_rad, Eigen::Vector3d::Unit(axis))
-              .toRotationMatrix();
-      offsets.push_back(turn);
+      offsets.push_back(TurnAbout(axis, steps * config_.wide_start_turn_rad));
     }
   int iterations = 0;
   const int first_inliers = best->inliers;
@@ -304,14 +307,9 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     const bool unconverged_plausible = !unconverged.converged && PairsHealthy(unconverged);
     std::vector<Eigen::Isometry3d> starts = {T_world_predicted, T_world_last_};
     for (int axis = 0; axis < 3; ++axis)
-      for (const double angle_rad :
-           {config_.recovery_turn_rad, -config_.recovery_turn_rad, 2 * config_.recovery_turn_rad,
-            -2 * config_.recovery_turn_rad}) {
-        Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
-        turn.linear() =
-            Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
-        starts.push_back(T_world_last_ * turn);
-      }
+      for (const double angle_rad : {config_.recovery_turn_rad, -config_.recovery_turn_rad,
+                                     2 * config_.recovery_turn_rad, -2 * config_.recovery_turn_rad})
+        starts.push_back(T_world_last_ * TurnAbout(axis, angle_rad));
     for (auto kf = recent_keyframes_.rbegin(); kf != recent_keyframes_.rend() && !out.tracked;
          ++kf) {
       for (const Eigen::Isometry3d& T_world_start : starts) {
