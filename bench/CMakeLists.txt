@@ -21,6 +21,12 @@ add_executable(sightline_bench_points export_points.cpp)
 target_link_libraries(sightline_bench_points PRIVATE sightline_core sightline_io)
 sightline_warnings(sightline_bench_points)
 
+# How well two frames agree under each trajectory's relative pose (bench/peers.sh: at the
+# 7-Scenes reference's jumps).
+add_executable(sightline_bench_pair_fit pair_fit.cpp)
+target_link_libraries(sightline_bench_pair_fit PRIVATE sightline_core sightline_io)
+sightline_warnings(sightline_bench_pair_fit)
+
 # The service under load: a real sightline-server fed by N paced simulated agents over gRPC.
 add_executable(sightline_bench_service service_load.cpp)
 target_link_libraries(sightline_bench_service PRIVATE sightline_wire sightline_sim)
@@ -61,4 +67,8 @@ if(SIGHTLINE_BUILD_TESTS)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_reference_steps.sh
                    $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})
   set_tests_properties(bench.reference_steps PROPERTIES LABELS integration TIMEOUT 60)
+  add_test(NAME bench.pair_fit
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_pair_fit.sh
+                   $<TARGET_FILE:sightline_bench_pair_fit> $<TARGET_FILE:sightline>)
+  set_tests_properties(bench.pair_fit PROPERTIES LABELS integration TIMEOUT 60)
 endif()

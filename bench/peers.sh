@@ -21,6 +21,7 @@ ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 SL="$BUILD/clients/cli/sightline"
 PCL="$BUILD/bench/sightline_peer_pcl"
 POINTS="$BUILD/bench/sightline_bench_points"
+PAIR_FIT="$BUILD/bench/sightline_bench_pair_fit"
 [ -x "$SL" ] || { echo "peers.sh: $SL not built" >&2; exit 1; }
 PIN=()
 command -v taskset >/dev/null && PIN=(taskset -c 0)
@@ -141,5 +142,18 @@ if [ ${#SEVEN_RUNS[@]} -gt 0 ]; then
   echo
   echo "== 7-Scenes: the reference's jumps and the ATE per stretch between them (round 1; bench/reference_steps.py)"
   (cd "$WORK" && /usr/bin/python3 "$ROOT/bench/reference_steps.py" "$SEVEN/groundtruth.txt" \
-    "${SEVEN_RUNS[@]##*/}")
+    "${SEVEN_RUNS[@]##*/}") | tee "$WORK/reference_steps.txt"
+  # Which side the depth agrees with: the two frames of each jump, and frames 8 either side of
+  # it, under each relative pose (7-Scenes has one reference pose a frame, so pose k is frame k).
+  PAIRS=()
+  frames=$(grep -vc '^#' "$SEVEN/depth.txt")
+  for k in $(sed -n 's/^  jump into pose \([0-9]*\) .*/\1/p' "$WORK/reference_steps.txt"); do
+    PAIRS+=(--pair "$((k - 1)):$k")
+    ((k >= 8 && k + 8 < frames)) && PAIRS+=(--pair "$((k - 8)):$((k + 8))")
+  done
+  if [ ${#PAIRS[@]} -gt 0 ]; then
+    echo
+    echo "== 7-Scenes: how the frames at each jump agree under each relative pose (bench/pair_fit.cpp)"
+    "$PAIR_FIT" "$SEVEN" --sensor 7scenes "${PAIRS[@]}" "$SEVEN/groundtruth.txt" "${SEVEN_RUNS[@]}"
+  fi
 fi
