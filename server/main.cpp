@@ -49,7 +49,8 @@ SQLite database FILE; clients query maps (Maps, Sessions) and watch live poses (
   --max-receive-mb N         largest message accepted, MiB, after decompression (default 2)
   --query-budget-ms N        map queries are interrupted after this (default 2000)
   --shutdown-grace-ms N      on SIGTERM, open calls are cancelled after this (default 5000)
-  --subscriber-stall-ms N    a pose subscriber that reads nothing this long is cancelled
+  --subscriber-stall-ms N    a pose subscriber that reads nothing this long is ended, and
+                             its stream reset N ms later if it still reads nothing
                              (default 30000)
 
 Security (docs/security.md): TLS is required, and every call needs a bearer token

@@ -1,9 +1,11 @@
 #include "server/poses_service.hpp"
 
 #include <chrono>
+#include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <thread>
 
 #include "server/call_auth.hpp"
 
@@ -16,7 +18,8 @@ using Reactor = grpc::ServerWriteReactor<v1::Pose>;
 // reader slower than the poses sees the newest one, and ingest never waits for it.
 class Subscription final : public PoseSubscriber {
  public:
-  explicit Subscription(Reactor* reactor) : reactor_(reactor) {}
+  Subscription(Reactor* reactor, grpc::CallbackServerContext* context)
+      : reactor_(reactor), context_(context) {}
 
   void Offer(const v1::Pose& pose) override {
     std::unique_lock lock(mutex_);
@@ -32,10 +35,27 @@ class Subscription final : public PoseSubscriber {
   void CancelIfStalled(std::chrono::steady_clock::time_point now,
                        std::chrono::milliseconds limit) override {
     std::unique_lock lock(mutex_);
-    if (writing_ && now - write_started_ > limit)
-      FinishLocked(lock, grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                                      "the subscriber read nothing for " +
-                                          std::to_string(limit.count()) + " ms"));
+    if (!reactor_ || !writing_) return;
+    if (!finished_) {
+      if (now - write_started_ > limit)
+        FinishLocked(lock, grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                                        "the subscriber read nothing for " +
+                                            std::to_string(limit.count()) + " ms"));
+      return;
+    }
+    // Finished, but HTTP/2 sends the status only after the write's data, which the client does
+    // not take: the call and up to a flow-control window of poses (~3 MB with BDP probing) would
+    // stay until the client reads or disconnects. A client back within another `limit` still
+    // gets the status; after that the stream is reset (the client sees CANCELLED).
+    if (cancel_sent_ || now - finish_requested_ <= limit) return;
+    cancel_sent_ = true;
+    cancelling_ = std::this_thread::get_id();
+    grpc::CallbackServerContext* context = context_;
+    lock.unlock();
+    context->TryCancel();
+    lock.lock();
+    cancelling_ = std::thread::id();
+    cancel_returned_.notify_all();
   }
 
   void SessionClosed() override {
@@ -47,6 +67,7 @@ class Subscription final : public PoseSubscriber {
   void WriteDone(bool ok) {
     std::unique_lock lock(mutex_);
     writing_ = false;
+    if (finished_) return;  // never StartWrite after Finish (the waiting pose is dropped)
     if (!ok) return FinishLocked(lock, grpc::Status(grpc::StatusCode::UNAVAILABLE, "write failed"));
     if (waiting_) {
       const v1::Pose next = *waiting_;
@@ -66,8 +87,13 @@ class Subscription final : public PoseSubscriber {
     FinishLocked(lock, status);
   }
 
+  // From OnDone, after which the reactor and the call's context are gone. A TryCancel on
+  // another thread still uses the context: wait for it to return (unless OnDone runs inside it).
   void Detach() {
-    std::lock_guard lock(mutex_);
+    std::unique_lock lock(mutex_);
+    cancel_returned_.wait(lock, [&] {
+      return cancelling_ == std::thread::id() || cancelling_ == std::this_thread::get_id();
+    });
     reactor_ = nullptr;
   }
 
@@ -85,6 +111,7 @@ class Subscription final : public PoseSubscriber {
   void FinishLocked(std::unique_lock<std::mutex>& lock, const grpc::Status& status) {
     if (finished_ || !reactor_) return;
     finished_ = true;
+    finish_requested_ = std::chrono::steady_clock::now();
     Reactor* reactor = reactor_;
     lock.unlock();
     reactor->Finish(status);
@@ -93,12 +120,17 @@ class Subscription final : public PoseSubscriber {
 
   std::mutex mutex_;  // guards everything below
   Reactor* reactor_;
+  grpc::CallbackServerContext* context_;  // the call's; valid while reactor_ is set
   v1::Pose current_;
   std::optional<v1::Pose> waiting_;
   std::chrono::steady_clock::time_point write_started_;
   bool writing_ = false;
   bool finished_ = false;
   bool closing_ = false;
+  std::chrono::steady_clock::time_point finish_requested_;
+  bool cancel_sent_ = false;
+  std::thread::id cancelling_;  // the thread inside context_->TryCancel(), if any
+  std::condition_variable cancel_returned_;
   uint64_t coalesced_ = 0;
 };
 
@@ -106,8 +138,9 @@ class SubscribeReactor final : public Reactor {
  public:
   // `auth` is the call's authentication; the subscription is cancelled with UNAUTHENTICATED
   // once its token is revoked or expires.
-  SubscribeReactor(ServiceContext context, const std::string& name, const AuthResult& auth)
-      : context_(context), subscription_(std::make_shared<Subscription>(this)) {
+  SubscribeReactor(grpc::CallbackServerContext* call, ServiceContext context,
+                   const std::string& name, const AuthResult& auth)
+      : context_(context), subscription_(std::make_shared<Subscription>(this, call)) {
     if (!auth.status.ok()) {
       subscription_->Fail(ToStatus(auth.status));
       return;
@@ -158,7 +191,7 @@ class SubscribeReactor final : public Reactor {
 
 grpc::ServerWriteReactor<v1::Pose>* PosesService::Subscribe(grpc::CallbackServerContext* context,
                                                             const v1::SubscribeRequest* request) {
-  return new SubscribeReactor(context_, request->session(),
+  return new SubscribeReactor(context, context_, request->session(),
                               AuthenticateCall(*context_.auth, *context, context_.call_limiter));
 }
 

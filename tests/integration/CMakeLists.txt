@@ -9,12 +9,14 @@ endforeach()
 
 # Service tests in C++: a real sightline-server process on loopback, driven over gRPC.
 find_package(SQLite3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)  # the server's /metrics
 file(GLOB service_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${service_tests})
   get_filename_component(name ${src} NAME_WE)
   add_executable(integration_${name} ${src})
   target_link_libraries(integration_${name} PRIVATE sightline_wire sightline_sim SQLite::SQLite3
-                        GTest::gtest_main)
+                        PkgConfig::CPP_HTTPLIB GTest::gtest_main)
   target_compile_definitions(integration_${name} PRIVATE
                              SIGHTLINE_SERVER_BINARY="$<TARGET_FILE:sightline-server>"
                              SIGHTLINE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -56,6 +56,16 @@ class ServerProcess {
   // Starts again on the same database and port (after Stop).
   void Restart() { Start(port_); }
 
+  // The next line the server prints after "listening on ..." (e.g. "http on HOST:PORT" when
+  // started with --http), without its newline; empty at end of output.
+  std::string NextStdoutLine() {
+    char line[256] = {0};
+    if (!stdout_ || !std::fgets(line, sizeof line, stdout_)) return "";
+    std::string text = line;
+    while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+    return text;
+  }
+
   std::shared_ptr<grpc::Channel> Channel() const {
     return grpc::CreateChannel(address_, grpc::InsecureChannelCredentials());
   }

@@ -27,6 +27,8 @@
 #include "sightline/v1/maps.grpc.pb.h"
 #include "sightline/v1/poses.grpc.pb.h"
 #include "sightline/v1/sessions.grpc.pb.h"
+// Last: it pulls in <resolv.h>, whose _res macro breaks Eigen headers included after it.
+#include <httplib.h>
 
 namespace sightline::testing {
 namespace {
@@ -333,8 +335,22 @@ TEST(Service, FourConcurrentSessionsAreIsolatedFromAGarbageFeed) {
   }
 }
 
+// The server's live subscriber count (sightline_pose_subscribers on its HTTP /metrics).
+int PoseSubscribersGauge(const std::string& http_address) {
+  const size_t colon = http_address.rfind(':');
+  httplib::Client http(http_address.substr(0, colon), std::stoi(http_address.substr(colon + 1)));
+  const httplib::Result r = http.Get("/metrics");
+  if (!r || r->status != 200) return -1;
+  const std::string name = "\nsightline_pose_subscribers ";
+  const size_t at = r->body.find(name);
+  return at == std::string::npos ? -1 : std::stoi(r->body.substr(at + name.size()));
+}
+
 TEST(Service, LiveSubscribersGetPosesAndAStuckOneDoesNotStallIngest) {
-  ServerProcess server("", 0, {"--subscriber-stall-ms", "2000"});
+  ServerProcess server("", 0, {"--subscriber-stall-ms", "2000", "--http", "127.0.0.1:0"});
+  const std::string http_line = server.NextStdoutLine();
+  ASSERT_EQ(http_line.rfind("http on ", 0), 0u) << http_line;
+  const std::string http_address = http_line.substr(8);
   auto channel = server.Channel();
   CreateSession(channel.get(), "live");
   // A subscriber that never reads, on a channel with a small flow-control window.
@@ -379,15 +395,21 @@ TEST(Service, LiveSubscribersGetPosesAndAStuckOneDoesNotStallIngest) {
   EXPECT_EQ(seen.back(), 900u);
   EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
   reader_context.TryCancel();
-  // The stuck subscriber was cancelled by the server once its writes made no progress for 2 s.
-  std::this_thread::sleep_for(std::chrono::milliseconds(3500));
+  // The server ended the stuck stream once a write made no progress for 2 s; its status waited
+  // behind that write, so 2 s later the server reset the stream: the call is gone (ticks of 1 s).
+  const auto freed_by = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  int subscribers = PoseSubscribersGauge(http_address);
+  while (subscribers != 0 && std::chrono::steady_clock::now() < freed_by) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    subscribers = PoseSubscribersGauge(http_address);
+  }
+  EXPECT_EQ(subscribers, 0) << "the stuck subscription still holds its call on the server";
   int buffered = 0;
   for (v1::Pose pose; stuck->Read(&pose);) ++buffered;
   const grpc::Status stuck_status = stuck->Finish();
-  EXPECT_EQ(stuck_status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED)
-      << stuck_status.error_message();
-  EXPECT_NE(stuck_status.error_message().find("read nothing"), std::string::npos)
-      << "ended by the client's own deadline, not by the server: " << stuck_status.error_message();
+  // CANCELLED is the server's reset: this client never cancels, and its deadline is far off.
+  EXPECT_EQ(stuck_status.error_code(), grpc::StatusCode::CANCELLED)
+      << "not reset by the server: " << stuck_status.error_message();
   EXPECT_LT(buffered, 900) << "the stuck subscriber's window never filled: the test proves nothing";
   EXPECT_EQ(server.Stop(SIGTERM), 0) << "shutdown with open subscriptions must not hang";
 }
