@@ -3,9 +3,12 @@
 // registered by the tracker; per step, the mean ICP iterations and the translation error over five
 // noise seeds. The speed limit is the largest speed up to which every seed of every step converged
 // with an error below 1 cm. Then the same speeds in motion: sequences that accelerate to the speed
-// (RunSequence), where the motion prior carries it. Prints tables.
+// (RunSequence), where the motion prior carries it; and turns on the spot at increasing rates.
+// Prints tables.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -82,36 +85,42 @@ Limit RunDirection(const char* label, const core::CameraModel& camera,
 }
 
 // In motion: the robot accelerates from rest at kAccelerationMs2 along `direction` up to
-// `speed_m_s`, then cruises for kCruiseFrames frames, one frame every 150 ms. The tracker sees the
-// whole sequence, so its motion prior can carry the speed. A speed passes when, for every seed,
-// every frame is tracked and its frame-to-frame motion is within 1 cm of the truth.
+// `speed_m_s` (or turns, at kAngularAccelerationDegS2 up to a rate), then cruises for
+// kCruiseFrames frames, one frame every 150 ms. The tracker sees the whole sequence, so its motion
+// prior can carry the speed. A speed passes when, for every seed, every frame is tracked and its
+// frame-to-frame motion is within 1 cm and 1 deg of the truth.
 constexpr double kAccelerationMs2 = 2.0;  // brisk for a wheeled robot: 0.3 m/s more per frame
+constexpr double kAngularAccelerationDegS2 = 400;  // 60 deg/s more per frame
+constexpr double kMaxRotationErrorDeg = 1.0;
 constexpr int kCruiseFrames = 3;
 constexpr int kSequenceSeeds = 3;
 
 struct SequenceResult {
   int frames = 0;
   int good_seeds = 0;
-  double max_step_error_m = 0;  // worst frame-to-frame translation error over frames and seeds
+  double max_step_error_m = 0;    // worst frame-to-frame translation error over frames and seeds
+  double max_step_error_deg = 0;  // and rotation error
   double mean_iterations = 0;
 };
 
-SequenceResult RunSequence(const core::CameraModel& camera, const core::TrackerConfig& config,
-                           const Eigen::Vector3d& start_m, const Eigen::Vector3d& direction,
-                           double speed_m_s) {
-  std::vector<double> along_m = {0};  // distance travelled at each frame
+double RotationDeg(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI; }
+
+// The coordinate (m or rad) travelled at each frame: from rest at `acceleration` up to `speed`,
+// then kCruiseFrames frames at it.
+std::vector<double> AccelerateThenCruise(double speed, double acceleration) {
+  std::vector<double> along = {0};
   for (int cruising = 0; cruising < kCruiseFrames;) {
-    const double t = static_cast<double>(along_m.size()) * kSamplingS;
-    const double t_top = speed_m_s / kAccelerationMs2;  // when the speed is reached
-    along_m.push_back(t <= t_top ? 0.5 * kAccelerationMs2 * t * t
-                                 : 0.5 * speed_m_s * t_top + speed_m_s * (t - t_top));
+    const double t = static_cast<double>(along.size()) * kSamplingS;
+    const double t_top = speed / acceleration;  // when the speed is reached
+    along.push_back(t <= t_top ? 0.5 * acceleration * t * t
+                               : 0.5 * speed * t_top + speed * (t - t_top));
     if (t > t_top) ++cruising;
   }
-  std::vector<Eigen::Isometry3d> truth;
-  for (double d : along_m) {
-    const Eigen::Vector3d p = start_m + d * direction;
-    truth.push_back(Translation(p.x(), p.y(), p.z()));
-  }
+  return along;
+}
+
+SequenceResult RunSequence(const core::CameraModel& camera, const core::TrackerConfig& config,
+                           const std::vector<Eigen::Isometry3d>& truth) {
   SequenceResult out;
   out.frames = static_cast<int>(truth.size());
   int tracked_frames = 0;
@@ -129,8 +138,12 @@ SequenceResult RunSequence(const core::CameraModel& camera, const core::TrackerC
         const Eigen::Vector3d step_est = f.T_world_sensor.translation() - previous.translation();
         const Eigen::Vector3d step_true = truth[k].translation() - truth[k - 1].translation();
         const double error_m = (step_est - step_true).norm();
+        const double error_deg =
+            RotationDeg((previous.linear().transpose() * f.T_world_sensor.linear()).transpose() *
+                        truth[k - 1].linear().transpose() * truth[k].linear());
         out.max_step_error_m = std::max(out.max_step_error_m, error_m);
-        good = good && f.tracked && error_m < kMaxErrorM;
+        out.max_step_error_deg = std::max(out.max_step_error_deg, error_deg);
+        good = good && f.tracked && error_m < kMaxErrorM && error_deg < kMaxRotationErrorDeg;
         out.mean_iterations += f.icp.iterations;
         ++tracked_frames;
       }
@@ -142,26 +155,51 @@ SequenceResult RunSequence(const core::CameraModel& camera, const core::TrackerC
   return out;
 }
 
-// The in-motion sweep along one direction; returns the largest speed up to which all passed.
-double RunMotionDirection(const char* label, const core::CameraModel& camera,
-                          const core::TrackerConfig& config, const Eigen::Vector3d& start_m,
-                          const Eigen::Vector3d& direction,
-                          const std::vector<double>& speeds_cm_s) {
+// An in-motion sweep over `speeds` (cm/s or deg/s, as `unit` says), the truth of each from
+// `poses_at(speed)`; returns the largest speed up to which all passed.
+double RunMotionSweep(const char* label, const char* unit, const core::CameraModel& camera,
+                      const core::TrackerConfig& config, const std::vector<double>& speeds,
+                      const std::function<std::vector<Eigen::Isometry3d>(double)>& poses_at) {
   std::printf("  %s\n", label);
-  std::printf("  %10s %7s %10s %9s %15s\n", "speed cm/s", "frames", "iterations", "passed",
-              "max step err cm");
+  std::printf("  %5s %-5s %7s %10s %9s %15s %16s\n", "speed", unit, "frames", "iterations",
+              "passed", "max step err cm", "max step err deg");
   double limit = 0;
   bool contiguous = true;
-  for (double speed_cm_s : speeds_cm_s) {
-    const SequenceResult r = RunSequence(camera, config, start_m, direction, speed_cm_s / 100);
+  for (double speed : speeds) {
+    const SequenceResult r = RunSequence(camera, config, poses_at(speed));
     const bool pass = r.good_seeds == kSequenceSeeds;
-    if (pass && contiguous) limit = speed_cm_s;
+    if (pass && contiguous) limit = speed;
     if (!pass) contiguous = false;
-    std::printf("  %10.1f %7d %10.1f %7d/%d %15.2f%s\n", speed_cm_s, r.frames, r.mean_iterations,
-                r.good_seeds, kSequenceSeeds, 100 * r.max_step_error_m, pass ? "" : "  x");
+    std::printf("  %11.1f %7d %10.1f %7d/%d %15.2f %16.2f%s\n", speed, r.frames, r.mean_iterations,
+                r.good_seeds, kSequenceSeeds, 100 * r.max_step_error_m, r.max_step_error_deg,
+                pass ? "" : "  x");
     std::fflush(stdout);
   }
   return limit;
+}
+
+// Along `direction` from `start_m` at speed_cm_s, accelerating at kAccelerationMs2.
+std::vector<Eigen::Isometry3d> StraightRun(const Eigen::Vector3d& start_m,
+                                           const Eigen::Vector3d& direction, double speed_cm_s) {
+  std::vector<Eigen::Isometry3d> truth;
+  for (double d : AccelerateThenCruise(speed_cm_s / 100, kAccelerationMs2)) {
+    const Eigen::Vector3d p = start_m + d * direction;
+    truth.push_back(Translation(p.x(), p.y(), p.z()));
+  }
+  return truth;
+}
+
+// A turn on the spot at the room's viewpoint about the sensor's vertical axis (y) at rate_deg_s,
+// accelerating at kAngularAccelerationDegS2.
+std::vector<Eigen::Isometry3d> TurnOnTheSpot(double rate_deg_s) {
+  std::vector<Eigen::Isometry3d> truth;
+  for (double a :
+       AccelerateThenCruise(rate_deg_s * M_PI / 180, kAngularAccelerationDegS2 * M_PI / 180)) {
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.linear() = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    truth.push_back(pose);
+  }
+  return truth;
 }
 
 struct Variant {
@@ -170,19 +208,93 @@ struct Variant {
   core::TrackerConfig config;
 };
 
+// The in-motion sweeps (RunSequence) of every variant but the plain pyramid, and a summary.
+void RunInMotion(const std::vector<Variant>& variants) {
+  // In motion (sequences; see RunSequence). Sideways from x = -1.1 m, forward from z = -1.3 m of
+  // the room, so the fastest runs still end 1 m short of the furniture and walls.
+  const std::vector<double> motion_sideways = {30, 60, 90, 120, 150, 180, 210, 240};
+  // Forward beyond 280 cm/s the run reaches the far wall of the room (too near for the sensor).
+  const std::vector<double> motion_forward = {70, 140, 210, 280};
+  std::printf(
+      "\nIn motion: accelerating from rest at %.1f m/s^2 to the speed, then %d frames at it,"
+      " %.0f ms sampling, %d seeds;\n'x' = some frame's motion was off by >= %.0f cm or %.0f deg,"
+      " or not tracked\n\n",
+      kAccelerationMs2, kCruiseFrames, 1000 * kSamplingS, kSequenceSeeds, 100 * kMaxErrorM,
+      kMaxRotationErrorDeg);
+  struct MotionRow {
+    std::string name;
+    int width, height;
+    double sideways, forward;
+  };
+  std::vector<MotionRow> motion_rows;
+  for (const Variant& v : variants) {
+    if (v.name == "pyramid_levels=3") continue;  // the paper's variant and the default suffice
+    const core::CameraModel camera = ScaledCamera(v.width, v.height);
+    std::printf("== %s, %dx%d\n", v.name.c_str(), v.width, v.height);
+    MotionRow row{v.name, v.width, v.height, 0, 0};
+    row.sideways =
+        RunMotionSweep("sideways (x)", "cm/s", camera, v.config, motion_sideways, [](double speed) {
+          return StraightRun({-1.1, 0, 0}, Eigen::Vector3d::UnitX(), speed);
+        });
+    row.forward =
+        RunMotionSweep("forward (z)", "cm/s", camera, v.config, motion_forward, [](double speed) {
+          return StraightRun({0, 0, -1.3}, Eigen::Vector3d::UnitZ(), speed);
+        });
+    motion_rows.push_back(row);
+    std::printf("\n");
+  }
+  std::printf("Summary in motion: speed limit, cm/s (every speed up to it passed)\n");
+  std::printf("%-18s %9s %14s %14s\n", "config", "res", "sideways", "forward");
+  for (const MotionRow& r : motion_rows) {
+    char res[32];
+    std::snprintf(res, sizeof res, "%dx%d", r.width, r.height);
+    std::printf("%-18s %9s %14.0f %14.0f\n", r.name.c_str(), res, r.sideways, r.forward);
+  }
+}
+
+// Turning on the spot (TurnOnTheSpot) at increasing rates, and a summary.
+void RunTurning(const std::vector<Variant>& variants) {
+  const std::vector<double> rates_deg_s = {30, 60, 90, 120, 150, 180};
+  std::printf(
+      "\nTurning on the spot about the vertical axis: accelerating from rest at %.0f deg/s^2 to"
+      " the rate, then %d frames at it, %.0f ms sampling, %d seeds;\n'x' = some frame's motion"
+      " was off by >= %.0f cm or %.0f deg, or not tracked\n\n",
+      kAngularAccelerationDegS2, kCruiseFrames, 1000 * kSamplingS, kSequenceSeeds, 100 * kMaxErrorM,
+      kMaxRotationErrorDeg);
+  std::vector<std::pair<const Variant*, double>> limits;
+  for (const Variant& v : variants) {
+    if (v.name == "pyramid_levels=3") continue;
+    const core::CameraModel camera = ScaledCamera(v.width, v.height);
+    std::printf("== %s, %dx%d\n", v.name.c_str(), v.width, v.height);
+    limits.emplace_back(&v, RunMotionSweep("turning (about y)", "deg/s", camera, v.config,
+                                           rates_deg_s, TurnOnTheSpot));
+    std::printf("\n");
+  }
+  std::printf("Summary turning: rate limit, deg/s (every rate up to it passed)\n");
+  std::printf("%-18s %9s %14s\n", "config", "res", "turn rate");
+  for (const auto& [v, limit] : limits) {
+    char res[32];
+    std::snprintf(res, sizeof res, "%dx%d", v->width, v->height);
+    std::printf("%-18s %9s %14.0f\n", v->name.c_str(), res, limit);
+  }
+}
+
 }  // namespace
 }  // namespace sightline::bench
 
 int main(int argc, char** argv) {
   sightline::io::KeepFrameBuffersMapped();
   const std::string mode = argc > 1 ? argv[1] : "";
-  if (argc > 2 || (!mode.empty() && mode != "--from-rest" && mode != "--in-motion")) {
+  if (argc > 2 ||
+      (!mode.empty() && mode != "--from-rest" && mode != "--in-motion" && mode != "--turning")) {
     std::fprintf(stderr,
-                 "usage: sightline_bench_speed [--from-rest | --in-motion]\n"
-                 "  the speed-limit sweeps (docs/benchmarks.md); both when no option is given\n");
+                 "usage: sightline_bench_speed [--from-rest | --in-motion | --turning]\n"
+                 "  the speed-limit sweeps (docs/benchmarks.md); all when no option is given\n");
     return 2;
   }
-  const bool from_rest = mode != "--in-motion", in_motion = mode != "--from-rest";
+  const bool from_rest = mode.empty() || mode == "--from-rest";
+  const bool in_motion = mode.empty() || mode == "--in-motion";
+  const bool turning = mode.empty() || mode == "--turning";
   using namespace sightline;
   using namespace sightline::bench;
   std::vector<double> sideways_cm, forward_cm;
@@ -259,42 +371,7 @@ int main(int argc, char** argv) {
       std::printf("%-18s %9s %14s %14s\n", r.name.c_str(), res, side, fwd);
     }
   }
-  if (!in_motion) return 0;
-
-  // In motion (sequences; see RunSequence). Sideways from x = -1.1 m, forward from z = -1.3 m of
-  // the room, so the fastest runs still end 1 m short of the furniture and walls.
-  const std::vector<double> motion_sideways = {30, 60, 90, 120, 150, 180, 210, 240};
-  // Forward beyond 280 cm/s the run reaches the far wall of the room (too near for the sensor).
-  const std::vector<double> motion_forward = {70, 140, 210, 280};
-  std::printf(
-      "\nIn motion: accelerating from rest at %.1f m/s^2 to the speed, then %d frames at it,"
-      " %.0f ms sampling, %d seeds;\n'x' = some frame's motion was off by >= %.0f cm or not"
-      " tracked\n\n",
-      kAccelerationMs2, kCruiseFrames, 1000 * kSamplingS, kSequenceSeeds, 100 * kMaxErrorM);
-  struct MotionRow {
-    std::string name;
-    int width, height;
-    double sideways, forward;
-  };
-  std::vector<MotionRow> motion_rows;
-  for (const Variant& v : variants) {
-    if (v.name == "pyramid_levels=3") continue;  // the paper's variant and the default suffice
-    const core::CameraModel camera = ScaledCamera(v.width, v.height);
-    std::printf("== %s, %dx%d\n", v.name.c_str(), v.width, v.height);
-    MotionRow row{v.name, v.width, v.height, 0, 0};
-    row.sideways = RunMotionDirection("sideways (x)", camera, v.config, {-1.1, 0, 0},
-                                      Eigen::Vector3d::UnitX(), motion_sideways);
-    row.forward = RunMotionDirection("forward (z)", camera, v.config, {0, 0, -1.3},
-                                     Eigen::Vector3d::UnitZ(), motion_forward);
-    motion_rows.push_back(row);
-    std::printf("\n");
-  }
-  std::printf("Summary in motion: speed limit, cm/s (every speed up to it passed)\n");
-  std::printf("%-18s %9s %14s %14s\n", "config", "res", "sideways", "forward");
-  for (const MotionRow& r : motion_rows) {
-    char res[32];
-    std::snprintf(res, sizeof res, "%dx%d", r.width, r.height);
-    std::printf("%-18s %9s %14.0f %14.0f\n", r.name.c_str(), res, r.sideways, r.forward);
-  }
+  if (in_motion) RunInMotion(variants);
+  if (turning) RunTurning(variants);
   return 0;
 }
