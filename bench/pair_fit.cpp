@@ -144,7 +144,7 @@ void PrintRow(const char* name, const Eigen::Isometry3d& T_a_b, const core::Surf
               const core::SurfaceFrame& b, const core::IcpConfig& measure) {
   const core::IcpResult fit = core::AlignLineOfSight(b, a, T_a_b, measure);
   const double turn_deg = Eigen::AngleAxisd(T_a_b.linear()).angle() * 180.0 / M_PI;
-  std::printf("  %-36s %8.1f %8.2f %8.1f %8.2f\n", name, 1000.0 * T_a_b.translation().norm(),
+  std::printf("  %-40s %8.1f %8.2f %8.1f %8.2f\n", name, 1000.0 * T_a_b.translation().norm(),
               turn_deg, fit.samples ? 100.0 * fit.inliers / fit.samples : 0.0,
               1000.0 * fit.rms_residual_m);
 }
@@ -199,12 +199,12 @@ int main(int argc, char** argv) {
         "frames %d -> %d: frame %d's samples along frame %d's lines of sight, paired "
         "within %.1f cm\n",
         b, a, b, a, 100.0 * options->within_m);
-    std::printf("  %-36s %8s %8s %8s %8s\n", "relative pose from", "step mm", "turn deg",
+    std::printf("  %-40s %8s %8s %8s %8s\n", "relative pose from", "step mm", "turn deg",
                 "paired %", "rms mm");
     for (size_t t = 0; t < options->trajectories.size(); ++t) {
       const auto pose_a = poses[t].find(a), pose_b = poses[t].find(b);
       if (pose_a == poses[t].end() || pose_b == poses[t].end()) {
-        std::printf("  %-36s (no pose for frame %d)\n", options->trajectories[t].c_str(),
+        std::printf("  %-40s (no pose for frame %d)\n", options->trajectories[t].c_str(),
                     pose_a == poses[t].end() ? a : b);
         continue;
       }

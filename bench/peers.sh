@@ -47,6 +47,16 @@ DATASETS=()
 SEVEN="$ROOT/../shared/data/7scenes-redkitchen-300"
 if [ -d "$SEVEN" ]; then
   DATASETS+=("7scenes-redkitchen-300|$SEVEN|7scenes|depth")
+  # Faster motion on the same real frames: every n-th frame (at 30 Hz the steps are n times
+  # longer: every 16th is ~12 cm and ~4 deg apart). Only index files are written; they name the
+  # shared PNGs by absolute path and keep the reference poses of the frames kept.
+  for n in 4 8 16; do
+    mkdir -p "$WORK/7scenes-every-$n"
+    awk -v n="$n" -v dir="$SEVEN" '/^#/ { print; next } { if (k++ % n == 0) print $1, dir "/" $2 }' \
+      "$SEVEN/depth.txt" >"$WORK/7scenes-every-$n/depth.txt"
+    cp "$SEVEN/groundtruth.txt" "$WORK/7scenes-every-$n/"
+    DATASETS+=("7scenes-every-$n|$WORK/7scenes-every-$n|7scenes|depth")
+  done
 else
   echo "note: $SEVEN absent: 7-Scenes skipped"
 fi
