@@ -299,6 +299,39 @@ TEST(Tracker, AStepOrTurnFromRestBeyondTheBasinIsFoundFromWideStarts) {
   EXPECT_GT(worst_single_m, 0.05);
 }
 
+TEST(Tracker, ARobotTurningOnTheSpotAt120DegPerSecondIsTracked) {
+  // Turning about the vertical axis, speeding up by 60 deg/s a frame (150 ms) to 120 deg/s, then
+  // 4 frames at it: 18 deg a frame, a third of the field of view. The motion prior carries the
+  // turn (without it and the wide starts: 55 cm and 15 deg off); the paper's variant, starting
+  // at the previous pose, is 41 cm off (bench/speed_limits.cpp --turning: the default passes to
+  // 150 deg/s, the paper 0).
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  Trajectory truth;
+  double angle_rad = 0, rate_rad_s = 0;
+  for (int i = 0; i < 7; ++i) {
+    truth.push_back({0.15 * i, MakePose(Eigen::Vector3d::Zero(), {0, angle_rad, 0})});
+    rate_rad_s = std::min(rate_rad_s + 60 * M_PI / 180, 120 * M_PI / 180);
+    angle_rad += rate_rad_s * 0.15;
+  }
+  double worst_m = 0, worst_rad = 0, worst_paper_m = 0;
+  for (uint64_t seed = 1; seed <= 3; ++seed) {
+    const SequenceRun run = TrackSequence(room, truth, DefaultTrackerConfig(), seed);
+    EXPECT_EQ(run.untracked, 0) << seed;
+    for (size_t i = 0; i < run.frames.size(); ++i)
+      worst_rad =
+          std::max(worst_rad, RotationAngle(run.estimate[i].T_world_sensor.linear().transpose() *
+                                            run.truth[i].T_world_sensor.linear()));
+    worst_m = std::max(worst_m, run.max_translation_error_m);
+    worst_paper_m = std::max(
+        worst_paper_m, TrackSequence(room, truth, TrackerConfig{}, seed).max_translation_error_m);
+  }
+  std::printf("120 deg/s turn, worst of 3 seeds: %.1f mm, %.2f deg; paper %.1f mm\n",
+              1000 * worst_m, worst_rad * 180 / M_PI, 1000 * worst_paper_m);
+  EXPECT_LT(worst_m, 0.01);
+  EXPECT_LT(worst_rad, 1.0 * M_PI / 180);
+  EXPECT_GT(worst_paper_m, 0.05);  // the improvement, not an easy case
+}
+
 TEST(Tracker, WideStartsRunOnlyWhereNoMotionIsKnownEvenWithoutCaptureTimes) {
   // A sideways run whose frames carry no capture times (all 0): the motion prior still has the
   // measured motion, so only the second frame is aligned again from the wide starts; every later
