@@ -12,7 +12,8 @@
 #   bash bench/peers.sh BUILD_DIR [ROUNDS]      (ROUNDS alternating runs per tracker, default 3)
 # Prints, per dataset, each tracker's ms/frame (median of the rounds' medians, min-max; loading
 # excluded), ATE and RPE per 1 s from `sightline evaluate`, and the ratios to the default; then,
-# on 7-Scenes, where its reference poses jump and each tracker's ATE on either side.
+# on 7-Scenes, where its reference poses jump, each tracker's ATE with the jumps taken out of the
+# reference and on either side, and how the depth frames at each jump agree with each pose.
 # Every run is pinned to CPU 0 and single-threaded.
 set -euo pipefail
 BUILD=${1:?usage: bash bench/peers.sh BUILD_DIR [ROUNDS]}
@@ -141,8 +142,8 @@ for d, t in order:
 EOF
 
 # 7-Scenes' reference poses come from dense tracking themselves: where they jump between two
-# frames further than the camera moves, no smooth trajectory can match both sides, and the ATE's
-# one rigid alignment splits the difference. Each tracker's round-1 trajectory, per stretch.
+# frames further than the camera moves, no smooth trajectory can match both sides. Each tracker's
+# round-1 trajectory against the reference with the jumps taken out, and per stretch.
 SEVEN_RUNS=()
 for tracker in default no-model paper pcl open3d; do
   f="$WORK/7scenes-redkitchen-300.$tracker.1.tum"

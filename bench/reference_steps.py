@@ -1,14 +1,18 @@
 #!/usr/bin/python3
-"""Where a reference trajectory jumps, and the ATE on either side of each jump.
+"""Where a reference trajectory jumps, and how much of an estimate's ATE the jumps account for.
 
 A reference produced by another tracker (7-Scenes' poses come from KinectFusion-style dense
 tracking) can jump between two frames by more than any hand-held or wheeled motion does. A smooth
-estimate then cannot match both sides at once: the rigid alignment of the ATE splits the
-difference over the whole run. This lists the reference's steps larger than --factor times its
-median step (and at least --min-jump-m), shows each estimate's step there, and prints each
-estimate's ATE over the whole run and over each stretch between jumps (each aligned on its own).
-The whole-run figure follows the TUM protocol as `sightline evaluate` does (poses associated by
-timestamp within --max-dt-s, rigid alignment without scale, RMSE of the positions).
+estimate then cannot match both sides at once. This lists the reference's steps larger than
+--factor times its median step (and at least --min-jump-m), shows each estimate's step there, and
+prints each estimate's ATE:
+  - over the whole run, against the reference as given;
+  - over the whole run, against the reference with each jump's step replaced by the step before
+    it (the jump taken out; the reference's own ATE against that is the cost of the jumps alone);
+  - over each stretch between jumps, each aligned on its own. Two alignments fit better than one
+    at any split, jump or not, so compare a stretch only with the same split of another estimate.
+ATEs follow the TUM protocol as `sightline evaluate` does (poses associated by timestamp within
+--max-dt-s, rigid alignment without scale, RMSE of the positions).
 
   /usr/bin/python3 bench/reference_steps.py GROUND_TRUTH.tum ESTIMATE.tum [ESTIMATE.tum ...]
 """
@@ -18,9 +22,17 @@ import sys
 import numpy as np
 
 
-def read_positions(path):
-    """TUM file -> (timestamps, Nx3 positions), sorted by time."""
-    stamps, positions = [], []
+def quaternion_matrix(x, y, z, w):
+    n = np.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def read_poses(path):
+    """TUM file -> (timestamps, Nx4x4 poses), sorted by time."""
+    stamps, poses = [], []
     with open(path) as f:
         for number, line in enumerate(f, 1):
             fields = line.split()
@@ -28,12 +40,29 @@ def read_positions(path):
                 continue
             if len(fields) != 8:
                 sys.exit(f"{path}:{number}: expected 8 fields (t tx ty tz qx qy qz qw), got {len(fields)}")
-            stamps.append(float(fields[0]))
-            positions.append([float(x) for x in fields[1:4]])
+            values = [float(x) for x in fields]
+            pose = np.eye(4)
+            pose[:3, :3] = quaternion_matrix(*values[4:8])
+            pose[:3, 3] = values[1:4]
+            stamps.append(values[0])
+            poses.append(pose)
     if len(stamps) < 3:
         sys.exit(f"{path}: fewer than 3 poses")
     order = np.argsort(stamps)
-    return np.asarray(stamps)[order], np.asarray(positions)[order]
+    return np.asarray(stamps)[order], np.asarray(poses)[order]
+
+
+def without_jumps(poses, jumps):
+    """The poses with the step into each jump's pose replaced by the step before it: every pose
+    from the jump on moves rigidly with the one after the jump."""
+    out = poses.copy()
+    for k in jumps:
+        if k < 2:
+            continue
+        step_before = np.linalg.inv(out[k - 2]) @ out[k - 1]
+        correction = out[k - 1] @ step_before @ np.linalg.inv(out[k])
+        out[k:] = correction @ out[k:]
+    return out
 
 
 def associate(ref_t, est_t, max_dt_s):
@@ -71,14 +100,18 @@ def main():
                         help="largest timestamp difference of an associated pair (default 0.02)")
     args = parser.parse_args()
 
-    ref_t, ref_p = read_positions(args.ground_truth)
+    ref_t, ref_poses = read_poses(args.ground_truth)
+    ref_p = ref_poses[:, :3, 3]
     steps = np.linalg.norm(np.diff(ref_p, axis=0), axis=1)
     median = float(np.median(steps))
     threshold = max(args.factor * median, args.min_jump_m)
     jumps = [int(k) + 1 for k in np.flatnonzero(steps > threshold)]  # first pose after the jump
     print(f"reference: {len(ref_t)} poses, median step {1000 * median:.1f} mm; "
           f"jumps (> {1000 * threshold:.1f} mm): {len(jumps)}")
-    estimates = [(path,) + read_positions(path) for path in args.estimates]
+    estimates = []
+    for path in args.estimates:
+        est_t, est_poses = read_poses(path)
+        estimates.append((path, est_t, est_poses[:, :3, 3]))
     for k in jumps:
         line = (f"  jump into pose {k} (t = {ref_t[k]:.3f} s): {1000 * steps[k - 1]:.1f} mm; "
                 "the estimates' steps there:")
@@ -90,9 +123,14 @@ def main():
                 line += " (not associated)"
         print(line)
 
+    jump_free_p = without_jumps(ref_poses, jumps)[:, :3, 3]
+    if jumps:
+        print(f"the reference against itself with the jumps taken out: ATE "
+              f"{100 * ate_rmse(ref_p, jump_free_p):.2f} cm (what the jumps alone cost)")
     bounds = [0] + jumps + [len(ref_t)]
     stretches = [(a, b) for a, b in zip(bounds, bounds[1:]) if b - a >= 3]
-    header = "ATE cm: whole run" + "".join(f" | poses {a}-{b - 1}" for a, b in stretches)
+    header = ("ATE cm: whole run | whole run, jumps taken out of the reference" +
+              "".join(f" | poses {a}-{b - 1}" for a, b in stretches))
     print(header)
     for path, est_t, est_p in estimates:
         pairs = associate(ref_t, est_t, args.max_dt_s)
@@ -100,7 +138,7 @@ def main():
             sys.exit(f"{path}: fewer than 3 poses associate with the reference within {args.max_dt_s} s")
         ri = np.array([p[0] for p in pairs])
         ei = np.array([p[1] for p in pairs])
-        cells = [ate_rmse(ref_p[ri], est_p[ei])]
+        cells = [ate_rmse(ref_p[ri], est_p[ei]), ate_rmse(jump_free_p[ri], est_p[ei])]
         for a, b in stretches:
             inside = (ri >= a) & (ri < b)
             cells.append(ate_rmse(ref_p[ri[inside]], est_p[ei[inside]]) if inside.sum() >= 3 else float("nan"))
