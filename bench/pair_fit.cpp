@@ -24,6 +24,7 @@
 #include "bench/dataset_argument.hpp"
 #include "core/line_of_sight_icp.hpp"
 #include "core/range_correction.hpp"
+#include "core/se3.hpp"
 #include "core/surface_frame.hpp"
 #include "core/tum_format.hpp"
 #include "io/dataset.hpp"
@@ -143,7 +144,7 @@ std::optional<core::SurfaceFrame> LoadSurface(const io::DatasetReader& dataset, 
 void PrintRow(const char* name, const Eigen::Isometry3d& T_a_b, const core::SurfaceFrame& a,
               const core::SurfaceFrame& b, const core::IcpConfig& measure) {
   const core::IcpResult fit = core::AlignLineOfSight(b, a, T_a_b, measure);
-  const double turn_deg = Eigen::AngleAxisd(T_a_b.linear()).angle() * 180.0 / M_PI;
+  const double turn_deg = core::RotationAngle(T_a_b.linear()) * 180.0 / M_PI;
   std::printf("  %-40s %8.1f %8.2f %8.1f %8.2f\n", name, 1000.0 * T_a_b.translation().norm(),
               turn_deg, fit.samples ? 100.0 * fit.inliers / fit.samples : 0.0,
               1000.0 * fit.rms_residual_m);
@@ -202,13 +203,13 @@ int main(int argc, char** argv) {
     std::printf("  %-40s %8s %8s %8s %8s\n", "relative pose from", "step mm", "turn deg",
                 "paired %", "rms mm");
     for (size_t t = 0; t < options->trajectories.size(); ++t) {
+      const std::string name = std::filesystem::path(options->trajectories[t]).filename();
       const auto pose_a = poses[t].find(a), pose_b = poses[t].find(b);
       if (pose_a == poses[t].end() || pose_b == poses[t].end()) {
-        std::printf("  %-40s (no pose for frame %d)\n", options->trajectories[t].c_str(),
+        std::printf("  %-40s (no pose for frame %d)\n", name.c_str(),
                     pose_a == poses[t].end() ? a : b);
         continue;
       }
-      const std::string name = std::filesystem::path(options->trajectories[t]).filename();
       PrintRow(name.c_str(), pose_a->second.inverse() * pose_b->second, *frame_a, *frame_b,
                measure);
     }

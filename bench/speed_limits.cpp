@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "bench/bench_frames.hpp"
+#include "core/se3.hpp"
 #include "core/tracker.hpp"
 #include "io/frame_memory.hpp"
 
@@ -103,7 +104,7 @@ struct SequenceResult {
   double mean_iterations = 0;
 };
 
-double RotationDeg(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI; }
+double RotationDeg(const Eigen::Matrix3d& R) { return core::RotationAngle(R) * 180.0 / M_PI; }
 
 // The coordinate (m or rad) travelled at each frame: from rest at `acceleration` up to `speed`,
 // then kCruiseFrames frames at it.
