@@ -13,6 +13,10 @@ constexpr double kMinIntervalChange = 0.25;
 constexpr double kMaxIntervalRatio = 10;  // beyond this the last motion says little
 
 // The pose turned by angle_rad about sensor axis `axis` (0 x, 1 y, 2 z): a start to re-align from.
+double InlierRatio(const IcpResult& r) {
+  return static_cast<double>(r.inliers) / std::max(1, r.samples);
+}
+
 Eigen::Isometry3d TurnAbout(int axis, double angle_rad) {
   Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
   turn.linear() = Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
@@ -211,7 +215,10 @@ bool Tracker::Healthy(const IcpResult& r) const {
 }
 
 bool Tracker::PairsHealthy(const IcpResult& r) const {
-  return r.inliers >= config_.loss_min_inlier_ratio * r.samples &&
+  // A frame without valid pixels has no samples, and 0 >= ratio * 0: the ICP's own minimum count
+  // keeps it lost (it was reported tracked at the predicted pose, "recovered").
+  return r.inliers >= config_.icp.min_inliers &&
+         r.inliers >= config_.loss_min_inlier_ratio * r.samples &&
          r.rms_residual_sigmas <= config_.loss_max_rms_sigmas &&
          r.degeneracy.degenerate_directions <= config_.loss_max_degenerate_directions;
 }
@@ -341,8 +348,9 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     // still carry a measured motion (with them unknown, every frame of the restore tests paid).
     const bool start_is_guess =
         !config_.constant_velocity || T_last_motion_.matrix() == Eigen::Matrix4d::Identity();
-    const double inlier_ratio = static_cast<double>(out.icp.inliers) / std::max(1, out.icp.samples);
-    if (start_is_guess || inlier_ratio < config_.wide_start_below_inlier_ratio)
+    const double inlier_ratio = InlierRatio(out.icp);
+    if (start_is_guess || inlier_ratio < config_.wide_start_below_inlier_ratio ||
+        inlier_ratio < config_.wide_start_below_inlier_drop * last_inlier_ratio_)
       attempts_iterations += AlignFromWideStarts(*pyramid, T_world_predicted, &out.icp);
   }
   out.icp.iterations = attempts_iterations;
@@ -355,6 +363,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
       out.tracked ? T_world_last_.inverse() * out.T_world_sensor : Eigen::Isometry3d::Identity();
   last_interval_ns_ = out.tracked ? interval_ns : 0;
   last_tracked_ = out.tracked;
+  last_inlier_ratio_ = out.tracked ? InlierRatio(out.icp) : 0.0;
   T_world_last_ = out.T_world_sensor;
 
   if (out.tracked && model_) Fuse(pyramid, out.T_world_sensor);
@@ -362,8 +371,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     bool new_reference = true;  // the paper: every frame is the next one's reference
     if (config_.keyframes) {
       const Eigen::Isometry3d T_ref_frame = out.icp.T_scene_model;
-      const double inlier_ratio =
-          static_cast<double>(out.icp.inliers) / std::max(1, out.icp.samples);
+      const double inlier_ratio = InlierRatio(out.icp);
       new_reference = T_ref_frame.translation().norm() > config_.keyframe_translation_m ||
                       RotationAngle(T_ref_frame.linear()) > config_.keyframe_rotation_rad ||
                       inlier_ratio < config_.keyframe_min_inlier_ratio;
@@ -402,6 +410,7 @@ TrackerMotionState Tracker::MotionState() const {
   state.reference_is_last = reference_is_last_;
   state.last_interval_ns = last_interval_ns_;
   state.last_tracked = last_tracked_;
+  state.last_inlier_ratio = last_inlier_ratio_;
   state.reference_index = reference_ ? reference_index_ : -1;
   state.rebuilt_at = rebuilt_at_;
   state.rebuilt_reference_index = rebuilt_reference_index_;
@@ -422,6 +431,7 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   reference_is_last_ = state.reference_is_last;
   last_interval_ns_ = state.last_interval_ns;
   last_tracked_ = state.last_tracked;
+  last_inlier_ratio_ = state.last_inlier_ratio;
   rebuilt_at_ = state.rebuilt_at;
   rebuilt_reference_index_ = state.rebuilt_reference_index;
   rebuilt_reference_is_last_ = state.rebuilt_reference_is_last;

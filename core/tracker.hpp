@@ -51,14 +51,19 @@ struct TrackerConfig {
   double recovery_max_distance_scale = 4;  // wider pairing distance at coarse recovery levels
   double recovery_turn_rad = 0.2;          // turned starts tried when re-aligning (and twice it)
   // Wide starts. Off = the paper: one alignment from the start pose. On: when that start is only a
-  // guess (no motion is known yet: the first frames, or after a lost frame) or the alignment
-  // paired fewer than wide_start_below_inlier_ratio of its samples, the frame is aligned again
+  // guess (no motion is known yet: the first frames, or after a lost frame), when the alignment
+  // paired fewer than wide_start_below_inlier_ratio of its samples, or when its share of paired
+  // samples fell below wide_start_below_inlier_drop times the previous frame's (a sudden drop: a
+  // turn that starts from standing still leaves the prior 3 deg off, and in a corridor the ICP
+  // then turned the wrong way and slid 10 cm sideways, pairing 56 % against 85 % the frame
+  // before, where the right pose pairs 81 %; 0 = off), the frame is aligned again
   // from the start shifted by +-wide_start_shift_m and twice that along each sensor axis, and
   // turned by +-wide_start_turn_rad and twice that about each; a healthy result that pairs
   // wide_start_min_gain more than the first replaces it (a wrong minimum pairs fewer: a step or
   // turn of the robot larger than the ICP's basin stays near the start).
   bool wide_starts = false;
   double wide_start_below_inlier_ratio = 0.5;
+  double wide_start_below_inlier_drop = 0.85;
   double wide_start_shift_m = 0.1;
   double wide_start_turn_rad = 0.15;
   double wide_start_min_gain = 0.1;
@@ -100,6 +105,7 @@ struct TrackerMotionState {
   int64_t last_interval_ns = 0;    // capture interval T_last_motion spans; 0 = unknown (the
                                    // prior then assumes the next interval is the same)
   bool last_tracked = true;        // the newest frame registered (false: its pose is predicted)
+  double last_inlier_ratio = 0;    // its share of paired samples (0: not tracked, or unknown)
   int reference_index = -1;        // the reference's frame index (a keyframe, or the frame before
                                    // the one that fell back to it); -1 while there is none
   // Where a restore without the full history rebuilt the map (model) and recovery's keyframes
@@ -260,6 +266,7 @@ class Tracker {
   int64_t t_last_ns_ = 0;         // capture time of the newest frame
   int64_t last_interval_ns_ = 0;  // the interval T_last_motion_ spans (0 = unknown)
   bool last_tracked_ = true;      // the newest frame registered (its pose is not a prediction)
+  double last_inlier_ratio_ = 0;  // its share of paired samples; 0 when not tracked
   std::vector<Keyframe> recent_keyframes_;  // recovery only: newest last, the reference among them
   // TrackerMotionState's rebuilt_*: where a restore last rebuilt the map from two frames.
   int rebuilt_at_ = 0;

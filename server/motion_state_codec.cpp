@@ -11,12 +11,14 @@ namespace {
 // has_reference and reference_is_last (a byte each), then int64 last_interval_ns and the byte
 // last_tracked, then int64 rebuilt_at, int64 rebuilt_reference_index, the bytes
 // rebuilt_reference_is_last and rebuilt_last_tracked, and the matrices T_world_rebuilt_reference
-// and T_world_rebuilt_last. Older states end after the first two flags (V1) or after
-// last_tracked (V2); what they lack keeps its default (never rebuilt).
+// and T_world_rebuilt_last, then the double last_inlier_ratio. Older states end after the first
+// two flags (V1), after last_tracked (V2) or after T_world_rebuilt_last (V3); what they lack
+// keeps its default (never rebuilt; the inlier ratio unknown).
 constexpr size_t kMotionStateV1Bytes = sizeof(int64_t) + 3 * 16 * sizeof(double) + 2;
 constexpr size_t kMotionStateV2Bytes = kMotionStateV1Bytes + sizeof(int64_t) + 1;
-constexpr size_t kMotionStateBytes =
+constexpr size_t kMotionStateV3Bytes =
     kMotionStateV2Bytes + 2 * sizeof(int64_t) + 2 + 2 * 16 * sizeof(double);
+constexpr size_t kMotionStateBytes = kMotionStateV3Bytes + sizeof(double);
 
 }  // namespace
 
@@ -45,12 +47,13 @@ std::string SaveMotionState(const core::TrackerMotionState& s) {
     std::memcpy(p, T->matrix().data(), 16 * sizeof(double));
     p += 16 * sizeof(double);
   }
+  std::memcpy(p, &s.last_inlier_ratio, sizeof s.last_inlier_ratio);
   return out;
 }
 
 bool LoadMotionState(const std::string& in, core::TrackerMotionState* s) {
   if (in.size() != kMotionStateV1Bytes && in.size() != kMotionStateV2Bytes &&
-      in.size() != kMotionStateBytes)
+      in.size() != kMotionStateV3Bytes && in.size() != kMotionStateBytes)
     return false;
   const char* p = in.data();
   int64_t frames = 0;
@@ -68,7 +71,7 @@ bool LoadMotionState(const std::string& in, core::TrackerMotionState* s) {
     p += sizeof s->last_interval_ns;
     s->last_tracked = *p++ != 0;
   }
-  if (in.size() >= kMotionStateBytes) {
+  if (in.size() >= kMotionStateV3Bytes) {
     int64_t rebuilt_at = 0, rebuilt_reference_index = -1;
     std::memcpy(&rebuilt_at, p, sizeof rebuilt_at);
     p += sizeof rebuilt_at;
@@ -86,6 +89,12 @@ bool LoadMotionState(const std::string& in, core::TrackerMotionState* s) {
       std::memcpy(T->matrix().data(), p, 16 * sizeof(double));
       p += 16 * sizeof(double);
     }
+  }
+  if (in.size() >= kMotionStateBytes) {
+    double ratio = 0;
+    std::memcpy(&ratio, p, sizeof ratio);
+    if (!(ratio >= 0 && ratio <= 1)) return false;  // also NaN: no share this server wrote
+    s->last_inlier_ratio = ratio;
   }
   return true;
 }

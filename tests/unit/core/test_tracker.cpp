@@ -178,6 +178,31 @@ TEST(Tracker, FastSidewaysSequenceThePaperLosesIsTracked) {
   EXPECT_TRUE(lost(without_prior));
 }
 
+TEST(Tracker, AFrameWithoutValidPixelsIsLostNotTracked) {
+  // A sensor blinded (saturated by a wall at a few centimetres, or covered) returns no valid
+  // pixel. Such a frame has no samples, and was reported tracked at the predicted pose
+  // ("recovered"): the corridor's robot run drove into a wall with 70 such frames.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const Trajectory truth = sim::ForwardTrajectory(/*step_m=*/0.02, /*frames=*/6);
+  sim::Dp200Config sensor;
+  sim::Dp200Simulator dp200(sensor);
+  Tracker tracker(sensor.camera, sensor.noise, DefaultTrackerConfig());
+  for (size_t i = 0; i < truth.size(); ++i) {
+    RangeImage frame =
+        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image;
+    frame.t_capture_ns = static_cast<int64_t>(std::llround(truth[i].t_s * 1e9));
+    const bool blind = i == 3 || i == 4;
+    if (blind) std::fill(frame.range_m.begin(), frame.range_m.end(), kInvalidRange);
+    const TrackedFrame f = tracker.Track(frame);
+    EXPECT_EQ(f.tracked, !blind) << "frame " << i;
+    EXPECT_FALSE(f.recovered) << "frame " << i;
+    if (blind) EXPECT_TRUE(f.lost) << "frame " << i;
+    if (i == 5) {  // back from the last tracked pose (frame 2), three steps on
+      EXPECT_NEAR((f.T_world_sensor.translation() - Eigen::Vector3d(0, 0, 0.10)).norm(), 0, 0.01);
+    }
+  }
+}
+
 TEST(Tracker, DroppedFramesSequenceRecovers) {
   // The robot run with six frames lost by the link while the robot starts its first turn (truth
   // frames 40-45): the next frame arrives 21 deg turned, against a prior that says "standing".
@@ -297,6 +322,44 @@ TEST(Tracker, AStepOrTurnFromRestBeyondTheBasinIsFoundFromWideStarts) {
               1000 * worst_wide_m, 1000 * worst_single_m);
   EXPECT_LT(worst_wide_m, 0.01);
   EXPECT_GT(worst_single_m, 0.05);
+}
+
+TEST(Tracker, ATurnStartingFromStandingStillInACorridorIsFoundFromWideStarts) {
+  // The robot run in the corridor: 1.2 m along the axis, a stop, then a turn on the spot at
+  // 3 deg a frame. The prior (standing still) is 3 deg off at the turn's first frame, and there
+  // the ICP turned the wrong way and slid 10 cm sideways, healthy, pairing 56 % of its samples
+  // against 85 % the frame before. The sudden drop re-aligns the frame from wide starts. (Later
+  // in the turn the corridor's axis leaves the view and the position slides along it: 3-6 cm by
+  // the sixth frame, not fixed.)
+  const sim::Scene corridor = sim::Corridor();
+  Trajectory truth = sim::RobotRunTrajectory();
+  truth.resize(43);  // frames 40-42 turn
+  TrackerConfig without_drop = DefaultTrackerConfig();
+  without_drop.wide_start_below_inlier_drop = 0;
+  // The error the turn's first three frames add to the one the run had before it.
+  auto added_by_turn = [](const SequenceRun& run) {
+    auto error = [&](size_t i) {
+      return (run.estimate[i].T_world_sensor.translation() -
+              run.truth[i].T_world_sensor.translation())
+          .norm();
+    };
+    double m = 0;
+    for (size_t i = 40; i < run.frames.size(); ++i) m = std::max(m, error(i) - error(39));
+    return m;
+  };
+  double worst_m = 0, worst_without_m = 0;
+  for (uint64_t seed = 1; seed <= 3; ++seed) {
+    const SequenceRun run = TrackSequence(corridor, truth, DefaultTrackerConfig(), seed);
+    EXPECT_EQ(run.untracked, 0) << seed;
+    worst_m = std::max(worst_m, added_by_turn(run));
+    worst_without_m = std::max(worst_without_m,
+                               added_by_turn(TrackSequence(corridor, truth, without_drop, seed)));
+  }
+  std::printf(
+      "corridor turn from standing, worst of 3 seeds: +%.1f mm; without the drop +%.1f mm\n",
+      1000 * worst_m, 1000 * worst_without_m);
+  EXPECT_LT(worst_m, 0.01);
+  EXPECT_GT(worst_without_m, 0.05);
 }
 
 TEST(Tracker, ARobotTurningOnTheSpotAt120DegPerSecondIsTracked) {

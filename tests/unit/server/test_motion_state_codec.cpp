@@ -2,6 +2,8 @@
 // servers still load (what they lack keeps its default), and no blob a server never wrote loads.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "server/motion_state_codec.hpp"
 
 namespace sightline::server {
@@ -23,6 +25,7 @@ core::TrackerMotionState SomeState() {
   s.rebuilt_last_tracked = true;
   s.T_world_rebuilt_reference = core::MakePose({-0.1, 0.2, 0.7}, {0.03, 0, 0.01});
   s.T_world_rebuilt_last = core::MakePose({0.2, 0.1, 0.9}, {0, -0.02, 0.01});
+  s.last_inlier_ratio = 0.8125;
   return s;
 }
 
@@ -44,13 +47,20 @@ TEST(MotionStateCodec, EveryFieldRoundTrips) {
   EXPECT_EQ(out.rebuilt_last_tracked, in.rebuilt_last_tracked);
   EXPECT_TRUE(out.T_world_rebuilt_reference.matrix() == in.T_world_rebuilt_reference.matrix());
   EXPECT_TRUE(out.T_world_rebuilt_last.matrix() == in.T_world_rebuilt_last.matrix());
+  EXPECT_EQ(out.last_inlier_ratio, in.last_inlier_ratio);
 }
 
 // Blobs of earlier servers: V1 ended after the two flags (394 bytes), V2 after last_tracked
-// (403 bytes). Their prefixes are what they stored; the rest keeps the defaults.
+// (403 bytes), V3 after T_world_rebuilt_last (677 bytes). Their prefixes are what they stored;
+// the rest keeps the defaults.
 TEST(MotionStateCodec, OlderBlobsLoadWithDefaultsForWhatTheyLack) {
   const std::string full = SaveMotionState(SomeState());
-  ASSERT_EQ(full.size(), 677u);
+  ASSERT_EQ(full.size(), 685u);
+  core::TrackerMotionState v3;
+  ASSERT_TRUE(LoadMotionState(full.substr(0, 677), &v3));
+  EXPECT_EQ(v3.rebuilt_at, 12);
+  EXPECT_TRUE(v3.T_world_rebuilt_last.matrix() == SomeState().T_world_rebuilt_last.matrix());
+  EXPECT_EQ(v3.last_inlier_ratio, 0);
   core::TrackerMotionState v2;
   ASSERT_TRUE(LoadMotionState(full.substr(0, 403), &v2));
   EXPECT_EQ(v2.frames, 31);
@@ -71,7 +81,7 @@ TEST(MotionStateCodec, BlobsNoServerWroteAreRefused) {
   const std::string full = SaveMotionState(SomeState());
   core::TrackerMotionState out;
   for (const size_t size : {size_t{0}, size_t{393}, size_t{395}, size_t{402}, size_t{404},
-                            size_t{420}, size_t{676}, size_t{678}}) {
+                            size_t{420}, size_t{676}, size_t{678}, size_t{684}, size_t{686}}) {
     std::string blob = full;
     blob.resize(size, '\0');
     EXPECT_FALSE(LoadMotionState(blob, &out)) << size << " bytes";
@@ -83,6 +93,12 @@ TEST(MotionStateCodec, BlobsNoServerWroteAreRefused) {
     bad.rebuilt_at = at;
     bad.rebuilt_reference_index = reference;
     EXPECT_FALSE(LoadMotionState(SaveMotionState(bad), &out)) << at << ", " << reference;
+  }
+  // A share of paired samples outside [0, 1].
+  for (const double ratio : {-0.25, 1.5, std::nan("")}) {
+    core::TrackerMotionState bad = SomeState();
+    bad.last_inlier_ratio = ratio;
+    EXPECT_FALSE(LoadMotionState(SaveMotionState(bad), &out)) << ratio;
   }
 }
 
