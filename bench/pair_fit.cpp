@@ -6,10 +6,12 @@
 //
 // A reference trajectory made by another tracker (7-Scenes' KinectFusion poses) can jump where
 // the camera did not: at the jump its relative pose pairs far fewer samples than the estimate's
-// (bench/peers.sh runs this at each jump bench/reference_steps.py finds).
+// (bench/peers.sh runs this at each jump bench/reference_steps.py finds). With --gap, the pairs
+// are frames G apart all along the run, and a summary compares each trajectory with the first:
+// drift of either shows as pairs farther apart that agree less.
 //
-// Usage: sightline_bench_pair_fit DATASET_DIR [--sensor NAME|FILE] --pair A:B [--pair A:B ...]
-//                                 [--within-m M] TRAJECTORY.tum [TRAJECTORY.tum ...]
+// Usage: sightline_bench_pair_fit DATASET_DIR [--sensor NAME|FILE] (--pair A:B ... | --gap G
+//                                 [--every N]) [--within-m M] TRAJECTORY.tum [TRAJECTORY.tum ...]
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -37,8 +39,9 @@ constexpr double kMaxStampDiffS = 0.02;  // a pose belongs to the frame within t
 
 void Usage(FILE* out) {
   std::fprintf(out,
-               "usage: sightline_bench_pair_fit DATASET_DIR [--sensor NAME|FILE] --pair A:B "
-               "[--pair A:B ...]\n"
+               "usage: sightline_bench_pair_fit DATASET_DIR [--sensor NAME|FILE]\n"
+               "                                (--pair A:B [--pair A:B ...] | --gap G [--every "
+               "N])\n"
                "                                [--within-m M] TRAJECTORY.tum [...]\n"
                "  For frames A and B (0-based indices into the dataset), the share of B's "
                "samples that\n"
@@ -46,13 +49,20 @@ void Usage(FILE* out) {
                "trajectory's\n"
                "  relative pose, and the RMS point-to-plane residual of those pairs; a last row "
                "aligns\n"
-               "  the pair from the identity (what the depth alone prefers).\n");
+               "  the pair from the identity (what the depth alone prefers).\n"
+               "  --gap G: the pairs i:i+G for i = 0, N, 2N, ... (--every, default 5) along the "
+               "whole run,\n"
+               "  then a summary of each trajectory against the first: its mean share, and in "
+               "how many\n"
+               "  pairs it pairs more or fewer.\n");
 }
 
 struct Options {
   std::string dataset;
   const char* sensor = nullptr;
   std::vector<std::pair<int, int>> pairs;
+  int gap = 0;  // > 0: pairs i:i+gap, every `every` frames
+  int every = 5;
   double within_m = 0.01;
   std::vector<std::string> trajectories;
 };
@@ -89,6 +99,15 @@ std::optional<Options> ParseOptions(int argc, char** argv) {
         return std::nullopt;
       }
       options.pairs.push_back(*pair);
+    } else if ((arg == "--gap" || arg == "--every") && has_value) {
+      char* end = nullptr;
+      const long value = std::strtol(argv[++i], &end, 10);
+      if (*end != '\0' || value < 1 || value > 1'000'000) {
+        std::fprintf(stderr, "sightline_bench_pair_fit: %s wants a frame count >= 1, got '%s'\n",
+                     arg.c_str(), argv[i]);
+        return std::nullopt;
+      }
+      (arg == "--gap" ? options.gap : options.every) = static_cast<int>(value);
     } else if (arg == "--within-m" && has_value) {
       char* end = nullptr;
       options.within_m = std::strtod(argv[++i], &end);
@@ -107,8 +126,13 @@ std::optional<Options> ParseOptions(int argc, char** argv) {
       options.trajectories.push_back(arg);
     }
   }
-  if (options.dataset.empty() || options.pairs.empty() || options.trajectories.empty()) {
+  if (options.dataset.empty() || (options.pairs.empty() && options.gap == 0) ||
+      options.trajectories.empty()) {
     Usage(stderr);
+    return std::nullopt;
+  }
+  if (!options.pairs.empty() && options.gap > 0) {
+    std::fprintf(stderr, "sightline_bench_pair_fit: --pair and --gap exclude each other\n");
     return std::nullopt;
   }
   return options;
@@ -141,13 +165,36 @@ std::optional<core::SurfaceFrame> LoadSurface(const io::DatasetReader& dataset, 
   return core::PrepareSurface(image, sensor.camera, sensor.noise);
 }
 
-void PrintRow(const char* name, const Eigen::Isometry3d& T_a_b, const core::SurfaceFrame& a,
-              const core::SurfaceFrame& b, const core::IcpConfig& measure) {
+// Prints the row and returns its paired share, %.
+double PrintRow(const char* name, const Eigen::Isometry3d& T_a_b, const core::SurfaceFrame& a,
+                const core::SurfaceFrame& b, const core::IcpConfig& measure) {
   const core::IcpResult fit = core::AlignLineOfSight(b, a, T_a_b, measure);
   const double turn_deg = core::RotationAngle(T_a_b.linear()) * 180.0 / M_PI;
+  const double paired = fit.samples ? 100.0 * fit.inliers / fit.samples : 0.0;
   std::printf("  %-40s %8.1f %8.2f %8.1f %8.2f\n", name, 1000.0 * T_a_b.translation().norm(),
-              turn_deg, fit.samples ? 100.0 * fit.inliers / fit.samples : 0.0,
-              1000.0 * fit.rms_residual_m);
+              turn_deg, paired, 1000.0 * fit.rms_residual_m);
+  return paired;
+}
+
+// Each trajectory against the first over the pairs both have poses for (--gap).
+void PrintSummary(const std::vector<std::string>& names,
+                  const std::vector<std::vector<std::optional<double>>>& paired) {
+  std::printf("summary over %zu pairs, against %s\n", paired.front().size(), names[0].c_str());
+  std::printf("  %-40s %8s %8s %8s %12s\n", "trajectory", "pairs", "paired %", "more in",
+              "fewer in");
+  for (size_t t = 0; t < names.size(); ++t) {
+    int pairs = 0, more = 0, fewer = 0;
+    double sum = 0;
+    for (size_t p = 0; p < paired[t].size(); ++p) {
+      if (!paired[t][p] || !paired[0][p]) continue;
+      ++pairs;
+      sum += *paired[t][p];
+      more += *paired[t][p] > *paired[0][p] ? 1 : 0;
+      fewer += *paired[t][p] < *paired[0][p] ? 1 : 0;
+    }
+    std::printf("  %-40s %8d %8.1f %8d %12d\n", names[t].c_str(), pairs, pairs ? sum / pairs : 0.0,
+                more, fewer);
+  }
 }
 
 }  // namespace
@@ -187,7 +234,20 @@ int main(int argc, char** argv) {
   core::IcpConfig align;  // the tracker's single-level defaults, from the identity
   align.max_iterations = 60;
 
-  for (const auto& [a, b] : options->pairs) {
+  std::vector<std::pair<int, int>> pairs = options->pairs;
+  for (int a = 0; options->gap > 0 && a + options->gap < dataset.FrameCount(); a += options->every)
+    pairs.emplace_back(a, a + options->gap);
+  if (pairs.empty()) {
+    std::fprintf(stderr, "sightline_bench_pair_fit: --gap %d: the dataset has only %d frames\n",
+                 options->gap, dataset.FrameCount());
+    return 1;
+  }
+  std::vector<std::string> names;
+  for (const std::string& path : options->trajectories)
+    names.push_back(std::filesystem::path(path).filename());
+  // paired[t][p]: trajectory t's share for pair p, none where it has no pose.
+  std::vector<std::vector<std::optional<double>>> paired(names.size());
+  for (const auto& [a, b] : pairs) {
     if (a >= dataset.FrameCount() || b >= dataset.FrameCount()) {
       std::fprintf(stderr, "sightline_bench_pair_fit: pair %d:%d: the dataset has %d frames\n", a,
                    b, dataset.FrameCount());
@@ -202,21 +262,22 @@ int main(int argc, char** argv) {
         b, a, b, a, 100.0 * options->within_m);
     std::printf("  %-40s %8s %8s %8s %8s\n", "relative pose from", "step mm", "turn deg",
                 "paired %", "rms mm");
-    for (size_t t = 0; t < options->trajectories.size(); ++t) {
-      const std::string name = std::filesystem::path(options->trajectories[t]).filename();
+    for (size_t t = 0; t < names.size(); ++t) {
       const auto pose_a = poses[t].find(a), pose_b = poses[t].find(b);
       if (pose_a == poses[t].end() || pose_b == poses[t].end()) {
-        std::printf("  %-40s (no pose for frame %d)\n", name.c_str(),
+        std::printf("  %-40s (no pose for frame %d)\n", names[t].c_str(),
                     pose_a == poses[t].end() ? a : b);
+        paired[t].push_back(std::nullopt);
         continue;
       }
-      PrintRow(name.c_str(), pose_a->second.inverse() * pose_b->second, *frame_a, *frame_b,
-               measure);
+      paired[t].push_back(PrintRow(names[t].c_str(), pose_a->second.inverse() * pose_b->second,
+                                   *frame_a, *frame_b, measure));
     }
     const core::IcpResult free =
         core::AlignLineOfSight(*frame_b, *frame_a, Eigen::Isometry3d::Identity(), align);
     PrintRow(free.converged ? "(ICP from the identity)" : "(ICP from the identity, unconverged)",
              free.T_scene_model, *frame_a, *frame_b, measure);
   }
+  if (options->gap > 0) PrintSummary(names, paired);
   return 0;
 }

@@ -2,7 +2,8 @@
 # sightline_bench_pair_fit on a noise-free simulated sequence whose made-up reference jumps 4 cm
 # along the view between frames 14 and 15: the true relative pose pairs nearly every sample, the
 # jumped one far fewer, the free alignment finds the true step, a pair away from the jump scores
-# both the same, and bad arguments and files are refused with a clear error.
+# both the same; over all pairs 5 frames apart (--gap) the summary counts the one pair that spans
+# the jump against the jumped trajectory; bad arguments and files are refused with a clear error.
 # Usage: bash test_pair_fit.sh <sightline_bench_pair_fit> <sightline>
 set -euo pipefail
 FIT=$1 SL=$2
@@ -36,6 +37,16 @@ awk -v p="$paired" -v i="$ipaired" 'BEGIN { exit !(i >= p - 1) }' ||
 [ "$(row 2 groundtruth.txt | awk '{ $1 = ""; print }')" = "$(row 2 jumped.tum | awk '{ $1 = ""; print }')" ] ||
   fail "away from the jump both trajectories give the same relative pose and score"
 
+# --gap 5: pairs 0:5, 5:10, 10:15, 15:20, 20:25; only 10:15 spans the jump.
+"$FIT" "$tmp/seq" --gap 5 "$tmp/seq/groundtruth.txt" "$tmp/jumped.tum" >"$tmp/gap"
+summary() { awk -v name="$1" '/^summary/ { s = 1 } s && $1 == name { $1 = ""; print; exit }' "$tmp/gap"; }
+read -r pairs _ more fewer <<<"$(summary jumped.tum)"
+[ "$pairs $more $fewer" = "5 0 1" ] ||
+  fail "jumped.tum against the truth over 5 pairs: expected 0 more and 1 fewer, got '$(summary jumped.tum)'"
+read -r pairs _ more fewer <<<"$(summary groundtruth.txt)"
+[ "$pairs $more $fewer" = "5 0 0" ] || fail "the first trajectory against itself: '$(summary groundtruth.txt)'"
+[ "$(grep -c '^frames' "$tmp/gap")" = 5 ] || fail "--gap 5 over 30 frames should make 5 pairs"
+
 # Bad input: each refused with what is wrong named.
 expect_error() {  # pattern command...
   local pattern=$1
@@ -51,5 +62,9 @@ printf '0 1 2 3\n' >"$tmp/bad.tum"
 expect_error "bad.tum: line 1" "$FIT" "$tmp/seq" --pair 14:15 "$tmp/bad.tum"
 expect_error "within-m wants" "$FIT" "$tmp/seq" --pair 14:15 --within-m -1 "$tmp/jumped.tum"
 expect_error "usage" "$FIT" "$tmp/seq" "$tmp/jumped.tum"
+expect_error "gap wants a frame count" "$FIT" "$tmp/seq" --gap 0 "$tmp/jumped.tum"
+expect_error "every wants a frame count" "$FIT" "$tmp/seq" --gap 5 --every x "$tmp/jumped.tum"
+expect_error "exclude each other" "$FIT" "$tmp/seq" --gap 5 --pair 1:2 "$tmp/jumped.tum"
+expect_error "has only 30 frames" "$FIT" "$tmp/seq" --gap 30 "$tmp/jumped.tum"
 "$FIT" --help | grep -q "usage" || fail "--help should print the usage"
 echo "PASS"

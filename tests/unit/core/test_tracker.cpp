@@ -196,7 +196,9 @@ TEST(Tracker, AFrameWithoutValidPixelsIsLostNotTracked) {
     const TrackedFrame f = tracker.Track(frame);
     EXPECT_EQ(f.tracked, !blind) << "frame " << i;
     EXPECT_FALSE(f.recovered) << "frame " << i;
-    if (blind) EXPECT_TRUE(f.lost) << "frame " << i;
+    if (blind) {
+      EXPECT_TRUE(f.lost) << "frame " << i;
+    }
     if (i == 5) {  // back from the last tracked pose (frame 2), three steps on
       EXPECT_NEAR((f.T_world_sensor.translation() - Eigen::Vector3d(0, 0, 0.10)).norm(), 0, 0.01);
     }
