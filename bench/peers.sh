@@ -13,7 +13,8 @@
 # Prints, per dataset, each tracker's ms/frame (median of the rounds' medians, min-max; loading
 # excluded), ATE and RPE per 1 s from `sightline evaluate`, and the ratios to the default; then,
 # on 7-Scenes, where its reference poses jump, each tracker's ATE with the jumps taken out of the
-# reference and on either side, and how the depth frames at each jump agree with each pose.
+# reference and on either side, how the depth frames at each jump agree with each pose, and how
+# frames 1 s and 2 s apart agree along the whole run (pair_fit --gap 30 / 60).
 # Every run is pinned to CPU 0 and single-threaded.
 set -euo pipefail
 BUILD=${1:?usage: bash bench/peers.sh BUILD_DIR [ROUNDS]}
@@ -167,4 +168,11 @@ if [ ${#SEVEN_RUNS[@]} -gt 0 ]; then
     echo "== 7-Scenes: how the frames at each jump agree under each relative pose (bench/pair_fit.cpp)"
     "$PAIR_FIT" "$SEVEN" --sensor 7scenes "${PAIRS[@]}" "$SEVEN/groundtruth.txt" "${SEVEN_RUNS[@]}"
   fi
+  # Drift of either the reference or an estimate: frames 30 and 60 apart (1 s, 2 s), every 5th.
+  for gap in 30 60; do
+    echo
+    echo "== 7-Scenes: frames $gap apart, every 5th, under each relative pose (bench/pair_fit.cpp --gap $gap; summary only)"
+    "$PAIR_FIT" "$SEVEN" --sensor 7scenes --gap "$gap" "$SEVEN/groundtruth.txt" "${SEVEN_RUNS[@]}" |
+      sed -n '/^summary/,$p'
+  done
 fi
