@@ -59,6 +59,16 @@ if [ -d "$SEVEN" ]; then
     cp "$SEVEN/groundtruth.txt" "$WORK/7scenes-every-$n/"
     DATASETS+=("7scenes-every-$n|$WORK/7scenes-every-$n|7scenes|depth")
   done
+  # The same frames played backwards, a second sequence from the same data: the map grows from
+  # the other end. Frame k gets the time of frame 299-k, and so does its reference pose.
+  mkdir -p "$WORK/7scenes-reversed"
+  for f in depth groundtruth; do
+    awk -v dir="$SEVEN/" -v f="$f" '/^#/ { print; next } NF {
+        n++; t[n] = $1; $1 = ""; row[n] = (f == "depth" ? dir substr($0, 2) : substr($0, 2)) }
+      END { for (i = 1; i <= n; i++) printf "%s %s\n", t[i], row[n + 1 - i] }' \
+      "$SEVEN/$f.txt" >"$WORK/7scenes-reversed/$f.txt"
+  done
+  DATASETS+=("7scenes-reversed|$WORK/7scenes-reversed|7scenes|depth")
 else
   echo "note: $SEVEN absent: 7-Scenes skipped"
 fi
