@@ -12,11 +12,12 @@ constexpr int kMinLevelWidthPx = 32;
 constexpr double kMinIntervalChange = 0.25;
 constexpr double kMaxIntervalRatio = 10;  // beyond this the last motion says little
 
-// The pose turned by angle_rad about sensor axis `axis` (0 x, 1 y, 2 z): a start to re-align from.
+// The share of a registration's samples that paired.
 double InlierRatio(const IcpResult& r) {
   return static_cast<double>(r.inliers) / std::max(1, r.samples);
 }
 
+// The pose turned by angle_rad about sensor axis `axis` (0 x, 1 y, 2 z): a start to re-align from.
 Eigen::Isometry3d TurnAbout(int axis, double angle_rad) {
   Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
   turn.linear() = Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
