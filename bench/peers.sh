@@ -45,6 +45,12 @@ echo "== commit $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unkn
 # or points (from sightline_bench_points, with a normal radius of 20 cm: a 64x64 frame's points lie
 # 3-5 cm apart, and Open3D's 30-neighbour cap then decides, as it does on 7-Scenes; of 5, 8, 10,
 # 15 and 20 cm, 20 gave Open3D its lowest ATE on the sideways sequence)
+# FILE [PREFIX]: a time-stamped list (depth.txt, a TUM trajectory) played backwards: the rows in
+# reverse order, each keeping the time of its slot (PREFIX goes before each row's first field).
+reverse_in_time() {
+  awk -v prefix="${2:-}" '/^#/ { print; next } NF { n++; t[n] = $1; $1 = ""; row[n] = prefix substr($0, 2) }
+    END { for (i = 1; i <= n; i++) printf "%s %s\n", t[i], row[n + 1 - i] }' "$1"
+}
 DATASETS=()
 SEVEN="$ROOT/../shared/data/7scenes-redkitchen-300"
 if [ -d "$SEVEN" ]; then
@@ -62,12 +68,8 @@ if [ -d "$SEVEN" ]; then
   # The same frames played backwards, a second sequence from the same data: the map grows from
   # the other end. Frame k gets the time of frame 299-k, and so does its reference pose.
   mkdir -p "$WORK/7scenes-reversed"
-  for f in depth groundtruth; do
-    awk -v dir="$SEVEN/" -v f="$f" '/^#/ { print; next } NF {
-        n++; t[n] = $1; $1 = ""; row[n] = (f == "depth" ? dir substr($0, 2) : substr($0, 2)) }
-      END { for (i = 1; i <= n; i++) printf "%s %s\n", t[i], row[n + 1 - i] }' \
-      "$SEVEN/$f.txt" >"$WORK/7scenes-reversed/$f.txt"
-  done
+  reverse_in_time "$SEVEN/depth.txt" "$SEVEN/" >"$WORK/7scenes-reversed/depth.txt"
+  reverse_in_time "$SEVEN/groundtruth.txt" >"$WORK/7scenes-reversed/groundtruth.txt"
   DATASETS+=("7scenes-reversed|$WORK/7scenes-reversed|7scenes|depth")
 else
   echo "note: $SEVEN absent: 7-Scenes skipped"
@@ -184,5 +186,16 @@ if [ ${#SEVEN_RUNS[@]} -gt 0 ]; then
     echo "== 7-Scenes: frames $gap apart, every 5th, under each relative pose (bench/pair_fit.cpp --gap $gap; summary only)"
     "$PAIR_FIT" "$SEVEN" --sensor 7scenes --gap "$gap" "$SEVEN/groundtruth.txt" "${SEVEN_RUNS[@]}" |
       sed -n '/^summary/,$p'
+  done
+  # How much of an estimate depends on the order the frames come in: the backwards run's poses put
+  # back in forward time, against the forward run's (no reference involved).
+  echo
+  echo "== 7-Scenes: each tracker's backwards estimate against its forward one (round 1)"
+  for tracker in default no-model paper pcl open3d; do
+    fwd="$WORK/7scenes-redkitchen-300.$tracker.1.tum" back="$WORK/7scenes-reversed.$tracker.1.tum"
+    [ -f "$fwd" ] && [ -f "$back" ] || continue
+    reverse_in_time "$back" >"$back.forward-time.tum"
+    "$SL" evaluate "$fwd" "$back.forward-time.tum" |
+      awk -v t="$tracker" '/^ate_rmse_m:/ { printf "  %-10s ATE %.2f cm\n", t, 100 * $2 }'
   done
 fi
