@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sightline against its peers on the same frames, alternating runs (issue 5, docs/benchmarks.md):
-#   - Sightline's default tracker (frame-to-model), the default without the map (`--no-model`)
-#     and the paper's variant (`sightline track`);
+#   - Sightline's default tracker (frame-to-model), the same refined against the map of all
+#     frames (`--refine 6`, "refined"), the default without the map (`--no-model`) and the
+#     paper's variant (`sightline track`);
 #   - a projective point-to-plane ICP from PCL 1.13 parts (bench/peer_pcl.cpp; needs libpcl-dev);
 #   - Open3D's point-to-plane ICP (bench/peer_open3d_sequence.py; needs python3-open3d). It reads
 #     7-Scenes' millimetre z-depth itself; the simulated DP200 sequences (radial ranges) reach it
@@ -102,16 +103,19 @@ for entry in "${DATASETS[@]}"; do
     o3d_flags=(--points "$WORK/$name.points" --normal-radius 0.2)
   fi
   for round in $(seq "$ROUNDS"); do
-    for tracker in default no-model paper pcl open3d; do
+    for tracker in default refined no-model paper pcl open3d; do
       out="$WORK/$name.$tracker.$round.tum"
       case $tracker in
-        default | no-model | paper)
-          # no-model: the default tracker aligning to raw keyframes, without the TSDF map
+        default | refined | no-model | paper)
+          # no-model: the default tracker aligning to raw keyframes, without the TSDF map;
+          # refined: the default, then 6 passes against the map of all frames (--refine 6), its
+          # ms/frame the tracking median plus the refinement's time divided by the frames
           method_flags=(--method "$tracker")
           [ "$tracker" = no-model ] && method_flags=(--method default --no-model)
+          [ "$tracker" = refined ] && method_flags=(--method default --refine 6)
           "${PIN[@]}" "$SL" track "$folder" "${sensor_flag[@]}" "${method_flags[@]}" -o "$out" \
             --stats-json "$out.json" >/dev/null 2>&1
-          ms=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["registration_ms"]["median"])' "$out.json") ;;
+          ms=$(/usr/bin/python3 -c 'import json,sys; s = json.load(open(sys.argv[1])); print(s["registration_ms"]["median"] + s.get("refine", {}).get("ms", 0) / s["frames"])' "$out.json") ;;
         pcl)
           [ $HAVE_PCL = 1 ] || continue
           ms=$("${PIN[@]}" "$PCL" "$folder" "$out" "${sensor_flag[@]}" | sed -n 's/.* \([0-9.]*\) ms\/frame median.*/\1/p') ;;
@@ -158,7 +162,7 @@ EOF
 # frames further than the camera moves, no smooth trajectory can match both sides. Each tracker's
 # round-1 trajectory against the reference with the jumps taken out, and per stretch.
 SEVEN_RUNS=()
-for tracker in default no-model paper pcl open3d; do
+for tracker in default refined no-model paper pcl open3d; do
   f="$WORK/7scenes-redkitchen-300.$tracker.1.tum"
   [ -f "$f" ] && SEVEN_RUNS+=("$f")
 done
@@ -191,7 +195,7 @@ if [ ${#SEVEN_RUNS[@]} -gt 0 ]; then
   # back in forward time, against the forward run's (no reference involved).
   echo
   echo "== 7-Scenes: each tracker's backwards estimate against its forward one (round 1)"
-  for tracker in default no-model paper pcl open3d; do
+  for tracker in default refined no-model paper pcl open3d; do
     fwd="$WORK/7scenes-redkitchen-300.$tracker.1.tum" back="$WORK/7scenes-reversed.$tracker.1.tum"
     [ -f "$fwd" ] && [ -f "$back" ] || continue
     reverse_in_time "$back" >"$back.forward-time.tum"

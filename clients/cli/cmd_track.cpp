@@ -1,6 +1,7 @@
 // `sightline track DATASET_DIR -o trajectory.tum [...]`: the offline pipeline of the paper on a
 // dataset folder: range correction (§2.2) -> optional spatio-temporal median (§2.3) -> sequential
-// line-of-sight ICP tracking (§3); writes the TUM trajectory and optionally a PLY mesh map.
+// line-of-sight ICP tracking (§3), optionally refined against the map of all frames
+// (core/map_refinement.hpp); writes the TUM trajectory and optionally a PLY mesh map.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,6 +16,7 @@
 #include "clients/cli/flags.hpp"
 #include "clients/cli/frame_pipeline.hpp"
 #include "clients/cli/thread_clock.hpp"
+#include "core/map_refinement.hpp"
 #include "core/median_filter.hpp"
 #include "core/ply_writer.hpp"
 #include "core/range_correction.hpp"
@@ -75,6 +77,11 @@ constexpr FlagSpec kTrackFlags[] = {
      "widen the stride so each ICP level uses at most ~N model pixels "
      "(0 = no cap)"},
     {"max-frames", "N", "track only the first N frames (default all)"},
+    {"refine", "N",
+     "after tracking, N passes of refinement against the map of all frames: each fuses every "
+     "tracked frame at its current pose into a fresh map and re-aligns each frame to it "
+     "(default 0 = off; 3-6 measured best). Keeps every frame at the tracked width in memory "
+     "(~0.3 MB per 320x240 frame, twice that with intensity)"},
     {"stats-json", "FILE", "also write a JSON summary: counts, ms/frame (median, p95), per frame"},
     {"threads", "N",
      "1 | 2: with 2, the next frame is corrected, filtered and prepared on a second thread while "
@@ -96,11 +103,12 @@ void PrintTrackUsage(std::FILE* out) {
       "                       [--keyframe-distance M] [--keyframe-angle DEG] [--[no-]model] "
       "[--voxel M] [--truncation M]\n"
       "                       [--stride N] [--max-samples N] [--max-frames N] [--threads 1|2] "
-      "[--stats-json FILE]\n"
+      "[--refine N] [--stats-json FILE]\n"
       "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
       "groundtruth.txt, sensor.json)\nwith line-of-sight ICP: per frame range "
       "correction (validity window + bias, intensity noise models\nonly), the "
-      "optional median filter, then registration. With ground truth "
+      "optional median filter, then registration (and with --refine N, N passes against the "
+      "map of all\nframes). With ground truth "
       "the output\nstarts at ground truth's first pose and ATE/RPE are printed.\n\n%s",
       FormatFlagHelp(kTrackFlags).c_str());
 }
@@ -226,7 +234,7 @@ int RunTrack(std::span<const std::string> args) {
     return report.Usage("--method: expected default | paper, got '" + method + "'");
   core::TrackerConfig config =
       method == "paper" ? core::PaperTrackerConfig() : core::DefaultTrackerConfig();
-  int mesh_every = 5, mesh_width = 160, max_frames = 0, threads = 1;
+  int mesh_every = 5, mesh_width = 160, max_frames = 0, threads = 1, refine_passes = 0;
   for (const std::string& error :
        {GetInt(flags, "mesh-every", 5, 1, kNoMax, &mesh_every),
         GetInt(flags, "mesh-width", 160, 0, kNoMax, &mesh_width),
@@ -235,7 +243,8 @@ int RunTrack(std::span<const std::string> args) {
         GetInt(flags, "stride", config.icp.model_stride, 1, kNoMax, &config.icp.model_stride),
         GetInt(flags, "max-frames", 0, 1, kNoMax, &max_frames),
         GetInt(flags, "max-samples", config.icp.max_samples, 0, kNoMax, &config.icp.max_samples),
-        GetInt(flags, "threads", 1, 1, 2, &threads)})
+        GetInt(flags, "threads", 1, 1, 2, &threads),
+        GetInt(flags, "refine", 0, 0, 100, &refine_passes)})
     if (!error.empty()) return report.Usage(error);
   for (const auto& [name, field] :
        {std::pair{"motion-prior", &config.constant_velocity},
@@ -333,6 +342,12 @@ int RunTrack(std::span<const std::string> args) {
   core::Trajectory estimate;
   estimate.reserve(frames);
   core::TriangleMesh mesh;
+  // --refine: every frame at the tracked width, and the meshed frames' meshes in their sensor
+  // frame (placed once the poses are final).
+  std::vector<core::RefinementFrame> refinement;
+  std::vector<std::pair<int, core::TriangleMesh>> sensor_meshes;
+  if (refine_passes > 0) refinement.reserve(frames);
+  const float max_jump_m = static_cast<float>(config.surface.continuity.noise_margin_m);
   int tracked = 0, failed = 0, degenerate = 0, aligned = 0, meshed = 0, lost = 0, recovered = 0;
   long long iterations = 0;
   double track_ms = 0;
@@ -374,9 +389,21 @@ int RunTrack(std::span<const std::string> args) {
     const Eigen::Isometry3d T_world_sensor = T_world_first * frame.T_world_sensor;
     estimate.push_back({reader.TimestampsS()[i], T_world_sensor});
     if (!mesh_path.empty() && frame.tracked && (tracked - 1) % mesh_every == 0) {
-      mesh.Append(core::MeshRangeImageInWorld(image, sensor_used.camera, sensor_used.noise,
-                                              T_world_sensor, mesh_width, config.surface));
+      if (refine_passes > 0)
+        sensor_meshes.emplace_back(
+            i, core::MeshRangeImageInWorld(image, sensor_used.camera, sensor_used.noise,
+                                           Eigen::Isometry3d::Identity(), mesh_width,
+                                           config.surface));
+      else
+        mesh.Append(core::MeshRangeImageInWorld(image, sensor_used.camera, sensor_used.noise,
+                                                T_world_sensor, mesh_width, config.surface));
       ++meshed;
+    }
+    if (refine_passes > 0) {
+      core::RangeImage at_tracked_width = image;
+      while (at_tracked_width.width > tracker.LastSurface().width())
+        at_tracked_width = core::Downsample2x(at_tracked_width, max_jump_m);
+      refinement.push_back({std::move(at_tracked_width), frame.T_world_sensor, frame.tracked});
     }
     if ((i + 1) % progress_every == 0 && i + 1 < frames)
       std::fprintf(stderr, "track: %d/%d frames, %.1f ms/frame\n", i + 1, frames,
@@ -384,6 +411,44 @@ int RunTrack(std::span<const std::string> args) {
   }
 
   const double run_ms = MsSince(run_start);
+  std::string refine_json;
+  if (refine_passes > 0) {
+    core::MapRefinementConfig refine_config = core::MapRefinementConfigFor(config);
+    refine_config.passes = refine_passes;
+    refine_config.threads = threads;
+    const auto refine_start = std::chrono::steady_clock::now();
+    std::string passes_json;
+    const core::MapRefinementResult refined = core::RefineAgainstMap(
+        tracker.LastSurface().camera, sensor_used.noise, refine_config, &refinement,
+        [&](int pass, const core::MapRefinementPass& p) {
+          std::fprintf(stderr,
+                       "track: refine pass %d/%d: %d frames moved (%d refused), correction "
+                       "RMS %.2f mm / %.3f deg, max %.2f mm, map %.0f MiB, %.1f s so far\n",
+                       pass + 1, refine_passes, p.realigned, p.refused, 1000 * p.rms_correction_m,
+                       p.rms_correction_rad * 180 / M_PI, 1000 * p.max_correction_m,
+                       p.map_bytes / 1048576.0, MsSince(refine_start) / 1000);
+          char line[256];
+          std::snprintf(line, sizeof line,
+                        "%s{\"moved\": %d, \"refused\": %d, \"rms_correction_m\": %.9g, "
+                        "\"rms_correction_deg\": %.9g, \"max_correction_m\": %.9g}",
+                        passes_json.empty() ? "" : ", ", p.realigned, p.refused,
+                        p.rms_correction_m, p.rms_correction_rad * 180 / M_PI, p.max_correction_m);
+          passes_json += line;
+        });
+    if (!refined.ok()) return report.Failure("--refine: " + refined.error + " (nothing written)");
+    const double refine_ms = MsSince(refine_start);
+    for (int i = 0; i < frames; ++i)
+      estimate[i].T_world_sensor = T_world_first * refinement[i].T_world_sensor;
+    for (auto& [index, piece] : sensor_meshes) {
+      piece.Transform(estimate[index].T_world_sensor);
+      mesh.Append(piece);
+    }
+    std::printf("track: refined against the map of all frames: %d pass(es) in %.1f s\n",
+                static_cast<int>(refined.passes.size()), refine_ms / 1000);
+    refine_json = ",\n  \"refine\": {\"passes\": " + std::to_string(refined.passes.size()) +
+                  ", \"ms\": " + std::to_string(refine_ms) + ", \"per_pass\": [" + passes_json +
+                  "]}";
+  }
   {
     std::ofstream out(trajectory_path);
     if (out) core::WriteTum(out, estimate);
@@ -430,7 +495,7 @@ int RunTrack(std::span<const std::string> args) {
                   "\"method\": \"%s\", \"frames\": %d, \"tracked\": %d, \"failed\": %d, "
                   "\"degenerate\": %d, \"lost\": %d, \"recovered\": %d",
                   method.c_str(), frames, tracked, failed, degenerate, lost, recovered);
-    if (!WriteStatsJson(stats_path, per_frame, counts, errors))
+    if (!WriteStatsJson(stats_path, per_frame, counts + refine_json, errors))
       return report.Failure(stats_path + ": cannot write the statistics (trajectory written to " +
                             trajectory_path + ")");
     written_note += ", statistics " + stats_path;

@@ -45,6 +45,29 @@ echo "check: --no-model ATE $ate_no_model m < $ATE_BOUND_M m"
 awk -v a="$ate_no_model" -v b="$ATE_BOUND_M" 'BEGIN {exit !(a == a + 0 && a < b)}' ||
   fail "--no-model ATE $ate_no_model m not below $ATE_BOUND_M m"
 
+echo "== track with --refine 3 (against the map of all frames): the JSON reports each pass"
+"$SL" track "$tmp/run" -o "$tmp/r1.tum" --refine 3 --mesh "$tmp/refined.ply" \
+  --stats-json "$tmp/refined.json" >"$tmp/refine.out" 2>"$tmp/refine.err"
+grep -q "refined against the map of all frames" "$tmp/refine.out" || fail "no refinement line"
+grep -q "refine pass 1/3" "$tmp/refine.err" || fail "no refinement progress on stderr"
+! cmp -s "$tmp/t.tum" "$tmp/r1.tum" || fail "--refine 3 left the trajectory unchanged"
+"$SL" track "$tmp/run" -o "$tmp/r2.tum" --refine 3 --threads 2 >/dev/null 2>&1
+cmp "$tmp/r1.tum" "$tmp/r2.tum" || fail "--threads 2 changed the refined trajectory"
+[ -s "$tmp/refined.ply" ] || fail "no refined mesh written"
+/usr/bin/python3 - "$tmp/refined.json" "$tmp/stats.json" "$ATE_BOUND_M" <<'PY' ||
+import json, sys
+r, t = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+passes = r["refine"]["per_pass"]
+assert 1 <= r["refine"]["passes"] == len(passes) <= 3, r["refine"]
+assert passes[0]["moved"] > 100 and passes[0]["rms_correction_m"] > 0, passes[0]
+assert r["ate_rmse_m"] < float(sys.argv[3]), r["ate_rmse_m"]
+print("       %d passes, first moved %d frames by %.2f mm RMS; ATE %.4f m (tracked alone %.4f m)"
+      % (len(passes), passes[0]["moved"], 1000 * passes[0]["rms_correction_m"], r["ate_rmse_m"],
+         t["ate_rmse_m"]))
+PY
+  fail "refined stats JSON check failed"
+echo "check: --refine 3 moves the poses, reports each pass, and --threads 2 gives the same file"
+
 echo "== simulate the wall: its default exposure leaves the pixels valid; a saturating one warns"
 "$SL" simulate "$tmp/wall" --scene wall --trajectory lateral 2>"$tmp/wall.err" | tee "$tmp/wall.out"
 grep -q "exposure 1)" "$tmp/wall.out" && ! grep -q warning "$tmp/wall.err" ||
@@ -103,6 +126,7 @@ expect_one_line_error "missing dataset dir" "$SL" track "$tmp/no-such-dir" -o "$
 expect_one_line_error "bad --weighting" "$SL" track "$tmp/run" -o "$tmp/x.tum" --weighting huber
 expect_one_line_error "bad --median 3x2x1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --median 3x2x1
 expect_one_line_error "bad --threads 3" "$SL" track "$tmp/run" -o "$tmp/x.tum" --threads 3
+expect_one_line_error "bad --refine -1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --refine -1
 expect_one_line_error "bad --voxel 0" "$SL" track "$tmp/run" -o "$tmp/x.tum" --voxel 0
 expect_one_line_error "--truncation under 2 voxels" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
   --model --voxel 0.02 --truncation 0.03

@@ -1,0 +1,133 @@
+#include "core/map_refinement.hpp"
+
+#include <cmath>
+#include <future>
+#include <string>
+
+#include "core/se3.hpp"
+
+namespace sightline::core {
+namespace {
+
+// A frame's re-alignment against the pass's map: the correction T_old_new (the new pose is the
+// old one times T), not applied when refused.
+struct Correction {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  bool applied = false;
+};
+
+Correction Realign(const TsdfVolume& map, const CameraModel& camera, const NoiseModel& noise,
+                   const MapRefinementConfig& config, const RefinementFrame& frame) {
+  RangeImage rendered;
+  rendered.width = camera.width;
+  rendered.height = camera.height;
+  // The frame fused from this pose says where each ray meets the surface: the render searches
+  // only there. Its intensities go with it, so the noise model gives the scene the same sigma.
+  rendered.range_m = map.Render(camera, frame.T_world_sensor, frame.image.range_m);
+  rendered.intensity = frame.image.intensity;
+  SurfaceFrame scene = PrepareSurface(rendered, camera, noise, config.surface);
+  scene.planes = TrianglePlanes(scene);
+  const SurfaceFrame model =
+      PrepareSurface(frame.image, camera, noise, config.surface,
+                     ModelSampleStride(camera.width, camera.height, config.icp));
+  const IcpResult r =
+      AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), config.icp);
+  Correction out;
+  const bool healthy = r.converged && r.inliers >= config.icp.min_inliers &&
+                       r.inliers >= config.min_inlier_ratio * r.samples &&
+                       r.rms_residual_sigmas <= config.max_rms_sigmas &&
+                       r.degeneracy.degenerate_directions <= config.max_degenerate_directions;
+  if (!healthy) return out;
+  if (r.T_scene_model.translation().norm() > config.max_correction_m ||
+      RotationAngle(r.T_scene_model.linear()) > config.max_correction_rad)
+    return out;
+  out.T = r.T_scene_model;
+  out.applied = true;
+  return out;
+}
+
+}  // namespace
+
+MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker) {
+  MapRefinementConfig config;
+  config.icp = tracker.icp;
+  // One level instead of a pyramid, once per pass: twice the tracker's budget (measured on
+  // 7-Scenes: 16000 samples, as good as every pixel of a 320x240 frame).
+  if (config.icp.max_samples > 0) config.icp.max_samples *= 2;
+  config.surface = tracker.surface;
+  config.tsdf = tracker.tsdf;
+  config.tsdf.max_blocks *= 4;
+  config.min_inlier_ratio = tracker.loss_min_inlier_ratio;
+  config.max_rms_sigmas = tracker.loss_max_rms_sigmas;
+  config.max_degenerate_directions = tracker.loss_max_degenerate_directions;
+  return config;
+}
+
+MapRefinementResult RefineAgainstMap(
+    const CameraModel& camera, const NoiseModel& noise, const MapRefinementConfig& config,
+    std::vector<RefinementFrame>* frames,
+    const std::function<void(int pass, const MapRefinementPass&)>& on_pass) {
+  MapRefinementResult result;
+  const size_t pixels = static_cast<size_t>(camera.width) * camera.height;
+  int first_used = -1;
+  for (size_t i = 0; i < frames->size(); ++i) {
+    const RangeImage& image = (*frames)[i].image;
+    if (image.width != camera.width || image.height != camera.height ||
+        image.range_m.size() != pixels || (image.HasIntensity() && image.intensity.size() != pixels))
+      result.error = "frame " + std::to_string(i) + " is " + std::to_string(image.width) + "x" +
+                     std::to_string(image.height) + ", the camera " +
+                     std::to_string(camera.width) + "x" + std::to_string(camera.height);
+    if (!result.error.empty()) return result;
+    if (first_used < 0 && (*frames)[i].use) first_used = static_cast<int>(i);
+  }
+  if (config.passes < 0 || config.threads < 1 || config.threads > 2)
+    result.error = "passes must be >= 0 and threads 1 or 2";
+  if (!result.error.empty() || first_used < 0) return result;
+
+  for (int pass = 0; pass < config.passes; ++pass) {
+    TsdfVolume map(config.tsdf);
+    for (const RefinementFrame& frame : *frames)
+      if (frame.use) map.Integrate(frame.image.range_m, camera, frame.T_world_sensor);
+    std::vector<Correction> corrections(frames->size());
+    auto realign_every = [&](size_t begin, size_t step) {
+      for (size_t i = begin; i < frames->size(); i += step)
+        if ((*frames)[i].use && static_cast<int>(i) != first_used)
+          corrections[i] = Realign(map, camera, noise, config, (*frames)[i]);
+    };
+    if (config.threads == 2) {
+      std::future<void> odd = std::async(std::launch::async, realign_every, 1, 2);
+      realign_every(0, 2);
+      odd.get();
+    } else {
+      realign_every(0, 1);
+    }
+    MapRefinementPass report;
+    report.map_bytes = map.memory_bytes();
+    double sum_m2 = 0, sum_rad2 = 0;
+    for (size_t i = 0; i < frames->size(); ++i) {
+      RefinementFrame& frame = (*frames)[i];
+      if (!frame.use || static_cast<int>(i) == first_used) continue;
+      if (!corrections[i].applied) {
+        ++report.refused;
+        continue;
+      }
+      ++report.realigned;
+      const double m = corrections[i].T.translation().norm();
+      const double rad = RotationAngle(corrections[i].T.linear());
+      sum_m2 += m * m;
+      sum_rad2 += rad * rad;
+      report.max_correction_m = std::max(report.max_correction_m, m);
+      frame.T_world_sensor = Orthonormalized(frame.T_world_sensor * corrections[i].T);
+    }
+    if (report.realigned > 0) {
+      report.rms_correction_m = std::sqrt(sum_m2 / report.realigned);
+      report.rms_correction_rad = std::sqrt(sum_rad2 / report.realigned);
+    }
+    result.passes.push_back(report);
+    if (on_pass) on_pass(pass, report);
+    if (report.realigned == 0 || report.rms_correction_m < config.min_rms_correction_m) break;
+  }
+  return result;
+}
+
+}  // namespace sightline::core

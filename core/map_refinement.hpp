@@ -1,0 +1,79 @@
+#pragma once
+// Refinement against the map of all frames, after tracking. Sequential tracking aligns each
+// frame to a map of the frames before it only, so its error grows with the path and depends on
+// the order the frames came in (7-Scenes played backwards scores worse than forwards, and the
+// two estimates differ by more than either's error against the reference). Here every pass fuses
+// every tracked frame at its current pose into a fresh TSDF map, then re-aligns each frame to that
+// map rendered at its pose (line-of-sight ICP from the current pose, one level). The map averages
+// all frames, early and late alike, so a frame moves towards where the rest of the run puts its
+// surfaces; a pose that disagrees with the consensus is pulled back, one that agrees stays.
+//
+// Each pass's re-alignments are independent given the map (any thread count gives the same
+// result); the first frame used is not moved, so the world stays its sensor frame, as in
+// tracking. A re-alignment is applied only when it passes the tracker's health check and moves
+// the frame less than max_correction_*: the map was fused at the current poses, so a right
+// correction is small, and a large one is a wrong minimum.
+#include <functional>
+#include <vector>
+
+#include "core/line_of_sight_icp.hpp"
+#include "core/noise_model.hpp"
+#include "core/range_image.hpp"
+#include "core/surface_frame.hpp"
+#include "core/tracker.hpp"
+#include "core/tsdf_volume.hpp"
+
+namespace sightline::core {
+
+struct MapRefinementConfig {
+  int passes = 3;
+  IcpConfig icp;  // each re-alignment's (one level, from the current pose)
+  SurfaceConfig surface;
+  TsdfConfig tsdf;  // a fresh map per pass, of every frame: max_blocks bounds its memory
+  double min_inlier_ratio = 0.3;  // health check, as TrackerConfig's loss_* fields
+  double max_rms_sigmas = 4.0;
+  int max_degenerate_directions = 3;
+  double max_correction_m = 0.05;
+  double max_correction_rad = 0.05;
+  // Passes stop early once a pass's RMS correction falls below this (further passes only jitter).
+  double min_rms_correction_m = 1e-4;
+  int threads = 1;  // 2: the re-alignments of each pass split between two threads (same result)
+};
+
+// The refinement matching a tracker's configuration: its finest-level ICP with a larger sample
+// budget (one level per frame instead of a pyramid), its surfaces, map and health check, and
+// a map 4x as large (it holds the whole run, not the surroundings of the sensor).
+MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker);
+
+// One frame to refine: its range image at the width the map is fused at (see camera below) and
+// its pose. Frames with `use` false (e.g. not tracked: their pose is only a prediction) are
+// neither fused nor moved.
+struct RefinementFrame {
+  RangeImage image;
+  Eigen::Isometry3d T_world_sensor = Eigen::Isometry3d::Identity();
+  bool use = true;
+};
+
+struct MapRefinementPass {
+  int realigned = 0;  // frames moved
+  int refused = 0;    // re-alignments not applied: unhealthy, or a correction beyond the limits
+  double rms_correction_m = 0;  // over the moved frames
+  double max_correction_m = 0;
+  double rms_correction_rad = 0;
+  size_t map_bytes = 0;  // the pass's map
+};
+
+struct MapRefinementResult {
+  std::vector<MapRefinementPass> passes;  // as run (fewer than configured after an early stop)
+  std::string error;                      // bad input; nothing was moved
+  bool ok() const { return error.empty(); }
+};
+
+// Refines the poses of `frames` in place, every image `camera`-sized. `on_pass` (optional) hears
+// of each pass as it ends (for progress output).
+MapRefinementResult RefineAgainstMap(
+    const CameraModel& camera, const NoiseModel& noise, const MapRefinementConfig& config,
+    std::vector<RefinementFrame>* frames,
+    const std::function<void(int pass, const MapRefinementPass&)>& on_pass = {});
+
+}  // namespace sightline::core
