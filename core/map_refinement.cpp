@@ -30,8 +30,7 @@ Correction Realign(const TsdfVolume& map, const CameraModel& camera, const Noise
   const SurfaceFrame model =
       PrepareSurface(frame.image, camera, noise, config.surface,
                      ModelSampleStride(camera.width, camera.height, config.icp));
-  const IcpResult r =
-      AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), config.icp);
+  const IcpResult r = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), config.icp);
   Correction out;
   const bool healthy = r.converged && r.inliers >= config.icp.min_inliers &&
                        r.inliers >= config.min_inlier_ratio * r.samples &&
@@ -73,10 +72,11 @@ MapRefinementResult RefineAgainstMap(
   for (size_t i = 0; i < frames->size(); ++i) {
     const RangeImage& image = (*frames)[i].image;
     if (image.width != camera.width || image.height != camera.height ||
-        image.range_m.size() != pixels || (image.HasIntensity() && image.intensity.size() != pixels))
+        image.range_m.size() != pixels ||
+        (image.HasIntensity() && image.intensity.size() != pixels))
       result.error = "frame " + std::to_string(i) + " is " + std::to_string(image.width) + "x" +
-                     std::to_string(image.height) + ", the camera " +
-                     std::to_string(camera.width) + "x" + std::to_string(camera.height);
+                     std::to_string(image.height) + ", the camera " + std::to_string(camera.width) +
+                     "x" + std::to_string(camera.height);
     if (!result.error.empty()) return result;
     if (first_used < 0 && (*frames)[i].use) first_used = static_cast<int>(i);
   }

@@ -391,9 +391,9 @@ int RunTrack(std::span<const std::string> args) {
     if (!mesh_path.empty() && frame.tracked && (tracked - 1) % mesh_every == 0) {
       if (refine_passes > 0)
         sensor_meshes.emplace_back(
-            i, core::MeshRangeImageInWorld(image, sensor_used.camera, sensor_used.noise,
-                                           Eigen::Isometry3d::Identity(), mesh_width,
-                                           config.surface));
+            i,
+            core::MeshRangeImageInWorld(image, sensor_used.camera, sensor_used.noise,
+                                        Eigen::Isometry3d::Identity(), mesh_width, config.surface));
       else
         mesh.Append(core::MeshRangeImageInWorld(image, sensor_used.camera, sensor_used.noise,
                                                 T_world_sensor, mesh_width, config.surface));
@@ -431,8 +431,8 @@ int RunTrack(std::span<const std::string> args) {
           std::snprintf(line, sizeof line,
                         "%s{\"moved\": %d, \"refused\": %d, \"rms_correction_m\": %.9g, "
                         "\"rms_correction_deg\": %.9g, \"max_correction_m\": %.9g}",
-                        passes_json.empty() ? "" : ", ", p.realigned, p.refused,
-                        p.rms_correction_m, p.rms_correction_rad * 180 / M_PI, p.max_correction_m);
+                        passes_json.empty() ? "" : ", ", p.realigned, p.refused, p.rms_correction_m,
+                        p.rms_correction_rad * 180 / M_PI, p.max_correction_m);
           passes_json += line;
         });
     if (!refined.ok()) return report.Failure("--refine: " + refined.error + " (nothing written)");

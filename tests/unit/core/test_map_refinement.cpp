@@ -43,7 +43,8 @@ Sequence Capture(int frames, uint64_t seed) {
   return s;
 }
 
-std::vector<RefinementFrame> Frames(const Sequence& s, const std::vector<Eigen::Isometry3d>& poses) {
+std::vector<RefinementFrame> Frames(const Sequence& s,
+                                    const std::vector<Eigen::Isometry3d>& poses) {
   std::vector<RefinementFrame> frames;
   for (size_t i = 0; i < s.images.size(); ++i) frames.push_back({s.images[i], poses[i], true});
   return frames;
@@ -73,7 +74,8 @@ TEST(MapRefinement, ScatteredPosesArePulledBackToWhereTheirSurfacesAgree) {
   std::vector<Eigen::Isometry3d> poses = s.truth;
   for (size_t i = 1; i < poses.size(); ++i) {
     const Eigen::Vector3d t = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() * 0.01;
-    const Eigen::Vector3d w = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() * 0.3 * M_PI / 180;
+    const Eigen::Vector3d w =
+        Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() * 0.3 * M_PI / 180;
     poses[i] = poses[i] * MakePose(t, w);
   }
   std::vector<RefinementFrame> frames = Frames(s, poses);
@@ -149,10 +151,10 @@ TEST(MapRefinement, ARunThatComesBackIsMadeConsistentWhereItCloses) {
   const MapRefinementResult result =
       RefineAgainstMap(s.sensor.camera, s.sensor.noise, Config(5), &frames);
   ASSERT_TRUE(result.ok()) << result.error;
-  std::printf("there and back, the paper's tracker: last frame %.2f mm -> %.2f mm, mean %.2f mm "
-              "-> %.2f mm\n",
-              1000 * before_m, 1000 * end_error(), 1000 * mean_before_m,
-              1000 * MeanError(s, frames));
+  std::printf(
+      "there and back, the paper's tracker: last frame %.2f mm -> %.2f mm, mean %.2f mm "
+      "-> %.2f mm\n",
+      1000 * before_m, 1000 * end_error(), 1000 * mean_before_m, 1000 * MeanError(s, frames));
   // The end closes on the start; the drift between does not go away (the mean error stays within
   // a few percent): the map says where frames agree, not where the truth is.
   EXPECT_LT(end_error(), 0.6 * before_m);
@@ -162,7 +164,8 @@ TEST(MapRefinement, ARunThatComesBackIsMadeConsistentWhereItCloses) {
 TEST(MapRefinement, TwoThreadsGiveTheSameResultAndUnusedFramesStayPut) {
   const Sequence s = Capture(12, 4);
   std::vector<Eigen::Isometry3d> poses = s.truth;
-  for (size_t i = 1; i < poses.size(); ++i) poses[i] = poses[i] * MakePose({0.005, 0, 0}, {0, 0, 0});
+  for (size_t i = 1; i < poses.size(); ++i)
+    poses[i] = poses[i] * MakePose({0.005, 0, 0}, {0, 0, 0});
   std::vector<RefinementFrame> one = Frames(s, poses);
   one[5].use = false;
   std::vector<RefinementFrame> two = one;
@@ -182,7 +185,8 @@ TEST(MapRefinement, BadInputIsRefusedAndNothingMoves) {
   poses[2] = poses[2] * MakePose({0.005, 0, 0}, {0, 0, 0});
   std::vector<RefinementFrame> frames = Frames(s, poses);
   frames[1].image = Downsample2x(frames[1].image, 0.03f);
-  MapRefinementResult result = RefineAgainstMap(s.sensor.camera, s.sensor.noise, Config(2), &frames);
+  MapRefinementResult result =
+      RefineAgainstMap(s.sensor.camera, s.sensor.noise, Config(2), &frames);
   EXPECT_FALSE(result.ok());
   EXPECT_NE(result.error.find("frame 1 is 32x32"), std::string::npos) << result.error;
   for (size_t i = 0; i < frames.size(); ++i)
