@@ -9,15 +9,15 @@
 namespace sightline::core {
 namespace {
 
-// A frame's re-alignment against the pass's map: the correction T_old_new (the new pose is the
-// old one times T), not applied when refused.
+// A frame's re-alignment against a map: the correction T (the new pose is the old one times T)
+// and whether it passed the health check.
 struct Correction {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  bool applied = false;
+  bool healthy = false;
 };
 
-Correction Realign(const TsdfVolume& map, const CameraModel& camera, const NoiseModel& noise,
-                   const MapRefinementConfig& config, const RefinementFrame& frame) {
+Correction AlignToMap(const TsdfVolume& map, const CameraModel& camera, const NoiseModel& noise,
+                      const MapRefinementConfig& config, const RefinementFrame& frame) {
   RangeImage rendered;
   rendered.width = camera.width;
   rendered.height = camera.height;
@@ -32,17 +32,21 @@ Correction Realign(const TsdfVolume& map, const CameraModel& camera, const Noise
                      ModelSampleStride(camera.width, camera.height, config.icp));
   const IcpResult r = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), config.icp);
   Correction out;
-  const bool healthy = r.converged && r.inliers >= config.icp.min_inliers &&
-                       r.inliers >= config.min_inlier_ratio * r.samples &&
-                       r.rms_residual_sigmas <= config.max_rms_sigmas &&
-                       r.degeneracy.degenerate_directions <= config.max_degenerate_directions;
-  if (!healthy) return out;
-  if (r.T_scene_model.translation().norm() > config.max_correction_m ||
-      RotationAngle(r.T_scene_model.linear()) > config.max_correction_rad)
-    return out;
   out.T = r.T_scene_model;
-  out.applied = true;
+  out.healthy = r.converged && r.inliers >= config.icp.min_inliers &&
+                r.inliers >= config.min_inlier_ratio * r.samples &&
+                r.rms_residual_sigmas <= config.max_rms_sigmas &&
+                r.degeneracy.degenerate_directions <= config.max_degenerate_directions;
   return out;
+}
+
+// Where a frame aligns to a map of itself alone: not the identity, since the map resamples the
+// frame's surface on the voxel grid. Every frame carries that offset into each pass's alignment.
+Correction SelfOffset(const CameraModel& camera, const NoiseModel& noise,
+                      const MapRefinementConfig& config, const RefinementFrame& frame) {
+  TsdfVolume alone(config.tsdf);
+  alone.Integrate(frame.image.range_m, camera, frame.T_world_sensor);
+  return AlignToMap(alone, camera, noise, config, frame);
 }
 
 }  // namespace
@@ -84,30 +88,45 @@ MapRefinementResult RefineAgainstMap(
     result.error = "passes must be >= 0 and threads 1 or 2";
   if (!result.error.empty() || first_used < 0) return result;
 
+  // Runs fn(i) for every frame that is moved, on one or two threads (each i on one thread).
+  auto for_each_moved = [&](const std::function<void(size_t)>& fn) {
+    auto every = [&](size_t begin, size_t step) {
+      for (size_t i = begin; i < frames->size(); i += step)
+        if ((*frames)[i].use && static_cast<int>(i) != first_used) fn(i);
+    };
+    if (config.threads == 2) {
+      std::future<void> odd = std::async(std::launch::async, every, 1, 2);
+      every(0, 2);
+      odd.get();
+    } else {
+      every(0, 1);
+    }
+  };
+  std::vector<Correction> self(frames->size());
+  if (config.subtract_self_offset)
+    for_each_moved([&](size_t i) { self[i] = SelfOffset(camera, noise, config, (*frames)[i]); });
+
   for (int pass = 0; pass < config.passes; ++pass) {
     TsdfVolume map(config.tsdf);
     for (const RefinementFrame& frame : *frames)
       if (frame.use) map.Integrate(frame.image.range_m, camera, frame.T_world_sensor);
     std::vector<Correction> corrections(frames->size());
-    auto realign_every = [&](size_t begin, size_t step) {
-      for (size_t i = begin; i < frames->size(); i += step)
-        if ((*frames)[i].use && static_cast<int>(i) != first_used)
-          corrections[i] = Realign(map, camera, noise, config, (*frames)[i]);
-    };
-    if (config.threads == 2) {
-      std::future<void> odd = std::async(std::launch::async, realign_every, 1, 2);
-      realign_every(0, 2);
-      odd.get();
-    } else {
-      realign_every(0, 1);
-    }
+    for_each_moved([&](size_t i) {
+      Correction& c = corrections[i];
+      c = AlignToMap(map, camera, noise, config, (*frames)[i]);
+      // A frame whose own offset could not be measured is not moved.
+      if (config.subtract_self_offset) c.healthy = c.healthy && self[i].healthy;
+      if (config.subtract_self_offset) c.T = c.T * self[i].T.inverse();
+      c.healthy = c.healthy && c.T.translation().norm() <= config.max_correction_m &&
+                  RotationAngle(c.T.linear()) <= config.max_correction_rad;
+    });
     MapRefinementPass report;
     report.map_bytes = map.memory_bytes();
     double sum_m2 = 0, sum_rad2 = 0;
     for (size_t i = 0; i < frames->size(); ++i) {
       RefinementFrame& frame = (*frames)[i];
       if (!frame.use || static_cast<int>(i) == first_used) continue;
-      if (!corrections[i].applied) {
+      if (!corrections[i].healthy) {
         ++report.refused;
         continue;
       }

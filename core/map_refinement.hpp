@@ -8,6 +8,14 @@
 // all frames, early and late alike, so a frame moves towards where the rest of the run puts its
 // surfaces; a pose that disagrees with the consensus is pulled back, one that agrees stays.
 //
+// The map resamples every surface on its voxel grid, so even a frame aligned to a map of itself
+// alone comes out off the identity (0.3-0.8 mm on 7-Scenes, up to 2.7 mm on a 64x64 corridor
+// frame); each frame's such offset is measured once, before the passes, and taken out of every
+// pass's correction (subtract_self_offset; 7-Scenes after 6 passes: 2.11 -> 2.08 cm, backwards
+// 2.44 -> 2.38). It does not remove all of the drift the passes add: poses started at the truth
+// of a noisy 64x64 corridor still move ~1.8 mm sideways a pass (noise-free: 0.1-0.4 mm), so
+// there more passes make the estimate worse, not better (docs/registration.md).
+//
 // Each pass's re-alignments are independent given the map (any thread count gives the same
 // result); the first frame used is not moved, so the world stays its sensor frame, as in
 // tracking. A re-alignment is applied only when it passes the tracker's health check and moves
@@ -35,6 +43,9 @@ struct MapRefinementConfig {
   int max_degenerate_directions = 3;
   double max_correction_m = 0.05;
   double max_correction_rad = 0.05;
+  // Take out each frame's offset against a map of itself alone (measured once, at the start
+  // pose): what the resampling on the voxel grid alone moves it by.
+  bool subtract_self_offset = true;
   // Passes stop early once a pass's RMS correction falls below this (further passes only jitter).
   double min_rms_correction_m = 1e-4;
   int threads = 1;  // 2: the re-alignments of each pass split between two threads (same result)

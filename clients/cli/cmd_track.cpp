@@ -80,7 +80,9 @@ constexpr FlagSpec kTrackFlags[] = {
     {"refine", "N",
      "after tracking, N passes of refinement against the map of all frames: each fuses every "
      "tracked frame at its current pose into a fresh map and re-aligns each frame to it "
-     "(default 0 = off; 3-6 measured best). Keeps every frame at the tracked width in memory "
+     "(default 0 = off; 6 was best on 7-Scenes, while on 64x64 simulated runs passes after "
+     "the first can make it worse). Keeps every "
+     "frame at the tracked width in memory "
      "(~0.3 MB per 320x240 frame, twice that with intensity)"},
     {"stats-json", "FILE", "also write a JSON summary: counts, ms/frame (median, p95), per frame"},
     {"threads", "N",

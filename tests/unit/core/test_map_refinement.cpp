@@ -161,6 +161,31 @@ TEST(MapRefinement, ARunThatComesBackIsMadeConsistentWhereItCloses) {
   EXPECT_LT(MeanError(s, frames), 1.1 * mean_before_m);
 }
 
+TEST(MapRefinement, AFrameSeenTwiceFromOnePoseStaysPutOnceItsOwnOffsetIsTakenOut) {
+  // The map resamples a frame's surface on the voxel grid, so a frame aligned to a map of itself
+  // alone does not come out at the identity (2.7 mm here, a corridor frame at 64x64). Two copies of
+  // one frame at one pose make the same map as one: with the offset taken out the copy that may
+  // move stays exactly where it is; without, it moves by the offset.
+  sim::Dp200Config sensor;
+  sensor.exposure = 3.0;
+  sensor.seed = 3;
+  sim::Dp200Simulator dp200(sensor);
+  const Eigen::Isometry3d T = sim::ForwardTrajectory(0.05, 30)[10].T_world_sensor;
+  const RangeImage image = CorrectRange(dp200.Capture(sim::Corridor(), T), sensor.noise).image;
+  const std::vector<RefinementFrame> twice = {{image, T, true}, {image, T, true}};
+  std::vector<RefinementFrame> with = twice, without = twice;
+  MapRefinementConfig config = Config(1);
+  ASSERT_TRUE(RefineAgainstMap(sensor.camera, sensor.noise, config, &with).ok());
+  config.subtract_self_offset = false;
+  ASSERT_TRUE(RefineAgainstMap(sensor.camera, sensor.noise, config, &without).ok());
+  const double with_m = (with[1].T_world_sensor.translation() - T.translation()).norm();
+  const double without_m = (without[1].T_world_sensor.translation() - T.translation()).norm();
+  std::printf("a frame twice from one pose: moved %.4f mm with its offset out, %.2f mm without\n",
+              1000 * with_m, 1000 * without_m);
+  EXPECT_LT(with_m, 1e-6);
+  EXPECT_GT(without_m, 5e-4);
+}
+
 TEST(MapRefinement, TwoThreadsGiveTheSameResultAndUnusedFramesStayPut) {
   const Sequence s = Capture(12, 4);
   std::vector<Eigen::Isometry3d> poses = s.truth;
