@@ -95,7 +95,8 @@ inline bool IntersectRay(const SurfaceFrame& scene, const TrianglePlane* planes,
   return true;
 }
 
-Samples CollectSamples(const SurfaceFrame& model, int stride, Weighting weighting) {
+Samples CollectSamples(const SurfaceFrame& model, int stride, Weighting weighting,
+                       float min_incidence_cos) {
   Samples out;
   std::vector<ModelSample>& samples = out.samples;
   const int w = model.width(), h = model.height();
@@ -109,7 +110,11 @@ Samples CollectSamples(const SurfaceFrame& model, int stride, Weighting weightin
       const int k = v * w + u;
       if (!model.normals[k].allFinite() || !std::isfinite(model.sigma_m[k])) continue;
       const int block = (v / block_px) * blocks_across + u / block_px;
-      const float inv_sigma = 1.0f / model.sigma_m[k];
+      float sigma = model.sigma_m[k];
+      if (min_incidence_cos < 1.0f)
+        sigma *= std::max(std::abs(model.normals[k].dot(model.points[k].normalized())),
+                          min_incidence_cos);
+      const float inv_sigma = 1.0f / sigma;
       samples.push_back({model.points[k], model.normals[k], inv_sigma,
                          static_cast<float>(BaseWeight(weighting, inv_sigma)), block});
     }
@@ -456,8 +461,9 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   if (model.points.empty() || scene.points.empty() || scene.width() < 2 || scene.height() < 2)
     return result;
   assert(scene.normal_stride == 1);  // CompleteNormals: ray hits read any pixel's normal
-  const Samples collected = CollectSamples(
-      model, ModelSampleStride(model.width(), model.height(), config), config.weighting);
+  const Samples collected =
+      CollectSamples(model, ModelSampleStride(model.width(), model.height(), config),
+                     config.weighting, static_cast<float>(config.min_incidence_cos));
   const std::vector<ModelSample>& samples = collected.samples;
   if (static_cast<int>(samples.size()) < config.min_inliers) return result;
   const SampleLanes lanes(samples);

@@ -41,6 +41,12 @@ struct IcpConfig {
   int min_inliers = 30;                  // fewer pairs than this: not converged
   double degenerate_eigen_ratio = 1e-3;  // lambda_min / lambda_max below this: degenerate
   bool freeze_degenerate = false;  // beyond the paper: no update along unconstrained directions
+  // The sigma of a pair's residual n . (y - x): range noise moves a point along its line of
+  // sight, and only |cos| of the angle between the model normal and that line of it is across
+  // the surface. < 1: sigma = range sigma * max(|cos|, min_incidence_cos) in the weights and the
+  // kernel; 1 = the range sigma as it is (the default; 0.5-0.6 measured better on every 7-Scenes
+  // variant and worse on several simulated runs, docs/benchmarks.md).
+  double min_incidence_cos = 1.0;
 };
 
 struct IcpResult {

@@ -47,6 +47,10 @@ constexpr FlagSpec kTrackFlags[] = {
     {"weighting", "W", "none | inv-sigma | inv-var"},
     {"kernel", "K", "robust kernel on top of the weights: none | huber | tukey | cauchy"},
     {"kernel-scale", "S", "kernel threshold in noise sigmas of each pixel (default 3)"},
+    {"incidence-sigma", "C",
+     "a pair's sigma is the range sigma times the |cos| of the angle between its normal and "
+     "line of sight, at least C (0.05-1; default 1 = the range sigma; 0.5-0.6 measured better "
+     "on 7-Scenes, worse on several simulated runs)"},
     {"median", "XxYxT", "spatio-temporal median filter, odd sizes, e.g. 3x3x3 (default off)"},
     {"pyramid", "L", "coarse-to-fine levels, 1 = full resolution only as the paper"},
     {"max-width", "W", "track the image halved until at most W px wide (0 = full resolution)"},
@@ -99,6 +103,7 @@ void PrintTrackUsage(std::FILE* out) {
       "                       [--sensor FILE|tum|7scenes] [--method default|paper] "
       "[--weighting none|inv-sigma|inv-var]\n"
       "                       [--kernel none|huber|tukey|cauchy] [--kernel-scale S] "
+      "[--incidence-sigma C] "
       "[--median XxYxT] [--pyramid L] [--max-width W]\n"
       "                       [--[no-]motion-prior] [--[no-]keyframes] "
       "[--[no-]freeze-degenerate] [--[no-]recovery] [--[no-]wide-starts]\n"
@@ -293,6 +298,11 @@ int RunTrack(std::span<const std::string> args) {
   if (!kernel_scale.ok()) return report.Usage(kernel_scale.error);
   if (!(kernel_scale.value > 0)) return report.Usage("--kernel-scale must be positive");
   config.icp.kernel_scale_sigmas = kernel_scale.value;
+  const FlagNumber incidence = GetDouble(flags, "incidence-sigma", config.icp.min_incidence_cos);
+  if (!incidence.ok()) return report.Usage(incidence.error);
+  if (!(incidence.value >= 0.05 && incidence.value <= 1))
+    return report.Usage("--incidence-sigma must be within 0.05-1");
+  config.icp.min_incidence_cos = incidence.value;
   if (flags.Has("weighting")) {
     const std::string& text = flags.values.find("weighting")->second;
     const std::optional<core::Weighting> weighting = ParseWeighting(text);

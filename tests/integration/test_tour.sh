@@ -127,6 +127,8 @@ expect_one_line_error "bad --weighting" "$SL" track "$tmp/run" -o "$tmp/x.tum" -
 expect_one_line_error "bad --median 3x2x1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --median 3x2x1
 expect_one_line_error "bad --threads 3" "$SL" track "$tmp/run" -o "$tmp/x.tum" --threads 3
 expect_one_line_error "bad --refine -1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --refine -1
+expect_one_line_error "bad --incidence-sigma 0" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
+  --incidence-sigma 0
 expect_one_line_error "bad --voxel 0" "$SL" track "$tmp/run" -o "$tmp/x.tum" --voxel 0
 expect_one_line_error "--truncation under 2 voxels" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
   --model --voxel 0.02 --truncation 0.03

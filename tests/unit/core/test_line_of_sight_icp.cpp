@@ -2,6 +2,7 @@
 // against a brute-force ray-triangle oracle, meshing orientation, and bad-data behaviour.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
 
 #include "core/line_of_sight_icp.hpp"
@@ -137,6 +138,47 @@ TEST(LineOfSightIcp, AllInvalidImageIsNotConverged) {
     EXPECT_EQ(r.inliers, 0);
     EXPECT_TRUE(r.T_scene_model.isApprox(Eigen::Isometry3d::Identity()));
   }
+}
+
+TEST(LineOfSightIcp, TheIncidenceShareOfSigmaWeighsObliquePixelsMore) {
+  // A plane seen obliquely (its normal 30-82 deg off the lines of sight), aligned to itself: the
+  // information along the normal is sum 1/sigma^2 over the pairs. With min_incidence_cos < 1
+  // each pixel's sigma is its range sigma times max(|cos|, floor), so the information grows by
+  // the mean of 1/max(|cos|, floor)^2, weighted by 1/sigma^2.
+  const CameraModel camera = SmallCamera(40, 30);
+  const Eigen::Vector3d n = Eigen::Vector3d(std::sin(0.96), 0, -std::cos(0.96));  // 55 deg tilt
+  RangeImage image(camera.width, camera.height);
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) {
+      const Eigen::Vector3d ray = camera.UnitRay(u, v);
+      // The plane n . p = -1.2 m: the ray meets it at t = -1.2 / (n . ray).
+      const double t = -1.2 / n.dot(ray);
+      image.range_m[image.Index(u, v)] =
+          static_cast<float>(camera.range_kind == RangeKind::kRadial ? t : t * ray.z());
+    }
+  const SurfaceFrame frame = PrepareSurface(image, camera, NoiseModel{});
+  IcpConfig config;
+  config.weighting = Weighting::kInverseVariance;
+  const IcpResult plain = AlignLineOfSight(frame, frame, Eigen::Isometry3d::Identity(), config);
+  config.min_incidence_cos = 0.3;
+  const IcpResult oblique = AlignLineOfSight(frame, frame, Eigen::Isometry3d::Identity(), config);
+  ASSERT_TRUE(plain.converged && oblique.converged);
+  ASSERT_EQ(plain.inliers, oblique.inliers);
+  double sum_w = 0, sum_w_scaled = 0;
+  for (size_t k = 0; k < frame.points.size(); ++k) {
+    if (!frame.normals[k].allFinite()) continue;
+    const double c = std::max(
+        std::abs(static_cast<double>(frame.normals[k].dot(frame.points[k].normalized()))), 0.3);
+    const double w = 1.0 / (static_cast<double>(frame.sigma_m[k]) * frame.sigma_m[k]);
+    sum_w += w;
+    sum_w_scaled += w / (c * c);
+  }
+  const double along_n_plain = n.transpose() * plain.information.topLeftCorner<3, 3>() * n;
+  const double along_n_oblique = n.transpose() * oblique.information.topLeftCorner<3, 3>() * n;
+  std::printf("information along the normal grew %.3fx, expected %.3fx\n",
+              along_n_oblique / along_n_plain, sum_w_scaled / sum_w);
+  EXPECT_GT(sum_w_scaled / sum_w, 1.5);
+  EXPECT_NEAR(along_n_oblique / along_n_plain, sum_w_scaled / sum_w, 0.05 * sum_w_scaled / sum_w);
 }
 
 TEST(RangeMeshing, TrianglesFaceTheSensorAndSkipDiscontinuities) {
