@@ -54,8 +54,8 @@ Correction SelfOffset(const CameraModel& camera, const NoiseModel& noise,
 MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker) {
   MapRefinementConfig config;
   config.icp = tracker.icp;
-  // One level instead of a pyramid, once per pass: twice the tracker's budget (measured on
-  // 7-Scenes: 16000 samples, as good as every pixel of a 320x240 frame).
+  // One level instead of a pyramid, once per pass: twice the tracker's budget (16000 of a
+  // 320x240 frame's 76800 pixels with the default).
   if (config.icp.max_samples > 0) config.icp.max_samples *= 2;
   config.surface = tracker.surface;
   config.tsdf = tracker.tsdf;

@@ -22,6 +22,7 @@
 // the frame less than max_correction_*: the map was fused at the current poses, so a right
 // correction is small, and a large one is a wrong minimum.
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "core/line_of_sight_icp.hpp"

@@ -85,8 +85,7 @@ constexpr FlagSpec kTrackFlags[] = {
      "after tracking, N passes of refinement against the map of all frames: each fuses every "
      "tracked frame at its current pose into a fresh map and re-aligns each frame to it "
      "(default 0 = off; 6 was best on 7-Scenes, while on 64x64 simulated runs passes after "
-     "the first can make it worse). Keeps every "
-     "frame at the tracked width in memory "
+     "the first can make it worse). Keeps every frame at the tracked width in memory "
      "(~0.3 MB per 320x240 frame, twice that with intensity)"},
     {"stats-json", "FILE", "also write a JSON summary: counts, ms/frame (median, p95), per frame"},
     {"threads", "N",
@@ -428,6 +427,10 @@ int RunTrack(std::span<const std::string> args) {
     core::MapRefinementConfig refine_config = core::MapRefinementConfigFor(config);
     refine_config.passes = refine_passes;
     refine_config.threads = threads;
+    std::fprintf(stderr,
+                 "track: refining %d frames against the map of all frames, %d pass(es) "
+                 "(about one more for the frames' own offsets first)\n",
+                 frames, refine_passes);
     const auto refine_start = std::chrono::steady_clock::now();
     std::string passes_json;
     const core::MapRefinementResult refined = core::RefineAgainstMap(
