@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sightline against its peers on the same frames, alternating runs (issue 5, docs/benchmarks.md):
 #   - Sightline's default tracker (frame-to-model), the same refined against the map of all
-#     frames (`--refine 6`, "refined"), the default without the map (`--no-model`) and the
+#     frames (`--refine 6`, "refined"), with the residual's sigma across the surface
+#     (`--incidence-sigma 0.5`, "incidence"), the default without the map (`--no-model`) and the
 #     paper's variant (`sightline track`);
 #   - a projective point-to-plane ICP from PCL 1.13 parts (bench/peer_pcl.cpp; needs libpcl-dev);
 #   - Open3D's point-to-plane ICP (bench/peer_open3d_sequence.py; needs python3-open3d). It reads
@@ -103,16 +104,18 @@ for entry in "${DATASETS[@]}"; do
     o3d_flags=(--points "$WORK/$name.points" --normal-radius 0.2)
   fi
   for round in $(seq "$ROUNDS"); do
-    for tracker in default refined no-model paper pcl open3d; do
+    for tracker in default refined incidence no-model paper pcl open3d; do
       out="$WORK/$name.$tracker.$round.tum"
       case $tracker in
-        default | refined | no-model | paper)
+        default | refined | incidence | no-model | paper)
           # no-model: the default tracker aligning to raw keyframes, without the TSDF map;
           # refined: the default, then 6 passes against the map of all frames (--refine 6), its
-          # ms/frame the tracking median plus the refinement's time divided by the frames
+          # ms/frame the tracking median plus the refinement's time divided by the frames;
+          # incidence: the default with each pair's sigma across the surface (--incidence-sigma)
           method_flags=(--method "$tracker")
           [ "$tracker" = no-model ] && method_flags=(--method default --no-model)
           [ "$tracker" = refined ] && method_flags=(--method default --refine 6)
+          [ "$tracker" = incidence ] && method_flags=(--method default --incidence-sigma 0.5)
           "${PIN[@]}" "$SL" track "$folder" "${sensor_flag[@]}" "${method_flags[@]}" -o "$out" \
             --stats-json "$out.json" >/dev/null 2>&1
           ms=$(/usr/bin/python3 -c 'import json,sys; s = json.load(open(sys.argv[1])); print(s["registration_ms"]["median"] + s.get("refine", {}).get("ms", 0) / s["frames"])' "$out.json") ;;
@@ -162,7 +165,7 @@ EOF
 # frames further than the camera moves, no smooth trajectory can match both sides. Each tracker's
 # round-1 trajectory against the reference with the jumps taken out, and per stretch.
 SEVEN_RUNS=()
-for tracker in default refined no-model paper pcl open3d; do
+for tracker in default refined incidence no-model paper pcl open3d; do
   f="$WORK/7scenes-redkitchen-300.$tracker.1.tum"
   [ -f "$f" ] && SEVEN_RUNS+=("$f")
 done
@@ -195,7 +198,7 @@ if [ ${#SEVEN_RUNS[@]} -gt 0 ]; then
   # back in forward time, against the forward run's (no reference involved).
   echo
   echo "== 7-Scenes: each tracker's backwards estimate against its forward one (round 1)"
-  for tracker in default refined no-model paper pcl open3d; do
+  for tracker in default refined incidence no-model paper pcl open3d; do
     fwd="$WORK/7scenes-redkitchen-300.$tracker.1.tum" back="$WORK/7scenes-reversed.$tracker.1.tum"
     [ -f "$fwd" ] && [ -f "$back" ] || continue
     reverse_in_time "$back" >"$back.forward-time.tum"
