@@ -113,7 +113,7 @@ Samples CollectSamples(const SurfaceFrame& model, int stride, Weighting weightin
       float sigma = model.sigma_m[k];
       if (min_incidence_cos < 1.0f)
         sigma *= std::max(std::abs(model.normals[k].dot(model.points[k].normalized())),
-                          min_incidence_cos);
+                          std::max(min_incidence_cos, 0.01f));
       const float inv_sigma = 1.0f / sigma;
       samples.push_back({model.points[k], model.normals[k], inv_sigma,
                          static_cast<float>(BaseWeight(weighting, inv_sigma)), block});

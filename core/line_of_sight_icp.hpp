@@ -44,8 +44,9 @@ struct IcpConfig {
   // The sigma of a pair's residual n . (y - x): range noise moves a point along its line of
   // sight, and only |cos| of the angle between the model normal and that line of it is across
   // the surface. < 1: sigma = range sigma * max(|cos|, min_incidence_cos) in the weights and the
-  // kernel; 1 = the range sigma as it is (the default; 0.5-0.6 measured better on every 7-Scenes
-  // variant and worse on several simulated runs, docs/benchmarks.md).
+  // kernel (at least 0.01); 1 = the range sigma as it is (the default; 0.6 measured better on
+  // every 7-Scenes variant, 0.5 on all but one, both worse on several simulated runs,
+  // docs/benchmarks.md).
   double min_incidence_cos = 1.0;
 };
 
