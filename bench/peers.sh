@@ -87,6 +87,8 @@ for spec in "robot-run:room:robot-run:3" "sideways:room:lateral:3" "flat-wall:wa
   DATASETS+=("sim-$name|$WORK/$name||points")
 done
 
+# Sightline's variants (see the case below) and the peers, in the order they run and print.
+TRACKERS=(default refined incidence no-model paper pcl open3d)
 RESULTS="$WORK/results.tsv"  # dataset tracker round ms ate rpe_m rpe_deg
 : >"$RESULTS"
 evaluate() {  # GROUND_TRUTH ESTIMATE -> "ate rpe_m rpe_deg"
@@ -104,7 +106,7 @@ for entry in "${DATASETS[@]}"; do
     o3d_flags=(--points "$WORK/$name.points" --normal-radius 0.2)
   fi
   for round in $(seq "$ROUNDS"); do
-    for tracker in default refined incidence no-model paper pcl open3d; do
+    for tracker in "${TRACKERS[@]}"; do
       out="$WORK/$name.$tracker.$round.tum"
       case $tracker in
         default | refined | incidence | no-model | paper)
@@ -165,7 +167,7 @@ EOF
 # frames further than the camera moves, no smooth trajectory can match both sides. Each tracker's
 # round-1 trajectory against the reference with the jumps taken out, and per stretch.
 SEVEN_RUNS=()
-for tracker in default refined incidence no-model paper pcl open3d; do
+for tracker in "${TRACKERS[@]}"; do
   f="$WORK/7scenes-redkitchen-300.$tracker.1.tum"
   [ -f "$f" ] && SEVEN_RUNS+=("$f")
 done
@@ -198,7 +200,7 @@ if [ ${#SEVEN_RUNS[@]} -gt 0 ]; then
   # back in forward time, against the forward run's (no reference involved).
   echo
   echo "== 7-Scenes: each tracker's backwards estimate against its forward one (round 1)"
-  for tracker in default refined incidence no-model paper pcl open3d; do
+  for tracker in "${TRACKERS[@]}"; do
     fwd="$WORK/7scenes-redkitchen-300.$tracker.1.tum" back="$WORK/7scenes-reversed.$tracker.1.tum"
     [ -f "$fwd" ] && [ -f "$back" ] || continue
     reverse_in_time "$back" >"$back.forward-time.tum"

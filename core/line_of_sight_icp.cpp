@@ -544,4 +544,11 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   return result;
 }
 
+bool PairsHealthy(const IcpResult& r, int min_inliers, double min_inlier_ratio,
+                  double max_rms_sigmas, int max_degenerate_directions) {
+  return r.inliers >= min_inliers && r.inliers >= min_inlier_ratio * r.samples &&
+         r.rms_residual_sigmas <= max_rms_sigmas &&
+         r.degeneracy.degenerate_directions <= max_degenerate_directions;
+}
+
 }  // namespace sightline::core

@@ -85,4 +85,11 @@ int ModelSampleStride(int width, int height, const IcpConfig& config);
 IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
                            const Eigen::Isometry3d& T_scene_model_init, const IcpConfig& config);
 
+// Whether a result's pairs look like a registration (convergence aside): at least min_inliers
+// pairs and min_inlier_ratio of the samples, a residual RMS within max_rms_sigmas of the noise
+// model's sigma, and at most max_degenerate_directions unconstrained directions. (A frame
+// without valid pixels has no samples, and 0 >= ratio * 0: min_inliers keeps it out.)
+bool PairsHealthy(const IcpResult& result, int min_inliers, double min_inlier_ratio,
+                  double max_rms_sigmas, int max_degenerate_directions);
+
 }  // namespace sightline::core

@@ -31,13 +31,9 @@ Correction AlignToMap(const TsdfVolume& map, const CameraModel& camera, const No
       PrepareSurface(frame.image, camera, noise, config.surface,
                      ModelSampleStride(camera.width, camera.height, config.icp));
   const IcpResult r = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), config.icp);
-  Correction out;
-  out.T = r.T_scene_model;
-  out.healthy = r.converged && r.inliers >= config.icp.min_inliers &&
-                r.inliers >= config.min_inlier_ratio * r.samples &&
-                r.rms_residual_sigmas <= config.max_rms_sigmas &&
-                r.degeneracy.degenerate_directions <= config.max_degenerate_directions;
-  return out;
+  return {r.T_scene_model,
+          r.converged && PairsHealthy(r, config.icp.min_inliers, config.min_inlier_ratio,
+                                      config.max_rms_sigmas, config.max_degenerate_directions)};
 }
 
 // Where a frame aligns to a map of itself alone: not the identity, since the map resamples the
@@ -114,9 +110,10 @@ MapRefinementResult RefineAgainstMap(
     for_each_moved([&](size_t i) {
       Correction& c = corrections[i];
       c = AlignToMap(map, camera, noise, config, (*frames)[i]);
-      // A frame whose own offset could not be measured is not moved.
-      if (config.subtract_self_offset) c.healthy = c.healthy && self[i].healthy;
-      if (config.subtract_self_offset) c.T = c.T * self[i].T.inverse();
+      if (config.subtract_self_offset) {
+        c.T = c.T * self[i].T.inverse();
+        c.healthy = c.healthy && self[i].healthy;  // an offset not measured: not moved
+      }
       c.healthy = c.healthy && c.T.translation().norm() <= config.max_correction_m &&
                   RotationAngle(c.T.linear()) <= config.max_correction_rad;
     });

@@ -216,12 +216,10 @@ bool Tracker::Healthy(const IcpResult& r) const {
 }
 
 bool Tracker::PairsHealthy(const IcpResult& r) const {
-  // A frame without valid pixels has no samples, and 0 >= ratio * 0: the ICP's own minimum count
-  // keeps it lost (it was reported tracked at the predicted pose, "recovered").
-  return r.inliers >= config_.icp.min_inliers &&
-         r.inliers >= config_.loss_min_inlier_ratio * r.samples &&
-         r.rms_residual_sigmas <= config_.loss_max_rms_sigmas &&
-         r.degeneracy.degenerate_directions <= config_.loss_max_degenerate_directions;
+  // With the ICP's own minimum count a frame without valid pixels stays lost (it was reported
+  // tracked at the predicted pose, "recovered").
+  return core::PairsHealthy(r, config_.icp.min_inliers, config_.loss_min_inlier_ratio,
+                            config_.loss_max_rms_sigmas, config_.loss_max_degenerate_directions);
 }
 
 Eigen::Isometry3d Tracker::Predict(int64_t t_capture_ns) const {

@@ -400,14 +400,15 @@ int RunTrack(std::span<const std::string> args) {
     const Eigen::Isometry3d T_world_sensor = T_world_first * frame.T_world_sensor;
     estimate.push_back({reader.TimestampsS()[i], T_world_sensor});
     if (!mesh_path.empty() && frame.tracked && (tracked - 1) % mesh_every == 0) {
+      // With --refine the pose is not final yet: meshed in the sensor frame, placed later.
+      core::TriangleMesh piece = core::MeshRangeImageInWorld(
+          image, sensor_used.camera, sensor_used.noise,
+          refine_passes > 0 ? Eigen::Isometry3d::Identity() : T_world_sensor, mesh_width,
+          config.surface);
       if (refine_passes > 0)
-        sensor_meshes.emplace_back(
-            i,
-            core::MeshRangeImageInWorld(image, sensor_used.camera, sensor_used.noise,
-                                        Eigen::Isometry3d::Identity(), mesh_width, config.surface));
+        sensor_meshes.emplace_back(i, std::move(piece));
       else
-        mesh.Append(core::MeshRangeImageInWorld(image, sensor_used.camera, sensor_used.noise,
-                                                T_world_sensor, mesh_width, config.surface));
+        mesh.Append(piece);
       ++meshed;
     }
     if (refine_passes > 0) {
