@@ -63,6 +63,10 @@ if(SIGHTLINE_BUILD_TESTS)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_export_points.sh
                    $<TARGET_FILE:sightline_bench_points> $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})
   set_tests_properties(bench.export_points PROPERTIES LABELS integration TIMEOUT 300)
+  add_test(NAME bench.peer_open3d_fusion
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_peer_open3d_fusion.sh
+                   $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(bench.peer_open3d_fusion PROPERTIES LABELS integration TIMEOUT 300)
   add_test(NAME bench.reference_steps
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_reference_steps.sh
                    $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})

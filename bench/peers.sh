@@ -7,7 +7,10 @@
 #   - a projective point-to-plane ICP from PCL 1.13 parts (bench/peer_pcl.cpp; needs libpcl-dev);
 #   - Open3D's point-to-plane ICP (bench/peer_open3d_sequence.py; needs python3-open3d). It reads
 #     7-Scenes' millimetre z-depth itself; the simulated DP200 sequences (radial ranges) reach it
-#     as the range-corrected points bench/sightline_bench_points writes, what the others track.
+#     as the range-corrected points bench/sightline_bench_points writes, what the others track;
+#   - Open3D's frame-to-model tracking ("o3d-tsdf": its dense SLAM's TSDF map and multi-scale
+#     point-to-plane odometry, bench/peer_open3d_fusion.py; needs python3-open3d), on the
+#     7-Scenes sequences only (it reads z-depth PNGs).
 # Datasets: ../shared/data/7scenes-redkitchen-300 when present, and simulated 64x64 DP200
 # sequences written by `sightline simulate`: the robot run, sideways steps, a flat wall seen
 # while moving sideways and while standing still, a corridor walked forward.
@@ -88,7 +91,7 @@ for spec in "robot-run:room:robot-run:3" "sideways:room:lateral:3" "flat-wall:wa
 done
 
 # Sightline's variants (see the case below) and the peers, in the order they run and print.
-TRACKERS=(default refined incidence no-model paper pcl open3d)
+TRACKERS=(default refined incidence no-model paper pcl open3d o3d-tsdf)
 RESULTS="$WORK/results.tsv"  # dataset tracker round ms ate rpe_m rpe_deg
 : >"$RESULTS"
 evaluate() {  # GROUND_TRUTH ESTIMATE -> "ate rpe_m rpe_deg"
@@ -127,6 +130,9 @@ for entry in "${DATASETS[@]}"; do
         open3d)
           [ $HAVE_O3D = 1 ] && { [ "$o3d" = depth ] || [ ${#o3d_flags[@]} -gt 0 ]; } || continue
           ms=$("${PIN[@]}" /usr/bin/python3 "$ROOT/bench/peer_open3d_sequence.py" "$folder" "$out" "${o3d_flags[@]}" | sed -n 's/.* \([0-9.]*\) ms\/frame median.*/\1/p') ;;
+        o3d-tsdf)
+          [ $HAVE_O3D = 1 ] && [ "$o3d" = depth ] || continue
+          ms=$("${PIN[@]}" /usr/bin/python3 "$ROOT/bench/peer_open3d_fusion.py" "$folder" "$out" 2>/dev/null | sed -n 's/.* \([0-9.]*\) ms\/frame median.*/\1/p') ;;
       esac
       read -r ate rpe_m rpe_deg <<<"$(evaluate "$folder/groundtruth.txt" "$out")"
       printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "$tracker" "$round" "$ms" "$ate" "$rpe_m" "$rpe_deg" >>"$RESULTS"
