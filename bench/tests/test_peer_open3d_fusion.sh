@@ -8,14 +8,10 @@
 set -euo pipefail
 SL=$1 ROOT=$2
 DATA="$ROOT/../shared/data/7scenes-redkitchen-300"
-if ! /usr/bin/python3 -c "import open3d" 2>/dev/null; then
-  echo "SKIP: python3-open3d not installed"
-  exit 0
-fi
-if [ ! -f "$DATA/depth.txt" ]; then
-  echo "SKIP: 7-Scenes data absent"
-  exit 0
-fi
+skip=""
+/usr/bin/python3 -c "import open3d" 2>/dev/null || skip="python3-open3d not installed"
+[ -f "$DATA/depth.txt" ] || skip="${skip:+$skip; }7-Scenes data absent"
+[ -z "$skip" ] || { echo "SKIP: $skip"; exit 0; }
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
