@@ -3,15 +3,16 @@
 its KinectFusion-style dense SLAM: a TSDF voxel-block map, each frame aligned by multi-scale
 point-to-plane odometry to the map ray-cast at the previous pose, then fused), written as a TUM
 trajectory for `sightline evaluate`. Depth only, as Sightline tracks: the map's colour is a
-constant grey and is never used.
+constant grey and is never used. The odometry is Open3D's own per-level step, called here
+without the bilateral smoothing that Debian's CPU build of Open3D lacks (see align()).
 
 Usage: peer_open3d_fusion.py DATASET_DIR OUT.tum [--voxel M] [--depth-max M] [--trunc-voxels N]
-                              [--depth-diff M] [--block-count N] [--max-frames N]
+                              [--depth-diff M] [--huber M] [--block-count N] [--max-frames N]
 DATASET_DIR is a TUM-layout folder with groundtruth.txt and a depth.txt naming 16-bit PNG depth
 in millimetres with the 7-Scenes intrinsics (fx = fy = 585, cx = 320, cy = 240; 0 and 65535
 invalid). The defaults are Open3D 0.16's reconstruction-system defaults: 3/512 m voxels, 16^3
-voxel blocks, ranges to 3 m, truncation 8 voxels, pairs within 7 cm, 6/3/1 iterations on three
-scales. The trajectory starts at ground truth's first pose, as `sightline track` does. On the CPU,
+voxel blocks, ranges to 3 m, truncation 8 voxels, pairs within 7 cm, Huber 5 cm, 6/3/1
+iterations on three scales. The trajectory starts at ground truth's first pose, as `sightline track` does. On the CPU,
 single-threaded (OMP_NUM_THREADS=1). Prints ms/frame (median, p95; loading excluded): odometry,
 fusion and the ray-cast for the next frame.
 """
