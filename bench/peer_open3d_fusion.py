@@ -28,7 +28,8 @@ import open3d as o3d  # noqa: E402
 import open3d.core as o3c  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_open3d_sequence import matrix_to_tum, quat_to_matrix, read_list  # noqa: E402
+from peer_open3d_sequence import (SEVEN_SCENES_CAMERA, matrix_to_tum, quat_to_matrix,  # noqa: E402
+                                  read_7scenes_depth, read_list)
 
 
 def main():
@@ -60,8 +61,8 @@ def main():
     T_world_map = quat_to_matrix([float(v) for v in first[1:4]], [float(v) for v in first[4:8]])
 
     device = o3c.Device("CPU:0")
-    width, height = 640, 480
-    K = o3c.Tensor([[585.0, 0, 320.0], [0, 585.0, 240.0], [0, 0, 1]], o3c.float64)
+    width, height, fx, fy, cx, cy = SEVEN_SCENES_CAMERA
+    K = o3c.Tensor([[fx, 0, cx], [0, fy, cy], [0, 0, 1]], o3c.float64)
     model = o3d.t.pipelines.slam.Model(args.voxel, 16, args.block_count,
                                        o3c.Tensor(np.eye(4)), device)
     frame = o3d.t.pipelines.slam.Frame(height, width, K, device)
@@ -105,8 +106,7 @@ def main():
         if not os.path.isfile(image_path):
             print(f"peer_open3d_fusion: frame {i}: no {image_path}", file=sys.stderr)
             return 1
-        raw = np.asarray(o3d.io.read_image(image_path), dtype=np.uint16)
-        raw = np.ascontiguousarray(np.where(raw == 65535, 0, raw).astype(np.uint16))
+        raw = read_7scenes_depth(image_path)
         start = time.perf_counter()
         frame.set_data_from_image("depth", o3d.t.geometry.Image(o3c.Tensor(raw)))
         frame.set_data_from_image("color", grey)

@@ -27,6 +27,17 @@ import numpy as np  # noqa: E402
 import open3d as o3d  # noqa: E402
 
 
+# 7-Scenes' depth camera (width, height, fx, fy, cx, cy) and its millimetre PNGs, read here for
+# both Open3D peers.
+SEVEN_SCENES_CAMERA = (640, 480, 585.0, 585.0, 320.0, 240.0)
+
+
+def read_7scenes_depth(path):
+    """A 7-Scenes depth PNG as uint16 millimetres, 0 where invalid (the files use 0 and 65535)."""
+    raw = np.asarray(o3d.io.read_image(path), dtype=np.uint16)
+    return np.ascontiguousarray(np.where(raw == 65535, 0, raw).astype(np.uint16))
+
+
 def read_list(path):
     rows = []
     with open(path) as f:
@@ -75,7 +86,7 @@ def main():
     gt = read_list(os.path.join(args.dataset, "groundtruth.txt"))
     first = gt[0]
     T_world = quat_to_matrix([float(v) for v in first[1:4]], [float(v) for v in first[4:8]])
-    intrinsic = o3d.camera.PinholeCameraIntrinsic(640, 480, 585.0, 585.0, 320.0, 240.0)
+    intrinsic = o3d.camera.PinholeCameraIntrinsic(*SEVEN_SCENES_CAMERA)
     search = o3d.geometry.KDTreeSearchParamHybrid(radius=args.normal_radius, max_nn=30)
     method = o3d.pipelines.registration.TransformationEstimationPointToPlane()
     criteria = o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=30)
@@ -88,9 +99,7 @@ def main():
             start = time.perf_counter()
             cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz.astype(np.float64)))
         else:
-            raw = np.asarray(o3d.io.read_image(os.path.join(args.dataset, path)), dtype=np.uint16)
-            raw = np.where(raw == 65535, 0, raw).astype(np.uint16)
-            depth = o3d.geometry.Image(raw)
+            depth = o3d.geometry.Image(read_7scenes_depth(os.path.join(args.dataset, path)))
             start = time.perf_counter()
             cloud = o3d.geometry.PointCloud.create_from_depth_image(
                 depth, intrinsic, depth_scale=1000.0, depth_trunc=5.0)
