@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <string>
 #include <vector>
@@ -283,14 +284,47 @@ void RunTurning(const std::vector<Variant>& variants) {
 }  // namespace
 }  // namespace sightline::bench
 
+namespace {
+
+void PrintUsage(std::FILE* to) {
+  std::fprintf(to,
+               "usage: sightline_bench_speed [--from-rest | --in-motion | --turning]"
+               " [--max-samples N]\n"
+               "  the speed-limit sweeps (docs/benchmarks.md); all when no sweep is named\n"
+               "  --max-samples N  the default's per-level ICP sample budget (default %d;"
+               " 0 = every pixel)\n",
+               sightline::core::DefaultTrackerConfig().icp.max_samples);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   sightline::io::KeepFrameBuffersMapped();
-  const std::string mode = argc > 1 ? argv[1] : "";
-  if (argc > 2 ||
-      (!mode.empty() && mode != "--from-rest" && mode != "--in-motion" && mode != "--turning")) {
-    std::fprintf(stderr,
-                 "usage: sightline_bench_speed [--from-rest | --in-motion | --turning]\n"
-                 "  the speed-limit sweeps (docs/benchmarks.md); all when no option is given\n");
+  std::string mode;
+  int max_samples = sightline::core::DefaultTrackerConfig().icp.max_samples;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--help" || arg == "-h") {
+      PrintUsage(stdout);
+      return 0;
+    }
+    if (arg == "--max-samples") {
+      char* end = nullptr;
+      const long n = i + 1 < argc ? std::strtol(argv[i + 1], &end, 10) : -1;
+      if (i + 1 >= argc || *end != '\0' || n < 0 || n > 10'000'000) {
+        std::fprintf(stderr, "sightline_bench_speed: --max-samples needs an integer 0..10000000\n");
+        return 2;
+      }
+      max_samples = static_cast<int>(n);
+      ++i;
+      continue;
+    }
+    if ((arg == "--from-rest" || arg == "--in-motion" || arg == "--turning") && mode.empty()) {
+      mode = arg;
+      continue;
+    }
+    std::fprintf(stderr, "sightline_bench_speed: unexpected argument '%s'\n", arg.c_str());
+    PrintUsage(stderr);
     return 2;
   }
   const bool from_rest = mode.empty() || mode == "--from-rest";
@@ -313,7 +347,8 @@ int main(int argc, char** argv) {
   // The default tracker (core::DefaultTrackerConfig): pyramid, prior, keyframes, inv-var, Huber,
   // degeneracy freeze, recovery, frame-to-model. With two frames the prior has no motion to
   // extrapolate yet, so this measures what the rest adds to a step from rest.
-  const core::TrackerConfig best = core::DefaultTrackerConfig();
+  core::TrackerConfig best = core::DefaultTrackerConfig();
+  best.icp.max_samples = max_samples;
   core::TrackerConfig no_model = best;  // `sightline track --no-model`
   no_model.model = false;
   const std::vector<Variant> variants = {
