@@ -75,4 +75,8 @@ if(SIGHTLINE_BUILD_TESTS)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_pair_fit.sh
                    $<TARGET_FILE:sightline_bench_pair_fit> $<TARGET_FILE:sightline>)
   set_tests_properties(bench.pair_fit PROPERTIES LABELS integration TIMEOUT 60)
+  add_test(NAME bench.speed_limits
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_speed_limits.sh
+                   $<TARGET_FILE:sightline_bench_speed>)
+  set_tests_properties(bench.speed_limits PROPERTIES LABELS integration TIMEOUT 300)
 endif()
