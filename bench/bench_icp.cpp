@@ -192,14 +192,15 @@ void Register() {
         ->Unit(benchmark::kMillisecond);
   }
   // Two ways to bound the cost of high-resolution frames: a fixed model stride, or a budget of
-  // at most ~8000 model pixels per level.
+  // at most ~8000 model pixels per level (the frames are not halved here, so sensor pixels).
   core::TrackerConfig pyramid;
   pyramid.pyramid_levels = 3;
   pyramid.icp.model_stride = 2;
   core::TrackerConfig budget;
   budget.pyramid_levels = 3;
   budget.icp.max_samples = 8000;
-  // The default tracker (core::DefaultTrackerConfig: budget 8000, inv-var, Huber, freeze,
+  // The default tracker (core::DefaultTrackerConfig: 19200 sensor pixels, i.e. 19200 samples of
+  // a 320x240 frame and 4800 of a 640x480 one tracked at 320x240; inv-var, Huber, freeze,
   // keyframes, recovery, frame-to-model), and without the map (sightline track --no-model).
   const core::TrackerConfig best = core::DefaultTrackerConfig();
   core::TrackerConfig no_model = best;

@@ -291,7 +291,7 @@ void PrintUsage(std::FILE* to) {
                "usage: sightline_bench_speed [--from-rest | --in-motion | --turning]"
                " [--max-samples N]\n"
                "  the speed-limit sweeps (docs/benchmarks.md); all when no sweep is named\n"
-               "  --max-samples N  the default's per-level ICP sample budget (default %d;"
+               "  --max-samples N  the default's ICP sample budget in sensor pixels (default %d;"
                " 0 = every pixel)\n",
                sightline::core::DefaultTrackerConfig().icp.max_samples);
 }

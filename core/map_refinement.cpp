@@ -47,11 +47,12 @@ Correction SelfOffset(const CameraModel& camera, const NoiseModel& noise,
 
 }  // namespace
 
-MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker) {
+MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker, const CameraModel& input) {
   MapRefinementConfig config;
-  config.icp = tracker.icp;
-  // One level instead of a pyramid, once per pass: twice the tracker's budget (16000 of a
-  // 320x240 frame's 76800 pixels with the default).
+  // The frames are refined at the width they were tracked at: the finest level's settings.
+  config.icp = FinestIcpConfig(tracker, input);
+  // One level instead of a pyramid, once per pass: twice the tracker's budget (9600 of a
+  // 320x240 frame's 76800 pixels with the default, so every 3rd pixel: 8533).
   if (config.icp.max_samples > 0) config.icp.max_samples *= 2;
   config.surface = tracker.surface;
   config.tsdf = tracker.tsdf;

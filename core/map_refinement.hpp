@@ -52,10 +52,11 @@ struct MapRefinementConfig {
   int threads = 1;  // 2: the re-alignments of each pass split between two threads (same result)
 };
 
-// The refinement matching a tracker's configuration: its finest-level ICP with a larger sample
-// budget (one level per frame instead of a pyramid), its surfaces, map and health check, and
-// a map 4x as large (it holds the whole run, not the surroundings of the sensor).
-MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker);
+// The refinement matching a tracker's configuration for a sensor of `input` size: its
+// finest-level ICP (FinestIcpConfig) with twice the sample budget (one level per frame instead
+// of a pyramid), its surfaces, map and health check, and a map 4x as large (it holds the whole
+// run, not the surroundings of the sensor).
+MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker, const CameraModel& input);
 
 // One frame to refine: its range image at the width the map is fused at (see camera below) and
 // its pose. Frames with `use` false (e.g. not tracked: their pose is only a prediction) are

@@ -35,7 +35,7 @@ TrackerConfig DefaultTrackerConfig() {
   config.icp.kernel = RobustKernel::kHuber;
   config.icp.kernel_scale_sigmas = 3.0;
   config.icp.freeze_degenerate = true;
-  config.icp.max_samples = 8000;
+  config.icp.max_samples = 19200;  // sensor pixels: 160x120 in full, 4800 of a 640x480 frame
   config.max_width_px = 320;
   config.coarse_budget_scales = true;
   config.model = true;
@@ -43,16 +43,44 @@ TrackerConfig DefaultTrackerConfig() {
   return config;
 }
 
-Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config)
-    : input_camera_(camera), noise_(noise), config_(config) {
-  if (config_.model) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
-  CameraModel finest = camera;
-  while (config_.max_width_px > 0 && finest.width > config_.max_width_px) {
+namespace {
+
+// The finest tracked camera for a sensor of `input` size, and how many halvings led to it.
+CameraModel TrackedCamera(const TrackerConfig& config, const CameraModel& input, int* halvings) {
+  CameraModel finest = input;
+  *halvings = 0;
+  while (config.max_width_px > 0 && finest.width > config.max_width_px) {
     const CameraModel coarser = finest.Halved();
     if (coarser.width < kMinLevelWidthPx || coarser.height < kMinLevelWidthPx * 3 / 4) break;
     finest = coarser;
+    ++*halvings;
   }
-  cameras_.push_back(finest);
+  return finest;
+}
+
+}  // namespace
+
+int TrackedHalvings(const TrackerConfig& config, const CameraModel& input) {
+  int halvings = 0;
+  TrackedCamera(config, input, &halvings);
+  return halvings;
+}
+
+IcpConfig FinestIcpConfig(const TrackerConfig& config, const CameraModel& input) {
+  IcpConfig icp = config.icp;
+  if (icp.max_samples > 0)
+    icp.max_samples = std::max(1, icp.max_samples >> (2 * TrackedHalvings(config, input)));
+  return icp;
+}
+
+Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config)
+    : input_camera_(camera),
+      noise_(noise),
+      config_(config),
+      finest_icp_(FinestIcpConfig(config, camera)) {
+  if (config_.model) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
+  int halvings = 0;
+  cameras_.push_back(TrackedCamera(config_, camera, &halvings));
   for (int level = 1; level < std::max(config_.pyramid_levels, 1); ++level) {
     const CameraModel coarser = cameras_.back().Halved();
     // Below ~32 px a level holds too little structure: its ICP locks into wrong minima that the
@@ -142,8 +170,8 @@ void Tracker::MakeScene(Pyramid& pyramid) const {
 }
 
 IcpConfig Tracker::LevelIcpConfig(size_t level, double coarse_distance_scale) const {
-  if (level == 0) return config_.icp;
-  IcpConfig coarse = config_.icp;
+  if (level == 0) return finest_icp_;
+  IcpConfig coarse = finest_icp_;
   coarse.max_iterations = config_.coarse_max_iterations;
   coarse.max_distance_m *= coarse_distance_scale;
   coarse.model_stride = 1;  // coarse levels are small; max_samples still caps their cost
@@ -176,7 +204,7 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
       T = r.T_scene_model;
     }
   }
-  IcpResult fine = AlignLineOfSight(model[0], scene[0], T, config_.icp);
+  IcpResult fine = AlignLineOfSight(model[0], scene[0], T, finest_icp_);
   fine.iterations += coarse_iterations;
   return fine;
 }

@@ -23,7 +23,7 @@
 namespace sightline::core {
 
 struct TrackerConfig {
-  IcpConfig icp;  // used at the finest level
+  IcpConfig icp;  // used at the finest level, its max_samples in sensor pixels (FinestIcpConfig)
   SurfaceConfig surface;
   int pyramid_levels = 1;  // 1 = the paper (full resolution only); each level halves,
                            // down to no less than 32x24 px
@@ -31,7 +31,7 @@ struct TrackerConfig {
                            // halved until at most W px wide (a 640x480 depth frame holds more
                            // pixels than a pose needs, and preparing them costs most of a frame)
   int coarse_max_iterations = 15;        // ICP iterations allowed at each coarser level
-  bool coarse_budget_scales = false;     // icp.max_samples / 4^level at coarser levels (min 500)
+  bool coarse_budget_scales = false;     // the finest budget / 4^level at coarser levels (min 500)
   bool constant_velocity = false;        // false = the paper: start at frame i-1's pose
   bool keyframes = false;                // false = the paper: align to the previous frame; true: to
                                          // the last keyframe, falling back to the previous frame
@@ -80,6 +80,14 @@ struct TrackerConfig {
 // as measured in docs/registration.md and docs/benchmarks.md.
 inline TrackerConfig PaperTrackerConfig() { return TrackerConfig{}; }
 TrackerConfig DefaultTrackerConfig();
+
+// How many times max_width_px halves a frame of `input` size before the finest tracked level.
+int TrackedHalvings(const TrackerConfig& config, const CameraModel& input);
+// config.icp for the finest tracked level of a sensor of `input` size. icp.max_samples counts the
+// sensor's pixels: it is divided by 4 for each halving, since a halved pixel averages four. So
+// one budget samples every pixel of a 160x120 sensor and 4800 of a 640x480 one's 320x240 (the
+// stride's count jumps 4x from 1 to 2, docs/registration.md).
+IcpConfig FinestIcpConfig(const TrackerConfig& config, const CameraModel& input);
 
 // The outcome for one frame.
 struct TrackedFrame {
@@ -255,6 +263,7 @@ class Tracker {
   std::vector<CameraModel> cameras_;  // one per pyramid level in use, finest first
   NoiseModel noise_;
   TrackerConfig config_;
+  IcpConfig finest_icp_;  // FinestIcpConfig(config_, input_camera_)
   int frame_count_ = 0;
   PyramidPtr levels_last_;  // the newest frame
   PyramidPtr reference_;    // the frame new ones are aligned to; null before the first

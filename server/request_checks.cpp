@@ -44,7 +44,9 @@ RequestCheck CheckCreateSession(const v1::CreateSessionRequest& request,
                                 core::TrackerConfig* tracker) {
   std::string error = wire::ValidateSessionName(request.name());
   if (error.empty()) error = wire::ValidateSensor(request.sensor());
-  if (error.empty()) error = wire::FromProto(request.tracker(), tracker);
+  core::CameraModel camera;
+  if (error.empty()) error = wire::FromProto(request.sensor().camera(), &camera);
+  if (error.empty()) error = wire::FromProto(request.tracker(), camera, tracker);
   if (error.empty() && !v1::FrameRetention_IsValid(request.retention()))
     error = "unknown frame retention " + std::to_string(request.retention());
   if (!error.empty()) return Invalid(error);

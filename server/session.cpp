@@ -89,7 +89,7 @@ Session::Session(SessionRow row, const SessionCounts& counts, Store* store, Pose
   // is reported by Restore() on the first frame.
   wire::FromProto(row_.sensor.camera(), &camera_);
   wire::FromProto(row_.sensor.noise(), &noise_);
-  wire::FromProto(row_.tracker, &tracker_config_);
+  wire::FromProto(row_.tracker, camera_, &tracker_config_);
   stats_.set_frames_registered(counts.frames_registered);
   stats_.set_frames_failed(counts.frames_failed);
   stats_.set_frames_received(counts.frames_registered + counts.frames_failed);

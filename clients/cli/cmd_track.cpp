@@ -41,8 +41,9 @@ constexpr FlagSpec kTrackFlags[] = {
     {"sensor", "FILE|NAME", "sensor.json path or preset (tum | 7scenes); default DATASET_DIR's"},
     {"method", "M",
      "default | paper: the measured best tracker (pyramid 3, motion prior, keyframes, inv-var, "
-     "huber, degeneracy freeze, recovery, wide starts, frame-to-model, 8000 samples, at most "
-     "320 px wide) or the paper's (1 level, previous pose, previous frame, inv-sigma, every "
+     "huber, degeneracy freeze, recovery, wide starts, frame-to-model, a budget of 19200 sensor "
+     "pixels, at most 320 px wide) or the paper's (1 level, previous pose, previous frame, "
+     "inv-sigma, every "
      "pixel); the flags below change either"},
     {"weighting", "W", "none | inv-sigma | inv-var"},
     {"kernel", "K", "robust kernel on top of the weights: none | huber | tukey | cauchy"},
@@ -78,8 +79,10 @@ constexpr FlagSpec kTrackFlags[] = {
     {"truncation", "M", "the map's truncation distance, m (default 0.06)"},
     {"stride", "N", "use every N-th model pixel in u and v (default 1)"},
     {"max-samples", "N",
-     "widen the stride so each ICP level uses at most ~N model pixels "
-     "(0 = no cap)"},
+     "the ICP's sample budget in sensor pixels: the stride widens until the finest level uses "
+     "at most ~N, a pixel of a frame halved for --max-width counting as the 4 it averages "
+     "(0 = every pixel). The default's 19200: every pixel of 160x120, 4800 of 640x480 tracked "
+     "at 320x240"},
     {"max-frames", "N", "track only the first N frames (default all)"},
     {"refine", "N",
      "after tracking, N passes of refinement against the map of all frames: each fuses every "
@@ -425,7 +428,8 @@ int RunTrack(std::span<const std::string> args) {
   const double run_ms = MsSince(run_start);
   std::string refine_json;
   if (refine_passes > 0) {
-    core::MapRefinementConfig refine_config = core::MapRefinementConfigFor(config);
+    core::MapRefinementConfig refine_config =
+        core::MapRefinementConfigFor(config, tracker.camera());
     refine_config.passes = refine_passes;
     refine_config.threads = threads;
     std::fprintf(stderr,

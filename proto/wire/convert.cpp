@@ -1,6 +1,8 @@
 #include "proto/wire/convert.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 namespace sightline::wire {
@@ -129,7 +131,7 @@ v1::TrackerParameters DefaultTrackerParameters() {
   p.set_pyramid_levels(3);
   p.set_motion_prior(true);
   p.set_keyframes(true);
-  p.set_max_samples(8000);
+  p.set_sample_budget(19200);
   p.set_max_iterations(30);
   p.set_mesh_every(1);
   p.set_mesh_width(160);
@@ -153,6 +155,7 @@ v1::TrackerParameters Resolved(const v1::TrackerParameters& in) {
     p.set_motion_prior(false);
     p.set_keyframes(false);
     p.set_max_samples(0);
+    p.set_sample_budget(0);
     p.set_max_iterations(30);
   }
   if (p.weighting() == v1::WEIGHTING_UNSPECIFIED) p.set_weighting(v1::WEIGHTING_INVERSE_SIGMA);
@@ -163,13 +166,15 @@ v1::TrackerParameters Resolved(const v1::TrackerParameters& in) {
   return p;
 }
 
-std::string FromProto(const v1::TrackerParameters& in, core::TrackerConfig* out) {
+std::string FromProto(const v1::TrackerParameters& in, const core::CameraModel& camera,
+                      core::TrackerConfig* out) {
   const v1::TrackerParameters p = Resolved(in);
   if (p.method() != v1::TRACKING_METHOD_PAPER && p.method() != v1::TRACKING_METHOD_CUSTOM)
     return "tracker: unknown method " + std::to_string(p.method());
   if (p.pyramid_levels() > 8) return "tracker: pyramid_levels must be 1..8";
   if (p.max_iterations() > 1000) return "tracker: max_iterations must be 1..1000";
   if (p.max_samples() > 10'000'000) return "tracker: max_samples must be at most 10000000";
+  if (p.sample_budget() > 10'000'000) return "tracker: sample_budget must be at most 10000000";
   if (p.mesh_width() > 4096) return "tracker: mesh_width must be at most 4096";
   // What the parameters do not name (robust kernel, degeneracy freeze, loss recovery, wide starts,
   // the tracked width) is the paper's for PAPER and core::DefaultTrackerConfig()'s otherwise.
@@ -192,7 +197,14 @@ std::string FromProto(const v1::TrackerParameters& in, core::TrackerConfig* out)
   config.pyramid_levels = static_cast<int>(p.pyramid_levels());
   config.constant_velocity = p.motion_prior();
   config.keyframes = p.keyframes();
-  config.icp.max_samples = static_cast<int>(p.max_samples());
+  config.icp.max_samples = static_cast<int>(p.sample_budget());
+  if (p.sample_budget() == 0 && p.max_samples() > 0) {
+    // Stored before sample_budget: max_samples counted the tracked level's pixels, which are
+    // the sensor's / 4^halvings (core::FinestIcpConfig divides by that again).
+    const int64_t sensor_pixels = static_cast<int64_t>(p.max_samples())
+                                  << (2 * core::TrackedHalvings(config, camera));
+    config.icp.max_samples = static_cast<int>(std::min<int64_t>(sensor_pixels, 1'000'000'000));
+  }
   config.icp.max_iterations = static_cast<int>(p.max_iterations());
   config.model = p.model();
   *out = config;

@@ -17,9 +17,11 @@ std::string FromProto(const v1::Camera& in, core::CameraModel* out);
 std::string FromProto(const v1::NoiseModel& in, core::NoiseModel* out);
 std::string ValidateSensor(const v1::SensorDescription& sensor);
 
-// The tracker configuration a session's parameters ask for. TRACKING_METHOD_UNSPECIFIED gives
-// the service default (DefaultTrackerParameters); PAPER the paper's tracker.
-std::string FromProto(const v1::TrackerParameters& in, core::TrackerConfig* out);
+// The tracker configuration a session's parameters ask for, for a sensor of `camera` size.
+// TRACKING_METHOD_UNSPECIFIED gives the service default (DefaultTrackerParameters); PAPER the
+// paper's tracker. A legacy max_samples (sample_budget 0) keeps its per-tracked-level meaning.
+std::string FromProto(const v1::TrackerParameters& in, const core::CameraModel& camera,
+                      core::TrackerConfig* out);
 // The service default, spelled out (what a session with method UNSPECIFIED runs).
 v1::TrackerParameters DefaultTrackerParameters();
 // The same parameters with every default made explicit, as stored and reported.

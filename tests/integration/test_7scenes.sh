@@ -15,11 +15,10 @@ trap 'rm -rf "$tmp"' EXIT
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-# --pyramid 3 --max-samples 8000: ~14 ms/frame tracking, ~10 s for the 300 frames on one core
-# (measured: ATE 0.051 m, RPE 0.036 m / 1.25 deg per 1 s; the map at --mesh-width 160 is ~1 M
-# vertices, 47 MB).
-echo "== track 7-Scenes redkitchen (300 frames) --sensor 7scenes --pyramid 3 --max-samples 8000"
-"$SL" track "$DATA" --sensor 7scenes -o "$tmp/t.tum" --pyramid 3 --max-samples 8000 \
+# The default tracker (its pyramid and sample budget spelled out): ~3 ms/frame tracking on one
+# core (docs/benchmarks.md); the map at --mesh-width 160 is ~1 M vertices.
+echo "== track 7-Scenes redkitchen (300 frames) --sensor 7scenes --pyramid 3 --max-samples 19200"
+"$SL" track "$DATA" --sensor 7scenes -o "$tmp/t.tum" --pyramid 3 --max-samples 19200 \
   --mesh "$tmp/map.ply" | tee "$tmp/track.out"
 echo "== evaluate"
 "$SL" evaluate "$DATA/groundtruth.txt" "$tmp/t.tum" | tee "$tmp/eval.out"

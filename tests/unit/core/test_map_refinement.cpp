@@ -58,7 +58,9 @@ double MeanError(const Sequence& s, const std::vector<RefinementFrame>& frames) 
 }
 
 MapRefinementConfig Config(int passes) {
-  MapRefinementConfig config = MapRefinementConfigFor(DefaultTrackerConfig());
+  // Every sequence here is the simulator's 64x64 DP200, which the tracker does not halve.
+  MapRefinementConfig config =
+      MapRefinementConfigFor(DefaultTrackerConfig(), sim::Dp200Config{}.camera);
   config.passes = passes;
   return config;
 }

@@ -6,14 +6,17 @@
 
 #include <cmath>
 #include <cstdio>
+#include <tuple>
 #include <vector>
 
+#include "core/map_refinement.hpp"
 #include "core/range_correction.hpp"
 #include "core/sim/dp200_simulator.hpp"
 #include "core/sim/scenes.hpp"
 #include "core/sim/sim_trajectories.hpp"
 #include "core/tracker.hpp"
 #include "core/trajectory_metrics.hpp"
+#include "test_cameras.hpp"
 
 namespace sightline::core {
 namespace {
@@ -106,6 +109,44 @@ TEST(Tracker, MaxWidthTracksTheHalvedImage) {
   }
   EXPECT_EQ(tracker.LastSurface().width(), 64);
   EXPECT_EQ(tracker.camera().width, 128);
+}
+
+TEST(Tracker, TheSampleBudgetCountsTheSensorsPixels) {
+  // The default budget, 19200 sensor pixels, at the finest tracked level: a 640x480 frame is
+  // halved to 320x240, whose pixels average four each, so 4800 of them; a 160x120 frame is not
+  // halved and keeps every pixel (4800 of them lost half the accuracy in motion).
+  const TrackerConfig config = DefaultTrackerConfig();
+  EXPECT_EQ(TrackedHalvings(config, test::SmallCamera(640, 480)), 1);
+  EXPECT_EQ(TrackedHalvings(config, test::SmallCamera(1280, 960)), 2);
+  EXPECT_EQ(TrackedHalvings(config, test::SmallCamera(160, 120)), 0);
+  EXPECT_EQ(FinestIcpConfig(config, test::SmallCamera(640, 480)).max_samples, 4800);
+  EXPECT_EQ(FinestIcpConfig(config, test::SmallCamera(1280, 960)).max_samples, 1200);
+  EXPECT_EQ(FinestIcpConfig(config, test::SmallCamera(160, 120)).max_samples, 19200);
+  EXPECT_EQ(FinestIcpConfig(PaperTrackerConfig(), test::SmallCamera(640, 480)).max_samples, 0);
+  // The refinement runs at the tracked width with twice the finest budget.
+  EXPECT_EQ(MapRefinementConfigFor(config, test::SmallCamera(640, 480)).icp.max_samples, 9600);
+
+  // What the ICP then samples of a frame of the room, by sensor size.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  for (const auto& [width, height, max_samples] :
+       {std::tuple{160, 120, 160 * 120}, std::tuple{320, 240, 4800}}) {
+    sim::Dp200Config sensor;
+    sensor.exposure = 3.0;
+    sensor.seed = 4;
+    sensor.camera = test::SmallCamera(width, height);
+    TrackerConfig halving = config;
+    halving.max_width_px = 160;  // the 320x240 sensor is tracked at 160x120 too
+    Tracker tracker(sensor.camera, sensor.noise, halving);
+    sim::Dp200Simulator dp200(sensor);
+    TrackedFrame f;
+    for (const StampedPose& pose : sim::LateralTrajectory(/*step_m=*/0.02, /*frames=*/3))
+      f = tracker.Track(CorrectRange(dp200.Capture(room, pose.T_world_sensor), sensor.noise).image);
+    ASSERT_TRUE(f.tracked) << width;
+    EXPECT_EQ(tracker.LastSurface().width(), 160);
+    // Samples are the grid's pixels with a normal and a sigma: most of them, never more.
+    EXPECT_LE(f.icp.samples, max_samples) << width;
+    EXPECT_GT(f.icp.samples, max_samples / 2) << width;
+  }
 }
 
 TEST(Tracker, FlatWallDoesNotDriftAlongTheWallBeyondThePrior) {

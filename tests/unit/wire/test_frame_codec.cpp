@@ -101,11 +101,12 @@ TEST(Convert, PaperAndDefaultTrackerParametersResolve) {
   core::TrackerConfig config;
   v1::TrackerParameters paper;
   paper.set_method(v1::TRACKING_METHOD_PAPER);
-  ASSERT_EQ(FromProto(paper, &config), "");
+  ASSERT_EQ(FromProto(paper, core::CameraModel{}, &config), "");
   EXPECT_EQ(config.pyramid_levels, 1);
   EXPECT_FALSE(config.constant_velocity);
   EXPECT_FALSE(config.keyframes);
-  ASSERT_EQ(FromProto(v1::TrackerParameters{}, &config), "");  // the service default
+  ASSERT_EQ(FromProto(v1::TrackerParameters{}, core::CameraModel{}, &config),
+            "");  // the service default
   EXPECT_EQ(config.pyramid_levels, 3);
   EXPECT_TRUE(config.constant_velocity);
   EXPECT_TRUE(config.keyframes);
@@ -114,7 +115,7 @@ TEST(Convert, PaperAndDefaultTrackerParametersResolve) {
   no_model.set_model(false);
   EXPECT_TRUE(Resolved(no_model).has_model());
   EXPECT_FALSE(Resolved(no_model).model());
-  ASSERT_EQ(FromProto(no_model, &config), "");
+  ASSERT_EQ(FromProto(no_model, core::CameraModel{}, &config), "");
   EXPECT_FALSE(config.model);
   EXPECT_TRUE(config.keyframes);
   // The paper's method and a custom one have no map unless asked for.
@@ -122,7 +123,7 @@ TEST(Convert, PaperAndDefaultTrackerParametersResolve) {
     v1::TrackerParameters unset;
     unset.set_method(method);
     EXPECT_TRUE(Resolved(unset).has_model()) << method;  // every default explicit
-    ASSERT_EQ(FromProto(unset, &config), "");
+    ASSERT_EQ(FromProto(unset, core::CameraModel{}, &config), "");
     EXPECT_FALSE(config.model) << method;
   }
   // Frame-to-model when asked for is kept whatever the method.
@@ -132,17 +133,51 @@ TEST(Convert, PaperAndDefaultTrackerParametersResolve) {
     with_model.set_method(method);
     with_model.set_model(true);
     EXPECT_TRUE(Resolved(with_model).model()) << method;
-    ASSERT_EQ(FromProto(with_model, &config), "");
+    ASSERT_EQ(FromProto(with_model, core::CameraModel{}, &config), "");
     EXPECT_TRUE(config.model) << method;
   }
   v1::TrackerParameters bad;
   bad.set_method(v1::TRACKING_METHOD_CUSTOM);
   bad.set_pyramid_levels(20);
-  EXPECT_NE(FromProto(bad, &config), "");
+  EXPECT_NE(FromProto(bad, core::CameraModel{}, &config), "");
   EXPECT_EQ(ValidateSessionName("robot-1.run_2"), "");
   EXPECT_NE(ValidateSessionName("-x"), "");
   EXPECT_NE(ValidateSessionName("a b"), "");
   EXPECT_NE(ValidateSessionName(std::string(65, 'a')), "");
+}
+
+TEST(Convert, TheSampleBudgetCountsSensorPixelsAndStoredSessionsKeepTheirs) {
+  core::CameraModel vga;  // a 640x480 sensor, tracked at 320x240 (one halving) by default
+  vga.width = 640;
+  vga.height = 480;
+  core::TrackerConfig config;
+  const v1::TrackerParameters defaults = Resolved(v1::TrackerParameters{});
+  EXPECT_EQ(defaults.sample_budget(), 19200u);
+  EXPECT_EQ(defaults.max_samples(), 0u);
+  ASSERT_EQ(FromProto(v1::TrackerParameters{}, vga, &config), "");
+  EXPECT_EQ(config.icp.max_samples, 19200);
+  EXPECT_EQ(core::FinestIcpConfig(config, vga).max_samples, 4800);
+  // A session stored before sample_budget, with the then default max_samples 8000 per tracked
+  // level: it still samples 8000 of the 320x240 level, and 8000 of a 160x120 sensor's.
+  v1::TrackerParameters stored = defaults;
+  stored.set_sample_budget(0);
+  stored.set_max_samples(8000);
+  ASSERT_EQ(FromProto(stored, vga, &config), "");
+  EXPECT_EQ(config.icp.max_samples, 32000);
+  EXPECT_EQ(core::FinestIcpConfig(config, vga).max_samples, 8000);
+  core::CameraModel qqvga;
+  qqvga.width = 160;
+  qqvga.height = 120;
+  ASSERT_EQ(FromProto(stored, qqvga, &config), "");
+  EXPECT_EQ(core::FinestIcpConfig(config, qqvga).max_samples, 8000);
+  // The paper's method samples every pixel; a budget past 10 M is refused.
+  v1::TrackerParameters paper;
+  paper.set_method(v1::TRACKING_METHOD_PAPER);
+  ASSERT_EQ(FromProto(paper, vga, &config), "");
+  EXPECT_EQ(config.icp.max_samples, 0);
+  v1::TrackerParameters huge = defaults;
+  huge.set_sample_budget(20'000'000);
+  EXPECT_NE(FromProto(huge, vga, &config).find("sample_budget"), std::string::npos);
 }
 
 }  // namespace
