@@ -45,16 +45,19 @@ TrackerConfig DefaultTrackerConfig() {
 
 namespace {
 
-// The finest tracked camera for a sensor of `input` size, and how many halvings led to it.
-CameraModel TrackedCamera(const TrackerConfig& config, const CameraModel& input, int* halvings) {
+// The finest tracked camera for a sensor of `input` size (and, if asked, how many halvings led
+// to it).
+CameraModel TrackedCamera(const TrackerConfig& config, const CameraModel& input,
+                          int* halvings = nullptr) {
   CameraModel finest = input;
-  *halvings = 0;
+  int count = 0;
   while (config.max_width_px > 0 && finest.width > config.max_width_px) {
     const CameraModel coarser = finest.Halved();
     if (coarser.width < kMinLevelWidthPx || coarser.height < kMinLevelWidthPx * 3 / 4) break;
     finest = coarser;
-    ++*halvings;
+    ++count;
   }
+  if (halvings) *halvings = count;
   return finest;
 }
 
@@ -79,8 +82,7 @@ Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const Track
       config_(config),
       finest_icp_(FinestIcpConfig(config, camera)) {
   if (config_.model) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
-  int halvings = 0;
-  cameras_.push_back(TrackedCamera(config_, camera, &halvings));
+  cameras_.push_back(TrackedCamera(config_, camera));
   for (int level = 1; level < std::max(config_.pyramid_levels, 1); ++level) {
     const CameraModel coarser = cameras_.back().Halved();
     // Below ~32 px a level holds too little structure: its ICP locks into wrong minima that the

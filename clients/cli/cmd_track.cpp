@@ -43,8 +43,7 @@ constexpr FlagSpec kTrackFlags[] = {
      "default | paper: the measured best tracker (pyramid 3, motion prior, keyframes, inv-var, "
      "huber, degeneracy freeze, recovery, wide starts, frame-to-model, a budget of 19200 sensor "
      "pixels, at most 320 px wide) or the paper's (1 level, previous pose, previous frame, "
-     "inv-sigma, every "
-     "pixel); the flags below change either"},
+     "inv-sigma, every pixel); the flags below change either"},
     {"weighting", "W", "none | inv-sigma | inv-var"},
     {"kernel", "K", "robust kernel on top of the weights: none | huber | tukey | cauchy"},
     {"kernel-scale", "S", "kernel threshold in noise sigmas of each pixel (default 3)"},
