@@ -311,7 +311,7 @@ int main(int argc, char** argv) {
     if (arg == "--max-samples") {
       char* end = nullptr;
       const long n = i + 1 < argc ? std::strtol(argv[i + 1], &end, 10) : -1;
-      if (i + 1 >= argc || *end != '\0' || n < 0 || n > 10'000'000) {
+      if (i + 1 >= argc || end == argv[i + 1] || *end != '\0' || n < 0 || n > 10'000'000) {
         std::fprintf(stderr, "sightline_bench_speed: --max-samples needs an integer 0..10000000\n");
         return 2;
       }

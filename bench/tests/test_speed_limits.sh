@@ -18,6 +18,7 @@ for bad in "--max-samples" "--max-samples -1" "--max-samples 12x" "--fast" "--in
   if "$SPEED" $bad >"$tmp/out" 2>"$tmp/err"; then fail "'$bad' should be refused"; fi
   [ -s "$tmp/err" ] || fail "'$bad' should say why on stderr"
 done
+if "$SPEED" --max-samples "" >"$tmp/out" 2>"$tmp/err"; then fail "an empty --max-samples should be refused"; fi
 
 "$SPEED" --in-motion | tee "$tmp/sweep"
 read -r side fwd <<<"$(awk '/^Summary in motion/ { s = 1 } s && $1 == "default" && $2 == "160x120" { print $3, $4 }' "$tmp/sweep")"
