@@ -1,6 +1,7 @@
 #pragma once
 // The DATASET_DIR [--sensor NAME|FILE] arguments of the peer tools, read as `sightline track`
 // reads them: a preset name (tum | 7scenes) or a sensor.json path, else the folder's own.
+#include <cstdio>
 #include <optional>
 #include <string>
 
@@ -14,23 +15,12 @@ namespace sightline::bench {
 inline std::optional<io::DatasetReader> OpenDatasetArgument(const std::string& folder,
                                                             const char* sensor_value,
                                                             std::string* error) {
-  std::optional<io::SensorDescription> sensor;
-  if (sensor_value) {
-    sensor = io::SensorPreset(sensor_value);
-    if (!sensor) {
-      const io::SensorLoadResult loaded = io::LoadSensorFile(sensor_value);
-      if (!loaded.ok()) {
-        *error = loaded.error;
-        return std::nullopt;
-      }
-      sensor = loaded.sensor;
-    }
-  }
-  io::DatasetOpenResult opened = io::DatasetReader::Open(folder, sensor);
+  io::DatasetOpenResult opened = io::OpenDataset(folder, sensor_value ? sensor_value : "");
   if (!opened.ok()) {
     *error = opened.error;
     return std::nullopt;
   }
+  if (!opened.note.empty()) std::fprintf(stderr, "%s\n", opened.note.c_str());
   return std::move(opened.reader);
 }
 

@@ -1,10 +1,11 @@
 // Dataset folders (io::DatasetReader): index files, sensor.json, ground truth and the PNG frames
 // they name, written to a scratch folder per input. Input: fuzz::Fields, in this order:
-//   flags (bit 0: supply a 8x6 sensor instead of reading sensor.json), sensor.json, depth.txt,
-//   intensity.txt, groundtruth.txt, depth/0.png, depth/1.png, intensity/0.png
+//   flags (bit 0: supply a 8x6 sensor instead of reading sensor.json; bit 1: supply it as a
+//   preset, which reads camera-intrinsics.txt), sensor.json, depth.txt, intensity.txt,
+//   groundtruth.txt, depth/0.png, depth/1.png, intensity/0.png, camera-intrinsics.txt
 // (an empty field: that file is absent). Checks: an opened dataset has frames with matching
-// stamps; every frame that loads has the sensor's size, ranges NaN or finite >= 0, and
-// intensity empty or one value per pixel.
+// stamps and a usable camera; every frame that loads has the sensor's size, ranges NaN or
+// finite >= 0, and intensity empty or one value per pixel.
 #include <cmath>
 
 #include "fuzz/fuzz_support.hpp"
@@ -14,8 +15,9 @@ using namespace sightline;
 
 namespace {
 
-constexpr const char* kFiles[] = {"sensor.json", "depth.txt",   "intensity.txt",  "groundtruth.txt",
-                                  "depth/0.png", "depth/1.png", "intensity/0.png"};
+constexpr const char* kFiles[] = {
+    "sensor.json", "depth.txt",   "intensity.txt",   "groundtruth.txt",
+    "depth/0.png", "depth/1.png", "intensity/0.png", io::kCameraIntrinsicsFileName};
 
 io::SensorDescription SmallSensor() {
   io::SensorDescription sensor = *io::SensorPreset("tum");
@@ -40,7 +42,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::optional<io::SensorDescription> sensor;
   if (!flags.empty() && (flags[0] & 1)) sensor = SmallSensor();
 
-  const io::DatasetOpenResult opened = io::DatasetReader::Open(dir.Path(), sensor);
+  const io::SensorSource source =
+      !flags.empty() && (flags[0] & 2) ? io::SensorSource::kPreset : io::SensorSource::kDescription;
+
+  const io::DatasetOpenResult opened = io::DatasetReader::Open(dir.Path(), sensor, source);
   if (!opened.ok()) {
     FUZZ_CHECK(!opened.error.empty() && !opened.reader);
     return 0;
@@ -49,6 +54,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   FUZZ_CHECK(reader.FrameCount() >= 1);
   FUZZ_CHECK(reader.TimestampsS().size() == static_cast<size_t>(reader.FrameCount()));
   const core::CameraModel& camera = reader.Sensor().camera;
+  FUZZ_CHECK(io::ValidateSensor(reader.Sensor()).empty());
   const size_t pixels = static_cast<size_t>(camera.width) * camera.height;
   for (int i = 0; i < std::min(reader.FrameCount(), 4); ++i) {
     const io::FrameLoadResult frame = reader.LoadFrame(i);

@@ -203,6 +203,9 @@ void Dataset() {
       Fields({std::string(1, '\1'), "", depth, "", "", png0, png1, ""}));
   Put("fuzz_dataset", "wrong-size",
       Fields({std::string(1, '\1'), "", "0 depth/0.png\n", "", "", Png16(4, 4, 1), "", ""}));
+  Put("fuzz_dataset", "preset-intrinsics",
+      Fields(
+          {std::string(1, '\3'), "", depth, "", "", png0, png1, "", "7 0 3.5\n0 7 2.5\n0 0 1\n"}));
 }
 
 void SensorJson() {

@@ -9,6 +9,7 @@
 #include <system_error>
 
 #include "core/tum_format.hpp"
+#include "io/camera_intrinsics_file.hpp"
 #include "io/png16.hpp"
 
 namespace sightline::io {
@@ -67,10 +68,71 @@ uint16_t IntensityToRaw(float intensity, double intensity_scale) {
   return static_cast<uint16_t>(std::clamp(raw, 0.0, 65535.0));
 }
 
+std::string Decimal(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", value);
+  return text;
+}
+
+std::string CameraText(const core::CameraModel& c) {
+  return std::to_string(c.width) + "x" + std::to_string(c.height) + ", fx " + Decimal(c.fx) +
+         ", fy " + Decimal(c.fy) + ", cx " + Decimal(c.cx) + ", cy " + Decimal(c.cy);
+}
+
+// The camera a preset `sensor` takes from `folder`'s camera-intrinsics.txt and its first frame
+// (`first_frame`). Returns an error, or empty with *note saying what was used.
+std::string ApplyFolderIntrinsics(const std::string& folder, const std::string& first_frame,
+                                  SensorDescription* sensor, std::string* note) {
+  const std::string file = (fs::path(folder) / kCameraIntrinsicsFileName).string();
+  std::error_code ec;
+  if (!fs::exists(file, ec)) return {};
+  const CameraIntrinsicsLoadResult loaded = LoadCameraIntrinsicsFile(file);
+  if (!loaded.ok())
+    return loaded.error + " (correct it, remove it, or describe the camera in a sensor.json)";
+  const Png16ReadResult frame = ReadPng16(first_frame);
+  if (!frame.ok()) return frame.error;
+  const core::CameraModel preset = sensor->camera;
+  core::CameraModel& camera = sensor->camera;
+  camera.width = frame.image.width;
+  camera.height = frame.image.height;
+  camera.fx = loaded.intrinsics.fx;
+  camera.fy = loaded.intrinsics.fy;
+  camera.cx = loaded.intrinsics.cx;
+  camera.cy = loaded.intrinsics.cy;
+  if (std::string problem = ValidateSensor(*sensor); !problem.empty()) return file + ": " + problem;
+  // A principal point off the image is a matrix for another resolution (or no matrix at all).
+  if (!(camera.cx >= 0 && camera.cx <= camera.width && camera.cy >= 0 &&
+        camera.cy <= camera.height))
+    return file + ": principal point (" + Decimal(camera.cx) + ", " + Decimal(camera.cy) +
+           ") lies outside the " + std::to_string(camera.width) + "x" +
+           std::to_string(camera.height) + " frames";
+  const bool same = camera.width == preset.width && camera.height == preset.height &&
+                    camera.fx == preset.fx && camera.fy == preset.fy && camera.cx == preset.cx &&
+                    camera.cy == preset.cy;
+  *note = "camera from " + file + ": " + CameraText(camera) +
+          (same ? " (the same as the " + sensor->name + " preset's)"
+                : " (instead of the " + sensor->name + " preset's " + CameraText(preset) + ")");
+  return {};
+}
+
 }  // namespace
 
+DatasetOpenResult OpenDataset(const std::string& folder, const std::string& sensor_argument) {
+  if (sensor_argument.empty()) return DatasetReader::Open(folder);
+  if (std::optional<SensorDescription> preset = SensorPreset(sensor_argument))
+    return DatasetReader::Open(folder, preset, SensorSource::kPreset);
+  SensorLoadResult loaded = LoadSensorFile(sensor_argument);
+  if (!loaded.ok()) {
+    DatasetOpenResult result;
+    result.error = "--sensor: " + loaded.error;
+    return result;
+  }
+  return DatasetReader::Open(folder, loaded.sensor);
+}
+
 DatasetOpenResult DatasetReader::Open(const std::string& folder,
-                                      const std::optional<SensorDescription>& sensor) {
+                                      const std::optional<SensorDescription>& sensor,
+                                      SensorSource source) {
   DatasetOpenResult result;
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) {
@@ -126,6 +188,15 @@ DatasetOpenResult DatasetReader::Open(const std::string& folder,
     if (!fs::is_regular_file(reader.depth_paths_.back(), ec)) {
       result.error = depth_index + ": frame at t=" + std::to_string(entry.t_s) + ": " +
                      reader.depth_paths_.back() + " does not exist";
+      return result;
+    }
+  }
+
+  if (sensor && source == SensorSource::kPreset) {
+    if (std::string e =
+            ApplyFolderIntrinsics(folder, reader.depth_paths_[0], &reader.sensor_, &result.note);
+        !e.empty()) {
+      result.error = e;
       return result;
     }
   }

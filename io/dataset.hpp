@@ -5,6 +5,8 @@
 //   intensity.txt    optional, same form; matched to depth frames by nearest stamp (<= 0.02 s)
 //   groundtruth.txt  optional TUM trajectory (T_world_sensor)
 //   sensor.json      the SensorDescription (docs/sensor-format.md), unless the caller supplies one
+//   camera-intrinsics.txt  optional 3x3 camera matrix (io/camera_intrinsics_file.hpp), read when
+//                    the caller supplies a preset sensor (see SensorSource)
 #include <bitset>
 #include <cstdint>
 #include <fstream>
@@ -26,7 +28,15 @@ struct FrameLoadResult {
   bool ok() const { return error.empty(); }
 };
 
+inline constexpr char kCameraIntrinsicsFileName[] = "camera-intrinsics.txt";
+
 struct DatasetOpenResult;
+
+// Where a supplied sensor comes from. A sensor.json describes one camera exactly; a preset
+// (SensorPreset) only a kind of camera, e.g. a Kinect at its typical intrinsics: for a preset the
+// folder's camera-intrinsics.txt, when there is one, gives the focal lengths and principal point,
+// and the first depth frame the image size.
+enum class SensorSource { kDescription, kPreset };
 
 class DatasetReader {
  public:
@@ -34,7 +44,8 @@ class DatasetReader {
   // sensor.json unless `sensor` is given (which then wins over any sensor.json). Errors name the
   // file and, for index files, the line.
   static DatasetOpenResult Open(const std::string& folder,
-                                const std::optional<SensorDescription>& sensor = std::nullopt);
+                                const std::optional<SensorDescription>& sensor = std::nullopt,
+                                SensorSource source = SensorSource::kDescription);
 
   int FrameCount() const { return static_cast<int>(timestamps_s_.size()); }
   const std::vector<double>& TimestampsS() const { return timestamps_s_; }  // depth stamps, s
@@ -62,8 +73,14 @@ class DatasetReader {
 struct DatasetOpenResult {
   std::optional<DatasetReader> reader;
   std::string error;
+  std::string note;  // what a user should be told, e.g. the camera camera-intrinsics.txt gave
   bool ok() const { return error.empty(); }
 };
+
+// A folder as the tools' `DIR [--sensor NAME|FILE]` arguments name it: `sensor_argument` a
+// preset's name (SensorPresetNames, read as SensorSource::kPreset), a sensor.json path, or empty
+// for the folder's own sensor.json. Errors about the argument start with "--sensor: ".
+DatasetOpenResult OpenDataset(const std::string& folder, const std::string& sensor_argument);
 
 struct DatasetCreateResult;
 

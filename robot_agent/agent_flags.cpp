@@ -29,7 +29,9 @@ constexpr FlagSpec kFlags[] = {
     {"insecure-plaintext", nullptr,
      "no TLS, for a development server on loopback (also $SIGHTLINE_INSECURE_PLAINTEXT=1)"},
     {"source", "SRC", "sim | replay:DIR | usb[:VID:PID] (required); see above"},
-    {"sensor", "FILE|PRESET", "replay: sensor JSON or preset (tum, 7scenes) over DIR/sensor.json"},
+    {"sensor", "FILE|PRESET",
+     "replay: sensor JSON or preset (tum, 7scenes; with DIR/camera-intrinsics.txt if present) "
+     "over DIR/sensor.json"},
     {"frames", "N", "at most N frames in all (default: the whole source)"},
     {"rate", "HZ|max", "capture rate; max: as fast as the source goes (default max)"},
     {"spool", "DIR", "spool directory (default $XDG_STATE_HOME/sightline/agent/NAME)"},

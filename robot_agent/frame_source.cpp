@@ -1,5 +1,6 @@
 #include "robot_agent/frame_source.hpp"
 
+#include <cstdio>
 #include <utility>
 
 #include "robot_agent/replay_source.hpp"
@@ -50,23 +51,12 @@ SourceOpenResult OpenFrameSource(const SourceOptions& options) {
     return usage("--source: expected sim, replay:DIR or usb[:VID:PID], got '" + options.spec + "'");
   const std::string folder = options.spec.substr(7);
   if (folder.empty()) return usage("--source replay:DIR: the directory is missing");
-  std::optional<io::SensorDescription> sensor;
-  if (options.sensor) {
-    sensor = io::SensorPreset(*options.sensor);
-    if (!sensor) {
-      io::SensorLoadResult loaded = io::LoadSensorFile(*options.sensor);
-      if (!loaded.ok()) {
-        result.error = "--sensor: " + loaded.error;
-        return result;
-      }
-      sensor = std::move(loaded.sensor);
-    }
-  }
-  io::DatasetOpenResult opened = io::DatasetReader::Open(folder, sensor);
+  io::DatasetOpenResult opened = io::OpenDataset(folder, options.sensor.value_or(""));
   if (!opened.ok()) {
     result.error = opened.error;
     return result;
   }
+  if (!opened.note.empty()) std::fprintf(stderr, "sightline-agent: %s\n", opened.note.c_str());
   result.source = std::make_unique<ReplaySource>(std::move(*opened.reader), options.spec,
                                                  options.max_frames, options.start_index);
   return result;

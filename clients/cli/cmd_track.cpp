@@ -38,7 +38,9 @@ constexpr FlagSpec kTrackFlags[] = {
      "mesh each frame halved until at most W pixels wide (default 160; "
      "0 = full resolution)"},
     {"ascii-ply", "", "write the mesh as ASCII PLY (default binary little-endian)"},
-    {"sensor", "FILE|NAME", "sensor.json path or preset (tum | 7scenes); default DATASET_DIR's"},
+    {"sensor", "FILE|NAME",
+     "sensor.json path or preset (tum | 7scenes; a preset takes DATASET_DIR/camera-intrinsics.txt "
+     "when there is one); default DATASET_DIR's sensor.json"},
     {"method", "M",
      "default | paper: the measured best tracker (pyramid 3, motion prior, keyframes, inv-var, "
      "huber, degeneracy freeze, recovery, wide starts, frame-to-model, a budget of 19200 sensor "
@@ -322,18 +324,10 @@ int RunTrack(std::span<const std::string> args) {
     median.emplace(*median_config);
   }
 
-  std::optional<io::SensorDescription> sensor;
-  if (flags.Has("sensor")) {
-    const std::string& text = flags.values.find("sensor")->second;
-    sensor = io::SensorPreset(text);
-    if (!sensor) {
-      io::SensorLoadResult loaded = io::LoadSensorFile(text);
-      if (!loaded.ok()) return report.Failure("--sensor: " + loaded.error);
-      sensor = std::move(loaded.sensor);
-    }
-  }
-  io::DatasetOpenResult opened = io::DatasetReader::Open(dataset_dir, sensor);
+  io::DatasetOpenResult opened = io::OpenDataset(
+      dataset_dir, flags.Has("sensor") ? flags.values.find("sensor")->second : std::string());
   if (!opened.ok()) return report.Failure(opened.error);
+  if (!opened.note.empty()) std::fprintf(stderr, "track: %s\n", opened.note.c_str());
   const io::DatasetReader& reader = *opened.reader;
   const io::SensorDescription& sensor_used = reader.Sensor();
   const int frames =

@@ -19,10 +19,14 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 # core (docs/benchmarks.md); the map at --mesh-width 160 is ~1 M vertices.
 echo "== track 7-Scenes redkitchen (300 frames) --sensor 7scenes --pyramid 3 --max-samples 19200"
 "$SL" track "$DATA" --sensor 7scenes -o "$tmp/t.tum" --pyramid 3 --max-samples 19200 \
-  --mesh "$tmp/map.ply" | tee "$tmp/track.out"
+  --mesh "$tmp/map.ply" 2>"$tmp/track.err" | tee "$tmp/track.out"
+cat "$tmp/track.err" >&2
 echo "== evaluate"
 "$SL" evaluate "$DATA/groundtruth.txt" "$tmp/t.tum" | tee "$tmp/eval.out"
 
+camera="track: camera from $DATA/camera-intrinsics.txt: 640x480, fx 585, fy 585, cx 320, cy 240 (the same as the 7scenes preset's)"
+echo "check: the folder's camera-intrinsics.txt is read and said so"
+grep -qxF "$camera" "$tmp/track.err" || fail "expected the line '$camera' on stderr"
 processed=$(awk '$1 == "track:" && $3 == "frames," {print $2}' "$tmp/track.out")
 echo "check: all 300 frames processed (got $processed)"
 [ "$processed" = 300 ] || fail "expected 300 frames processed, got '$processed'"

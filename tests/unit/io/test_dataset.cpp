@@ -177,11 +177,69 @@ TEST_F(DatasetTest, OpenErrorsAreClear) {
             std::string::npos);
 }
 
+TEST_F(DatasetTest, APresetTakesTheFolderCameraIntrinsics) {
+  const std::string folder = Folder("kinect");
+  {
+    DatasetCreateResult created = DatasetWriter::Create(folder, SmallSensor());
+    ASSERT_TRUE(created.ok()) << created.error;
+    ASSERT_EQ(created.writer->WriteFrame(SyntheticFrame(0, false)), "");
+  }
+  // Without camera-intrinsics.txt the preset's 640x480 camera meets 8x6 frames.
+  const DatasetOpenResult bare = OpenDataset(folder, "tum");
+  ASSERT_TRUE(bare.ok()) << bare.error;
+  EXPECT_EQ(bare.note, "");
+  EXPECT_NE(bare.reader->LoadFrame(0).error.find("8x6 but the sensor is 640x480"),
+            std::string::npos);
+
+  const std::string intrinsics = folder + "/camera-intrinsics.txt";
+  std::ofstream(intrinsics) << "7 0 3.25\n0 7.5 2.4\n0 0 1\n";
+  const DatasetOpenResult preset = OpenDataset(folder, "tum");
+  ASSERT_TRUE(preset.ok()) << preset.error;
+  const core::CameraModel& camera = preset.reader->Sensor().camera;
+  EXPECT_EQ(camera.width, 8);  // from the first frame
+  EXPECT_EQ(camera.height, 6);
+  EXPECT_EQ(camera.fx, 7);
+  EXPECT_EQ(camera.fy, 7.5);
+  EXPECT_EQ(camera.cx, 3.25);
+  EXPECT_EQ(camera.cy, 2.4);
+  EXPECT_EQ(camera.range_kind, core::RangeKind::kZDepth);  // the rest stays the preset's
+  EXPECT_EQ(preset.reader->Sensor().depth_scale, 5000);
+  EXPECT_EQ(preset.note, "camera from " + intrinsics +
+                             ": 8x6, fx 7, fy 7.5, cx 3.25, cy 2.4 (instead of the tum preset's "
+                             "640x480, fx 525, fy 525, cx 319.5, cy 239.5)");
+  EXPECT_TRUE(preset.reader->LoadFrame(0).ok());
+
+  // A sensor.json describes its camera exactly: the folder's own and one named by --sensor.
+  for (const std::string& argument : {std::string(), folder + "/sensor.json"}) {
+    const DatasetOpenResult described = OpenDataset(folder, argument);
+    ASSERT_TRUE(described.ok()) << described.error;
+    EXPECT_EQ(described.reader->Sensor().camera.fx, 8) << argument;
+    EXPECT_EQ(described.note, "") << argument;
+  }
+  EXPECT_EQ(DatasetReader::Open(folder, SensorPreset("tum")).reader->Sensor().camera.fx, 525);
+
+  // A matrix that cannot be this camera's is refused, naming the file.
+  std::ofstream(intrinsics) << "585 0 320\n0 585 240\n0 0 1\n";  // a 640x480 camera's
+  EXPECT_EQ(OpenDataset(folder, "7scenes").error,
+            intrinsics + ": principal point (320, 240) lies outside the 8x6 frames");
+  std::ofstream(intrinsics) << "7 0 3.25 0 7.5 2.4\n";
+  EXPECT_EQ(OpenDataset(folder, "7scenes").error,
+            intrinsics +
+                ": expected a 3x3 camera matrix (9 numbers), found 6 (correct it, remove it, or "
+                "describe the camera in a sensor.json)");
+  EXPECT_EQ(OpenDataset(folder, folder + "/nope.json").error,
+            "--sensor: " + folder + "/nope.json: cannot open for reading");
+}
+
 TEST(Dataset, Reads7ScenesRedkitchen) {
   const std::string folder = std::string(SIGHTLINE_SHARED_DATA_DIR) + "/7scenes-redkitchen-300";
   if (!fs::is_directory(folder)) GTEST_SKIP() << "shared data absent: " << folder;
-  const DatasetOpenResult opened = DatasetReader::Open(folder, SensorPreset("7scenes"));
+  const DatasetOpenResult opened = OpenDataset(folder, "7scenes");
   ASSERT_TRUE(opened.ok()) << opened.error;
+  // Its camera-intrinsics.txt agrees with the preset.
+  EXPECT_EQ(opened.note, "camera from " + folder +
+                             "/camera-intrinsics.txt: 640x480, fx 585, fy 585, cx 320, cy 240 "
+                             "(the same as the 7scenes preset's)");
   const DatasetReader& reader = *opened.reader;
   EXPECT_EQ(reader.FrameCount(), 300);
   EXPECT_FALSE(reader.HasIntensity());
