@@ -20,7 +20,7 @@ inline std::optional<io::DatasetReader> OpenDatasetArgument(const std::string& f
     *error = opened.error;
     return std::nullopt;
   }
-  if (!opened.note.empty()) std::fprintf(stderr, "%s\n", opened.note.c_str());
+  for (const std::string& note : opened.notes) std::fprintf(stderr, "%s\n", note.c_str());
   return std::move(opened.reader);
 }
 

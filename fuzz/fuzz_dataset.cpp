@@ -2,7 +2,8 @@
 // they name, written to a scratch folder per input. Input: fuzz::Fields, in this order:
 //   flags (bit 0: supply a 8x6 sensor instead of reading sensor.json; bit 1: supply it as a
 //   preset, which reads camera-intrinsics.txt), sensor.json, depth.txt, intensity.txt,
-//   groundtruth.txt, depth/0.png, depth/1.png, intensity/0.png, camera-intrinsics.txt
+//   groundtruth.txt, depth/0.png, depth/1.png, intensity/0.png, camera-intrinsics.txt,
+//   frame-000000.depth.png, frame-000000.pose.txt (7-Scenes' layout, read without a depth.txt)
 // (an empty field: that file is absent). Checks: an opened dataset has frames with matching
 // stamps and a usable camera; every frame that loads has the sensor's size, ranges NaN or
 // finite >= 0, and intensity empty or one value per pixel.
@@ -15,9 +16,16 @@ using namespace sightline;
 
 namespace {
 
-constexpr const char* kFiles[] = {
-    "sensor.json", "depth.txt",   "intensity.txt",   "groundtruth.txt",
-    "depth/0.png", "depth/1.png", "intensity/0.png", io::kCameraIntrinsicsFileName};
+constexpr const char* kFiles[] = {"sensor.json",
+                                  "depth.txt",
+                                  "intensity.txt",
+                                  "groundtruth.txt",
+                                  "depth/0.png",
+                                  "depth/1.png",
+                                  "intensity/0.png",
+                                  io::kCameraIntrinsicsFileName,
+                                  "frame-000000.depth.png",
+                                  "frame-000000.pose.txt"};
 
 io::SensorDescription SmallSensor() {
   io::SensorDescription sensor = *io::SensorPreset("tum");

@@ -206,6 +206,9 @@ void Dataset() {
   Put("fuzz_dataset", "preset-intrinsics",
       Fields(
           {std::string(1, '\3'), "", depth, "", "", png0, png1, "", "7 0 3.5\n0 7 2.5\n0 0 1\n"}));
+  Put("fuzz_dataset", "seven-scenes-layout",
+      Fields({std::string(1, '\3'), "", "", "", "", "", "", "", "7 0 3.5\n0 7 2.5\n0 0 1\n", png0,
+              "1 0 0 0.5\n0 1 0 0\n0 0 1 0\n0 0 0 1\n"}));
 }
 
 void SensorJson() {

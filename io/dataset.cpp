@@ -11,6 +11,7 @@
 #include "core/tum_format.hpp"
 #include "io/camera_intrinsics_file.hpp"
 #include "io/png16.hpp"
+#include "io/seven_scenes_folder.hpp"
 
 namespace sightline::io {
 namespace {
@@ -68,6 +69,23 @@ uint16_t IntensityToRaw(float intensity, double intensity_scale) {
   return static_cast<uint16_t>(std::clamp(raw, 0.0, 65535.0));
 }
 
+// depth.txt's frames: their stamps and folder-joined paths, each checked to exist.
+std::string ReadDepthIndex(const std::string& folder, const std::string& depth_index,
+                           std::vector<double>* stamps, std::vector<std::string>* paths) {
+  std::vector<IndexEntry> depth;
+  if (std::string e = ReadIndex(depth_index, &depth); !e.empty()) return e;
+  if (depth.empty()) return depth_index + ": no frames";
+  std::error_code ec;
+  for (const IndexEntry& entry : depth) {
+    stamps->push_back(entry.t_s);
+    paths->push_back(Resolve(folder, entry.path));
+    if (!fs::is_regular_file(paths->back(), ec))
+      return depth_index + ": frame at t=" + std::to_string(entry.t_s) + ": " + paths->back() +
+             " does not exist";
+  }
+  return {};
+}
+
 std::string Decimal(double value) {
   char text[32];
   std::snprintf(text, sizeof text, "%.6g", value);
@@ -80,9 +98,9 @@ std::string CameraText(const core::CameraModel& c) {
 }
 
 // The camera a preset `sensor` takes from `folder`'s camera-intrinsics.txt and its first frame
-// (`first_frame`). Returns an error, or empty with *note saying what was used.
+// (`first_frame`). Returns an error, or empty with a note saying what was used.
 std::string ApplyFolderIntrinsics(const std::string& folder, const std::string& first_frame,
-                                  SensorDescription* sensor, std::string* note) {
+                                  SensorDescription* sensor, std::vector<std::string>* notes) {
   const std::string file = (fs::path(folder) / kCameraIntrinsicsFileName).string();
   std::error_code ec;
   if (!fs::exists(file, ec)) return {};
@@ -109,9 +127,10 @@ std::string ApplyFolderIntrinsics(const std::string& folder, const std::string& 
   const bool same = camera.width == preset.width && camera.height == preset.height &&
                     camera.fx == preset.fx && camera.fy == preset.fy && camera.cx == preset.cx &&
                     camera.cy == preset.cy;
-  *note = "camera from " + file + ": " + CameraText(camera) +
-          (same ? " (the same as the " + sensor->name + " preset's)"
-                : " (instead of the " + sensor->name + " preset's " + CameraText(preset) + ")");
+  notes->push_back(
+      "camera from " + file + ": " + CameraText(camera) +
+      (same ? " (the same as the " + sensor->name + " preset's)"
+            : " (instead of the " + sensor->name + " preset's " + CameraText(preset) + ")"));
   return {};
 }
 
@@ -169,39 +188,46 @@ DatasetOpenResult DatasetReader::Open(const std::string& folder,
   for (const uint16_t raw : reader.sensor_.invalid_raw_values) reader.invalid_raw_.set(raw);
 
   const std::string depth_index = (fs::path(folder) / "depth.txt").string();
-  if (!fs::exists(depth_index, ec)) {
-    result.error = depth_index + ": missing (a dataset folder needs a depth.txt)";
-    return result;
-  }
-  std::vector<IndexEntry> depth;
-  if (std::string e = ReadIndex(depth_index, &depth); !e.empty()) {
-    result.error = e;
-    return result;
-  }
-  if (depth.empty()) {
-    result.error = depth_index + ": no frames";
-    return result;
-  }
-  for (const IndexEntry& entry : depth) {
-    reader.timestamps_s_.push_back(entry.t_s);
-    reader.depth_paths_.push_back(Resolve(folder, entry.path));
-    if (!fs::is_regular_file(reader.depth_paths_.back(), ec)) {
-      result.error = depth_index + ": frame at t=" + std::to_string(entry.t_s) + ": " +
-                     reader.depth_paths_.back() + " does not exist";
+  std::optional<core::Trajectory> frame_poses;  // the 7-Scenes layout's pose.txt files
+  if (fs::exists(depth_index, ec)) {
+    if (std::string e =
+            ReadDepthIndex(folder, depth_index, &reader.timestamps_s_, &reader.depth_paths_);
+        !e.empty()) {
+      result.error = e;
       return result;
     }
+  } else {
+    SevenScenesIndex frames = IndexSevenScenesFolder(folder);
+    if (!frames.ok()) {
+      result.error = frames.error;
+      return result;
+    }
+    if (frames.depth_paths.empty()) {
+      result.error = depth_index +
+                     ": missing (a dataset folder needs a depth.txt, or frame-NNNNNN.depth.png "
+                     "files as 7-Scenes' sequence folders have)";
+      return result;
+    }
+    result.notes.push_back(folder + ": " + std::to_string(frames.depth_paths.size()) +
+                           " frames in the 7-Scenes layout (frame-NNNNNN.depth.png, stamped at "
+                           "30 Hz), " +
+                           std::to_string(frames.ground_truth.size()) +
+                           " poses from their pose.txt");
+    reader.timestamps_s_ = std::move(frames.t_s);
+    reader.depth_paths_ = std::move(frames.depth_paths);
+    if (!frames.ground_truth.empty()) frame_poses = std::move(frames.ground_truth);
   }
 
   if (sensor && source == SensorSource::kPreset) {
     if (std::string e =
-            ApplyFolderIntrinsics(folder, reader.depth_paths_[0], &reader.sensor_, &result.note);
+            ApplyFolderIntrinsics(folder, reader.depth_paths_[0], &reader.sensor_, &result.notes);
         !e.empty()) {
       result.error = e;
       return result;
     }
   }
 
-  reader.intensity_paths_.assign(depth.size(), std::string());
+  reader.intensity_paths_.assign(reader.depth_paths_.size(), std::string());
   const std::string intensity_index = (fs::path(folder) / "intensity.txt").string();
   if (fs::exists(intensity_index, ec)) {
     std::vector<IndexEntry> intensity;
@@ -211,9 +237,9 @@ DatasetOpenResult DatasetReader::Open(const std::string& folder,
     }
     std::stable_sort(intensity.begin(), intensity.end(),
                      [](const IndexEntry& a, const IndexEntry& b) { return a.t_s < b.t_s; });
-    for (size_t i = 0; i < depth.size(); ++i) {
+    for (size_t i = 0; i < reader.depth_paths_.size(); ++i) {
       // Nearest intensity stamp (either neighbour of lower_bound), if within the window.
-      const double t = depth[i].t_s;
+      const double t = reader.timestamps_s_[i];
       const auto it = std::lower_bound(intensity.begin(), intensity.end(), t,
                                        [](const IndexEntry& e, double s) { return e.t_s < s; });
       const IndexEntry* best = nullptr;
@@ -250,6 +276,8 @@ DatasetOpenResult DatasetReader::Open(const std::string& folder,
       return result;
     }
     reader.ground_truth_ = std::move(gt.trajectory);
+  } else {
+    reader.ground_truth_ = std::move(frame_poses);
   }
   result.reader = std::move(reader);
   return result;

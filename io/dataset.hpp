@@ -7,6 +7,8 @@
 //   sensor.json      the SensorDescription (docs/sensor-format.md), unless the caller supplies one
 //   camera-intrinsics.txt  optional 3x3 camera matrix (io/camera_intrinsics_file.hpp), read when
 //                    the caller supplies a preset sensor (see SensorSource)
+// or, without a depth.txt, 7-Scenes' own sequence layout (io/seven_scenes_folder.hpp:
+// frame-NNNNNN.depth.png at 30 Hz, the ground truth from frame-NNNNNN.pose.txt).
 #include <bitset>
 #include <cstdint>
 #include <fstream>
@@ -73,7 +75,8 @@ class DatasetReader {
 struct DatasetOpenResult {
   std::optional<DatasetReader> reader;
   std::string error;
-  std::string note;  // what a user should be told, e.g. the camera camera-intrinsics.txt gave
+  // What a user should be told, e.g. the camera camera-intrinsics.txt gave (a line each).
+  std::vector<std::string> notes;
   bool ok() const { return error.empty(); }
 };
 

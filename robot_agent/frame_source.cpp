@@ -56,7 +56,8 @@ SourceOpenResult OpenFrameSource(const SourceOptions& options) {
     result.error = opened.error;
     return result;
   }
-  if (!opened.note.empty()) std::fprintf(stderr, "sightline-agent: %s\n", opened.note.c_str());
+  for (const std::string& note : opened.notes)
+    std::fprintf(stderr, "sightline-agent: %s\n", note.c_str());
   result.source = std::make_unique<ReplaySource>(std::move(*opened.reader), options.spec,
                                                  options.max_frames, options.start_index);
   return result;

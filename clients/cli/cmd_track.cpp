@@ -327,7 +327,7 @@ int RunTrack(std::span<const std::string> args) {
   io::DatasetOpenResult opened = io::OpenDataset(
       dataset_dir, flags.Has("sensor") ? flags.values.find("sensor")->second : std::string());
   if (!opened.ok()) return report.Failure(opened.error);
-  if (!opened.note.empty()) std::fprintf(stderr, "track: %s\n", opened.note.c_str());
+  for (const std::string& note : opened.notes) std::fprintf(stderr, "track: %s\n", note.c_str());
   const io::DatasetReader& reader = *opened.reader;
   const io::SensorDescription& sensor_used = reader.Sensor();
   const int frames =

@@ -44,4 +44,37 @@ rpe_t=$(awk '$1 == "rpe_trans_rmse_m_per_delta:" {print $2}' "$tmp/eval.out")
 rpe_r=$(awk '$1 == "rpe_rot_rmse_deg_per_delta:" {print $2}' "$tmp/eval.out")
 echo "7-Scenes: ATE $ate m, RPE $rpe_t m / $rpe_r deg per 1 s"
 
+# The same frames in 7-Scenes' own layout (frame-NNNNNN.depth.png + pose.txt, no index files),
+# as links to the shared PNGs and pose.txt files written from groundtruth.txt.
+seq="$tmp/seq-01"
+mkdir "$seq"
+/usr/bin/python3 - "$DATA" "$seq" <<'PY'
+import os, sys
+data, seq = sys.argv[1:3]
+depth = [l.split() for l in open(f"{data}/depth.txt") if l.strip() and not l.startswith("#")]
+poses = [l.split() for l in open(f"{data}/groundtruth.txt") if l.strip() and not l.startswith("#")]
+assert len(depth) == len(poses)
+for i, ((_, png), pose) in enumerate(zip(depth, poses)):
+    os.symlink(os.path.abspath(os.path.join(data, png)), f"{seq}/frame-{i:06d}.depth.png")
+    x, y, z, qx, qy, qz, qw = map(float, pose[1:8])
+    R = [[1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
+         [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
+         [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)]]
+    rows = [R[0] + [x], R[1] + [y], R[2] + [z], [0, 0, 0, 1]]
+    with open(f"{seq}/frame-{i:06d}.pose.txt", "w") as f:
+        f.write("".join("\t".join("%.18e" % v for v in row) + "\n" for row in rows))
+PY
+echo "== track the 7-Scenes layout (frame-NNNNNN.depth.png, pose.txt)"
+"$SL" track "$seq" --sensor 7scenes -o "$tmp/seq.tum" --stats-json "$tmp/seq.json" \
+  2>"$tmp/seq.err" >/dev/null
+cat "$tmp/seq.err" >&2
+layout="track: $seq: 300 frames in the 7-Scenes layout (frame-NNNNNN.depth.png, stamped at 30 Hz), 300 poses from their pose.txt"
+echo "check: the folder is read in the 7-Scenes layout and said so"
+grep -qxF "$layout" "$tmp/seq.err" || fail "expected the line '$layout' on stderr"
+seq_ate=$(/usr/bin/python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["ate_rmse_m"])' \
+  "$tmp/seq.json")
+echo "check: the same ATE as from depth.txt within 0.5 mm ($seq_ate against $ate m)"
+/usr/bin/python3 -c 'import sys; sys.exit(0 if abs(float(sys.argv[1]) - float(sys.argv[2])) < 5e-4 else 1)' \
+  "$seq_ate" "$ate" || fail "ATE $seq_ate m from the 7-Scenes layout, $ate m from depth.txt"
+
 echo "PASS: 7scenes"

@@ -59,7 +59,7 @@ TEST(CameraIntrinsics, FileErrorsNameThePath) {
             path + ": expected a 3x3 camera matrix (9 numbers), found 6");
   std::ofstream(path) << std::string(70 * 1024, ' ') << "585 0 320 0 585 240 0 0 1";
   EXPECT_EQ(LoadCameraIntrinsicsFile(path).error,
-            path + ": larger than 64 KiB, not a camera matrix");
+            path + ": larger than 64 KiB, not a small matrix");
   std::ofstream(path) << "585 0 320 0 585 240 0 0 1\n";
   const CameraIntrinsicsLoadResult k = LoadCameraIntrinsicsFile(path);
   ASSERT_TRUE(k.ok()) << k.error;

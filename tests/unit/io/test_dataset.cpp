@@ -187,7 +187,7 @@ TEST_F(DatasetTest, APresetTakesTheFolderCameraIntrinsics) {
   // Without camera-intrinsics.txt the preset's 640x480 camera meets 8x6 frames.
   const DatasetOpenResult bare = OpenDataset(folder, "tum");
   ASSERT_TRUE(bare.ok()) << bare.error;
-  EXPECT_EQ(bare.note, "");
+  EXPECT_TRUE(bare.notes.empty());
   EXPECT_NE(bare.reader->LoadFrame(0).error.find("8x6 but the sensor is 640x480"),
             std::string::npos);
 
@@ -204,9 +204,10 @@ TEST_F(DatasetTest, APresetTakesTheFolderCameraIntrinsics) {
   EXPECT_EQ(camera.cy, 2.4);
   EXPECT_EQ(camera.range_kind, core::RangeKind::kZDepth);  // the rest stays the preset's
   EXPECT_EQ(preset.reader->Sensor().depth_scale, 5000);
-  EXPECT_EQ(preset.note, "camera from " + intrinsics +
-                             ": 8x6, fx 7, fy 7.5, cx 3.25, cy 2.4 (instead of the tum preset's "
-                             "640x480, fx 525, fy 525, cx 319.5, cy 239.5)");
+  EXPECT_EQ(preset.notes, std::vector<std::string>{
+                              "camera from " + intrinsics +
+                              ": 8x6, fx 7, fy 7.5, cx 3.25, cy 2.4 (instead of the tum preset's "
+                              "640x480, fx 525, fy 525, cx 319.5, cy 239.5)"});
   EXPECT_TRUE(preset.reader->LoadFrame(0).ok());
 
   // A sensor.json describes its camera exactly: the folder's own and one named by --sensor.
@@ -214,7 +215,7 @@ TEST_F(DatasetTest, APresetTakesTheFolderCameraIntrinsics) {
     const DatasetOpenResult described = OpenDataset(folder, argument);
     ASSERT_TRUE(described.ok()) << described.error;
     EXPECT_EQ(described.reader->Sensor().camera.fx, 8) << argument;
-    EXPECT_EQ(described.note, "") << argument;
+    EXPECT_TRUE(described.notes.empty()) << argument;
   }
   EXPECT_EQ(DatasetReader::Open(folder, SensorPreset("tum")).reader->Sensor().camera.fx, 525);
 
@@ -237,9 +238,10 @@ TEST(Dataset, Reads7ScenesRedkitchen) {
   const DatasetOpenResult opened = OpenDataset(folder, "7scenes");
   ASSERT_TRUE(opened.ok()) << opened.error;
   // Its camera-intrinsics.txt agrees with the preset.
-  EXPECT_EQ(opened.note, "camera from " + folder +
-                             "/camera-intrinsics.txt: 640x480, fx 585, fy 585, cx 320, cy 240 "
-                             "(the same as the 7scenes preset's)");
+  EXPECT_EQ(opened.notes, std::vector<std::string>{
+                              "camera from " + folder +
+                              "/camera-intrinsics.txt: 640x480, fx 585, fy 585, cx 320, cy 240 "
+                              "(the same as the 7scenes preset's)"});
   const DatasetReader& reader = *opened.reader;
   EXPECT_EQ(reader.FrameCount(), 300);
   EXPECT_FALSE(reader.HasIntensity());
