@@ -85,6 +85,8 @@ constexpr FlagSpec kTrackFlags[] = {
      "(0 = every pixel). The default's 19200: every pixel of 160x120, 4800 of 640x480 tracked "
      "at 320x240"},
     {"max-frames", "N", "track only the first N frames (default all)"},
+    {"strict", "",
+     "stop at the first frame that cannot be read (default: skip it with a warning and go on)"},
     {"refine", "N",
      "after tracking, N passes of refinement against the map of all frames: each fuses every "
      "tracked frame at its current pose into a fresh map and re-aligns each frame to it "
@@ -112,10 +114,12 @@ void PrintTrackUsage(std::FILE* out) {
       "[--[no-]freeze-degenerate] [--[no-]recovery] [--[no-]wide-starts]\n"
       "                       [--keyframe-distance M] [--keyframe-angle DEG] [--[no-]model] "
       "[--voxel M] [--truncation M]\n"
-      "                       [--stride N] [--max-samples N] [--max-frames N] [--threads 1|2] "
+      "                       [--stride N] [--max-samples N] [--max-frames N] [--strict] "
+      "[--threads 1|2] "
       "[--refine N] [--stats-json FILE]\n"
       "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
-      "groundtruth.txt, sensor.json)\nwith line-of-sight ICP: per frame range "
+      "groundtruth.txt, sensor.json,\ncamera-intrinsics.txt; or 7-Scenes' frame-NNNNNN.depth.png "
+      "+ .pose.txt) with line-of-sight ICP: per frame range\n"
       "correction (validity window + bias, intensity noise models\nonly), the "
       "optional median filter, then registration (and with --refine N, N passes against the "
       "map of all\nframes). With ground truth "
@@ -336,9 +340,9 @@ int RunTrack(std::span<const std::string> args) {
   // With ground truth the estimate starts at its first pose: T_world_est_i = T_gt_0 * T_track_i.
   const std::optional<core::Trajectory>& ground_truth = reader.GroundTruth();
   const bool has_gt = ground_truth && !ground_truth->empty();
-  const Eigen::Isometry3d T_world_first =
-      has_gt ? NearestPose(*ground_truth, reader.TimestampsS().front())
-             : Eigen::Isometry3d::Identity();
+  // Set at the first frame that loads (an unreadable first frame is skipped).
+  Eigen::Isometry3d T_world_first = Eigen::Isometry3d::Identity();
+  const bool strict = flags.Has("strict");
 
   core::Tracker tracker(sensor_used.camera, sensor_used.noise, config);
   tracker.FuseInBackground(threads == 2);
@@ -356,6 +360,7 @@ int RunTrack(std::span<const std::string> args) {
   if (refine_passes > 0) refinement.reserve(frames);
   const float max_jump_m = static_cast<float>(config.surface.continuity.noise_margin_m);
   int tracked = 0, failed = 0, degenerate = 0, aligned = 0, meshed = 0, lost = 0, recovered = 0;
+  std::vector<int> unreadable;  // frames skipped because they could not be read
   long long iterations = 0;
   double track_ms = 0;
   std::vector<FrameStats> per_frame;
@@ -366,10 +371,18 @@ int RunTrack(std::span<const std::string> args) {
   const auto run_start = std::chrono::steady_clock::now();
   for (int i = 0; i < frames; ++i) {
     std::optional<PipelineFrame> next = pipeline.Next();
-    if (!next || !next->error.empty())
-      return report.Failure((next ? next->error : std::string("frame missing")) + " (frame " +
-                            std::to_string(i) + " of " + std::to_string(frames) +
-                            "; nothing written)");
+    if (!next) return report.Failure("frame " + std::to_string(i) + " missing (nothing written)");
+    if (!next->error.empty()) {
+      const std::string where = "frame " + std::to_string(i) + " of " + std::to_string(frames);
+      if (strict) return report.Failure(next->error + " (" + where + "; nothing written)");
+      // One damaged file should not cost the whole run: the tracker never sees the frame, as
+      // if the sensor had dropped it (the motion prior spans the longer interval).
+      std::fprintf(stderr, "track: %s skipped: %s\n", where.c_str(), next->error.c_str());
+      unreadable.push_back(i);
+      continue;
+    }
+    if (estimate.empty() && has_gt)
+      T_world_first = NearestPose(*ground_truth, reader.TimestampsS()[i]);
     const core::RangeImage& image = next->image;
     // Per frame: correction, filter and preparation (on whichever thread) plus registration.
     const auto start = std::chrono::steady_clock::now();
@@ -402,7 +415,7 @@ int RunTrack(std::span<const std::string> args) {
           refine_passes > 0 ? Eigen::Isometry3d::Identity() : T_world_sensor, mesh_width,
           config.surface);
       if (refine_passes > 0)
-        sensor_meshes.emplace_back(i, std::move(piece));
+        sensor_meshes.emplace_back(static_cast<int>(estimate.size()) - 1, std::move(piece));
       else
         mesh.Append(piece);
       ++meshed;
@@ -415,10 +428,14 @@ int RunTrack(std::span<const std::string> args) {
     }
     if ((i + 1) % progress_every == 0 && i + 1 < frames)
       std::fprintf(stderr, "track: %d/%d frames, %.1f ms/frame\n", i + 1, frames,
-                   track_ms / (i + 1));
+                   track_ms / static_cast<double>(estimate.size()));
   }
 
   const double run_ms = MsSince(run_start);
+  const int read = frames - static_cast<int>(unreadable.size());
+  if (read == 0)
+    return report.Failure("none of the " + std::to_string(frames) +
+                          " frames could be read (nothing written)");
   std::string refine_json;
   if (refine_passes > 0) {
     core::MapRefinementConfig refine_config =
@@ -428,7 +445,7 @@ int RunTrack(std::span<const std::string> args) {
     std::fprintf(stderr,
                  "track: refining %d frames against the map of all frames, %d pass(es) "
                  "(about one more for the frames' own offsets first)\n",
-                 frames, refine_passes);
+                 read, refine_passes);
     const auto refine_start = std::chrono::steady_clock::now();
     std::string passes_json;
     const core::MapRefinementResult refined = core::RefineAgainstMap(
@@ -450,8 +467,8 @@ int RunTrack(std::span<const std::string> args) {
         });
     if (!refined.ok()) return report.Failure("--refine: " + refined.error + " (nothing written)");
     const double refine_ms = MsSince(refine_start);
-    for (int i = 0; i < frames; ++i)
-      estimate[i].T_world_sensor = T_world_first * refinement[i].T_world_sensor;
+    for (size_t k = 0; k < estimate.size(); ++k)
+      estimate[k].T_world_sensor = T_world_first * refinement[k].T_world_sensor;
     for (auto& [index, piece] : sensor_meshes) {
       piece.Transform(estimate[index].T_world_sensor);
       mesh.Append(piece);
@@ -482,14 +499,18 @@ int RunTrack(std::span<const std::string> args) {
                    std::to_string(mesh.triangles.size()) + " triangles)";
   }
 
+  std::string skipped_note;
+  if (!unreadable.empty())
+    skipped_note = ", " + std::to_string(unreadable.size()) + " unreadable (skipped)";
   std::printf(
       "track: %d frames, %d tracked, %d failed, %d degenerate, %d lost (%d recovered), "
-      "%.1f mean iterations, %.1f ms/frame\n",
-      frames, tracked, failed, degenerate, lost, recovered,
-      aligned > 0 ? static_cast<double>(iterations) / aligned : 0.0, track_ms / frames);
+      "%.1f mean iterations, %.1f ms/frame%s\n",
+      read, tracked, failed, degenerate, lost, recovered,
+      aligned > 0 ? static_cast<double>(iterations) / aligned : 0.0, track_ms / read,
+      skipped_note.c_str());
   if (threads == 2)
     std::printf("track: 2 threads: %.1f ms/frame wall over the run (loading included)\n",
-                run_ms / frames);
+                run_ms / read);
   std::optional<core::TrajectoryErrors> errors;
   if (has_gt) {
     const core::TrajectoryEvaluation evaluation = core::EvaluateTrajectory(*ground_truth, estimate);
@@ -507,8 +528,12 @@ int RunTrack(std::span<const std::string> args) {
     std::snprintf(counts, sizeof counts,
                   "\"method\": \"%s\", \"frames\": %d, \"tracked\": %d, \"failed\": %d, "
                   "\"degenerate\": %d, \"lost\": %d, \"recovered\": %d",
-                  method.c_str(), frames, tracked, failed, degenerate, lost, recovered);
-    if (!WriteStatsJson(stats_path, per_frame, counts + refine_json, errors))
+                  method.c_str(), read, tracked, failed, degenerate, lost, recovered);
+    std::string unreadable_json = ", \"unreadable_frames\": [";
+    for (size_t k = 0; k < unreadable.size(); ++k)
+      unreadable_json += (k ? ", " : "") + std::to_string(unreadable[k]);
+    unreadable_json += "]";
+    if (!WriteStatsJson(stats_path, per_frame, counts + unreadable_json + refine_json, errors))
       return report.Failure(stats_path + ": cannot write the statistics (trajectory written to " +
                             trajectory_path + ")");
     written_note += ", statistics " + stats_path;

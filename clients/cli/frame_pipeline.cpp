@@ -31,6 +31,7 @@ FramePipeline::~FramePipeline() {
 
 PipelineFrame FramePipeline::Produce(int index) {
   PipelineFrame out;
+  out.index = index;
   io::FrameLoadResult loaded = reader_.LoadFrame(index);
   if (!loaded.ok()) {
     out.error = loaded.error;
@@ -54,14 +55,11 @@ void FramePipeline::RunBackground() {
       if (stop_) return;
     }
     PipelineFrame frame = Produce(i);
-    const bool error = !frame.error.empty();
     {
       std::lock_guard lock(mutex_);
       ready_.push_back(std::move(frame));
-      if (error) done_ = true;
     }
     changed_.notify_all();
-    if (error) return;
   }
   {
     std::lock_guard lock(mutex_);
@@ -71,7 +69,6 @@ void FramePipeline::RunBackground() {
 }
 
 std::optional<PipelineFrame> FramePipeline::Next() {
-  if (failed_) return std::nullopt;
   std::optional<PipelineFrame> out;
   if (!worker_.joinable()) {
     if (next_ >= frames_) return std::nullopt;
@@ -85,7 +82,6 @@ std::optional<PipelineFrame> FramePipeline::Next() {
     lock.unlock();
     changed_.notify_all();
   }
-  if (!out->error.empty()) failed_ = true;
   return out;
 }
 

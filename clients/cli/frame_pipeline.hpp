@@ -23,7 +23,8 @@ struct PipelineFrame {
   core::PreparedFrame prepared;
   double prepare_ms = 0;      // wall time of correction, filter and preparation (loading excluded)
   double prepare_cpu_ms = 0;  // the preparing thread's CPU time for it
-  std::string error;          // a frame that could not be loaded; nothing else follows
+  int index = 0;              // the dataset's frame number
+  std::string error;          // the frame could not be loaded (the frames after it still come)
 };
 
 class FramePipeline {
@@ -35,7 +36,8 @@ class FramePipeline {
   FramePipeline(const FramePipeline&) = delete;
   FramePipeline& operator=(const FramePipeline&) = delete;
 
-  // The next frame, or nullopt after the last one (or after an error frame).
+  // The next frame, or nullopt after the last one. A frame that fails to load comes with its
+  // error and no image; the caller decides whether to go on.
   std::optional<PipelineFrame> Next();
 
  private:
@@ -49,7 +51,6 @@ class FramePipeline {
   std::optional<core::SpatioTemporalMedianFilter> median_;
   const core::Tracker& tracker_;
   int next_ = 0;  // foreground: the next frame to produce
-  bool failed_ = false;
   // Background only.
   std::mutex mutex_;
   std::condition_variable changed_;
