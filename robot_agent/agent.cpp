@@ -44,6 +44,7 @@ double MiB(uint64_t bytes) { return static_cast<double>(bytes) / (1 << 20); }
 struct CaptureCounts {
   std::atomic<uint64_t> captured{0};  // frames appended to the spool by this run
   std::atomic<uint64_t> dropped{0};   // frames dropped by the spool's cap policy
+  std::atomic<uint64_t> skipped{0};   // frames the source could not read (passed over)
   std::atomic<bool> done{false};      // the source is exhausted (or failed)
 };
 
@@ -149,6 +150,8 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
     Clock::time_point next_capture = Clock::now();
     while (!stop_threads && !stop_requested) {
       SourceFrame frame = source.Next();
+      for (const std::string& skipped : frame.skipped) LogLine("source: " + skipped + "; skipped");
+      capture.skipped += frame.skipped.size();
       if (!frame.image) {
         capture_error = frame.error;
         break;
@@ -207,7 +210,10 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
           "), sent " + std::to_string(link.sent) + ", acked through " +
           std::to_string(left.acked_through) + ", rejected " + std::to_string(link.rejected) +
           ", dropped " + std::to_string(capture.dropped.load()) + ", " + std::to_string(unacked) +
-          " unacked left in the spool" + (unacked > 0 ? " (sent by the next run)" : ""));
+          " unacked left in the spool" + (unacked > 0 ? " (sent by the next run)" : "") +
+          (capture.skipped > 0
+               ? ", " + std::to_string(capture.skipped.load()) + " unreadable frames skipped"
+               : std::string()));
   const std::string fatal = uplink.FatalError();
   if (!fatal.empty()) {
     LogLine("failed: " + fatal + " (frames stay in " + options.spool_dir + ")");

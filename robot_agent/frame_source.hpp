@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/range_image.hpp"
 #include "io/sensor_file.hpp"
@@ -20,6 +21,9 @@ namespace sightline::agent {
 struct SourceFrame {
   std::optional<core::RangeImage> image;
   std::string error;  // names the file or the cause
+  // Frames passed over before this one because they could not be read (a damaged file of a
+  // replay), one line each naming it: logged, not fatal.
+  std::vector<std::string> skipped;
 };
 
 class FrameSource {

@@ -13,15 +13,17 @@ ReplaySource::ReplaySource(io::DatasetReader reader, std::string spec, int max_f
 }
 
 SourceFrame ReplaySource::Next() {
-  if (next_ >= frame_count_) return {};
-  io::FrameLoadResult loaded = reader_.LoadFrame(next_);
   SourceFrame frame;
-  if (!loaded.ok()) {
-    frame.error = loaded.error + " (frame " + std::to_string(next_) + ")";
-    return frame;
+  // A damaged file is one frame the sensor did not deliver, not the end of the recording.
+  for (; next_ < frame_count_; ++next_) {
+    io::FrameLoadResult loaded = reader_.LoadFrame(next_);
+    if (loaded.ok()) {
+      ++next_;
+      frame.image = std::move(loaded.image);
+      return frame;
+    }
+    frame.skipped.push_back("frame " + std::to_string(next_) + ": " + loaded.error);
   }
-  ++next_;
-  frame.image = std::move(loaded.image);
   return frame;
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -122,6 +123,34 @@ TEST_F(ReplaySourceTest, GivesEveryFrameOfTheFolder) {
   ASSERT_TRUE(limited.ok());
   EXPECT_EQ(limited.source->FrameCount(), 3);
   EXPECT_EQ(limited.source->NextIndex(), 1);
+}
+
+TEST_F(ReplaySourceTest, SkipsAFrameThatCannotBeRead) {
+  const fs::path run = dir_ / "run";
+  std::vector<fs::path> pngs;
+  for (const auto& entry : fs::directory_iterator(run / "depth")) pngs.push_back(entry.path());
+  std::sort(pngs.begin(), pngs.end());
+  ASSERT_EQ(pngs.size(), 5u);
+  fs::resize_file(pngs[2], 100);  // truncated
+  fs::resize_file(pngs[4], 0);    // empty, the last one
+  SourceOpenResult opened = Open("replay:" + run.string());
+  ASSERT_TRUE(opened.ok()) << opened.error;
+  FrameSource& source = *opened.source;
+  std::vector<int64_t> stamps;
+  std::vector<std::string> skipped;
+  for (int call = 0; call < 5; ++call) {
+    SourceFrame f = source.Next();
+    EXPECT_EQ(f.error, "");
+    skipped.insert(skipped.end(), f.skipped.begin(), f.skipped.end());
+    if (!f.image) break;
+    stamps.push_back(f.image->t_capture_ns);
+  }
+  EXPECT_EQ(stamps.size(), 3u);  // frames 0, 1 and 3
+  EXPECT_EQ(source.NextIndex(), 5);
+  ASSERT_EQ(skipped.size(), 2u);
+  EXPECT_EQ(skipped[0].rfind("frame 2: " + pngs[2].string() + ": ", 0), 0u) << skipped[0];
+  EXPECT_EQ(skipped[1].rfind("frame 4: " + pngs[4].string() + ": ", 0), 0u) << skipped[1];
+  EXPECT_FALSE(source.Next().image);
 }
 
 TEST_F(ReplaySourceTest, SensorFlagOverridesSensorJson) {
