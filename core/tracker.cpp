@@ -151,7 +151,7 @@ const RangeImage& Tracker::FinestImage(const RangeImage& frame, RangeImage* scra
 
 Tracker::PyramidPtr Tracker::RenderModel(const SurfaceFrame& frame,
                                          const std::vector<float>& intensity,
-                                         const Eigen::Isometry3d& T_world_sensor) {
+                                         const Eigen::Isometry3d& T_world_sensor, int index) {
   WaitForFusion();
   RangeImage rendered;
   rendered.width = frame.width();
@@ -161,7 +161,32 @@ Tracker::PyramidPtr Tracker::RenderModel(const SurfaceFrame& frame,
   rendered.range_m =
       model_->Render(frame.camera, T_world_sensor, frame.range_m, fuse_in_background_ ? 2 : 1);
   rendered.intensity = intensity;
+  PyramidPtr scene = SceneFromRender(rendered);
+  if (index >= 0) RememberRender({index, T_world_sensor, std::move(rendered)});
+  return scene;
+}
+
+Tracker::PyramidPtr Tracker::SceneFromRender(const RangeImage& rendered) const {
   return std::make_shared<Pyramid>(BuildPyramid(rendered, nullptr, /*as_scene=*/true));
+}
+
+void Tracker::RememberRender(TrackerMapSnapshot::Keyframe keyframe) {
+  const size_t keep =
+      config_.recovery ? static_cast<size_t>(std::max(config_.recovery_keyframes, 1)) : 1;
+  keyframe_renders_.push_back(std::move(keyframe));
+  while (keyframe_renders_.size() > keep) keyframe_renders_.pop_front();
+}
+
+std::optional<TrackerMapSnapshot> Tracker::MapSnapshot() {
+  // After a two-frame rebuild the map lacks the frames before it; a restore replays from there
+  // (ReplayRebuild), and a snapshot would have to say so too. Not worth it: rare, and short.
+  if (!model_ || rebuilt_at_ > 0) return std::nullopt;
+  WaitForFusion();
+  TrackerMapSnapshot snapshot;
+  snapshot.frames = frame_count_;
+  snapshot.map = model_->State();
+  snapshot.keyframes.assign(keyframe_renders_.begin(), keyframe_renders_.end());
+  return snapshot;
 }
 
 void Tracker::MakeScene(Pyramid& pyramid) const {
@@ -292,7 +317,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
       PyramidPtr scene = pyramid;
       if (model_) {
         Fuse(pyramid, T_world_last_);
-        scene = RenderModel(pyramid->front(), prepared.finest_intensity_, T_world_last_);
+        scene = RenderModel(pyramid->front(), prepared.finest_intensity_, T_world_last_, out.index);
       }
       MakeScene(*scene);
       reference_ = scene;
@@ -407,9 +432,9 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     }
     if (new_reference) {
       out.keyframe = true;
-      const PyramidPtr scene =
-          model_ ? RenderModel(pyramid->front(), prepared.finest_intensity_, out.T_world_sensor)
-                 : pyramid;
+      const PyramidPtr scene = model_ ? RenderModel(pyramid->front(), prepared.finest_intensity_,
+                                                    out.T_world_sensor, out.index)
+                                      : pyramid;
       MakeScene(*scene);
       reference_ = scene;
       T_world_reference_ = out.T_world_sensor;
@@ -472,6 +497,8 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   levels_last_ = std::make_shared<Pyramid>(BuildPyramid(last, model_ ? &last_intensity : nullptr));
   reference_.reset();
   recent_keyframes_.clear();
+  keyframe_renders_.clear();
+  restored_from_snapshot_ = 0;
   WaitForFusion();
   if (model_) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
   if (!state.has_reference) return true;
@@ -506,6 +533,7 @@ void Tracker::RebuildFromTwoFrames(PyramidPtr reference_levels,
                                    const Eigen::Isometry3d& T_world_reference,
                                    const Eigen::Isometry3d& T_world_last, int reference_index) {
   recent_keyframes_.clear();
+  keyframe_renders_.clear();  // no snapshots from a rebuilt map (MapSnapshot)
   reference_ = std::move(reference_levels);
   if (model_) {
     model_ = std::make_unique<TsdfVolume>(config_.tsdf);
@@ -550,6 +578,26 @@ bool Tracker::ReplayRebuild(const TrackerMotionState& state, const TrackerHistor
   return true;
 }
 
+bool Tracker::SnapshotFits(const TrackerMapSnapshot& snapshot, const TrackerMotionState& state,
+                           const std::vector<int>& wanted) const {
+  // Taken by this tracker's configuration on the way to `state`: no rebuild since, and every
+  // keyframe the restore needs from before it, at the size this tracker renders.
+  if (state.rebuilt_at != 0 || snapshot.frames <= 0 || snapshot.frames > state.frames) return false;
+  for (const int index : wanted) {
+    if (index >= snapshot.frames) break;
+    const auto kf =
+        std::find_if(snapshot.keyframes.begin(), snapshot.keyframes.end(),
+                     [&](const TrackerMapSnapshot::Keyframe& k) { return k.index == index; });
+    if (kf == snapshot.keyframes.end() || kf->rendered.width != cameras_[0].width ||
+        kf->rendered.height != cameras_[0].height ||
+        kf->rendered.range_m.size() != static_cast<size_t>(cameras_[0].PixelCount()) ||
+        (!kf->rendered.intensity.empty() &&
+         kf->rendered.intensity.size() != kf->rendered.range_m.size()))
+      return false;
+  }
+  return true;
+}
+
 bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& reference,
                             const TrackerHistory& history) {
   if (!history.load) return false;
@@ -574,7 +622,23 @@ bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& r
   if (start > 0 && !ReplayRebuild(state, history, &keyframes)) return false;
   size_t next_wanted = 0;
   // With the map every frame is fused again, in order; without it only the keyframes are needed.
-  const int first = model_ ? start : wanted.empty() ? state.frames : wanted.front();
+  int first = model_ ? start : wanted.empty() ? state.frames : wanted.front();
+  if (const TrackerMapSnapshot* snapshot = history.snapshot;
+      model_ && snapshot && SnapshotFits(*snapshot, state, wanted) &&
+      model_->SetState(snapshot->map)) {
+    // The map after snapshot->frames frames, and the keyframes before it as rendered then.
+    for (; next_wanted < wanted.size() && wanted[next_wanted] < snapshot->frames; ++next_wanted) {
+      const TrackerMapSnapshot::Keyframe& kf = *std::find_if(
+          snapshot->keyframes.begin(), snapshot->keyframes.end(),
+          [&](const TrackerMapSnapshot::Keyframe& k) { return k.index == wanted[next_wanted]; });
+      PyramidPtr scene = SceneFromRender(kf.rendered);
+      MakeScene(*scene);
+      keyframes.push_back({scene, kf.T_world_sensor, kf.index});
+      RememberRender(kf);
+    }
+    first = snapshot->frames;
+    restored_from_snapshot_ = snapshot->frames;
+  }
   for (int index = first; index < state.frames; ++index) {
     const bool is_wanted = next_wanted < wanted.size() && wanted[next_wanted] == index;
     if (!model_ && !is_wanted) continue;
@@ -589,7 +653,7 @@ bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& r
     std::vector<float> intensity;
     PyramidPtr scene = std::make_shared<Pyramid>(
         BuildPyramid(frame, model_ ? &intensity : nullptr, /*as_scene=*/!model_));
-    if (model_) scene = RenderModel(scene->front(), intensity, outcome.T_world_sensor);
+    if (model_) scene = RenderModel(scene->front(), intensity, outcome.T_world_sensor, index);
     MakeScene(*scene);
     keyframes.push_back({scene, outcome.T_world_sensor, index});
   }

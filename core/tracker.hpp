@@ -8,6 +8,7 @@
 // frame-to-keyframe tracking, a robust kernel and the degeneracy freeze (IcpConfig), and
 // tracking-loss detection with recovery against recent keyframes; each can be switched on
 // separately and is measured against it. DefaultTrackerConfig() is the measured best of them.
+#include <deque>
 #include <functional>
 #include <future>
 #include <memory>
@@ -130,6 +131,21 @@ struct TrackerMotionState {
   Eigen::Isometry3d T_world_rebuilt_last = Eigen::Isometry3d::Identity();
 };
 
+// With `model` on, what Restore needs instead of the frames before `frames`: the map as it was
+// after that many frames and the renders of the newest keyframes then (Tracker::MapSnapshot). A
+// restart then fuses only the frames since, so its time no longer grows with the session.
+struct TrackerMapSnapshot {
+  int frames = 0;  // the frames the map holds: 0 .. frames - 1 (those tracked)
+  TsdfState map;
+  struct Keyframe {
+    int index = -1;
+    Eigen::Isometry3d T_world_sensor = Eigen::Isometry3d::Identity();
+    RangeImage rendered;  // the map rendered at T_world_sensor then (the finest tracked size),
+                          // with the frame's intensities: what the keyframe's pyramid is built of
+  };
+  std::vector<Keyframe> keyframes;  // the newest max(recovery_keyframes, 1) or fewer, oldest first
+};
+
 // The frames before a stop as Track() received them, with what it gave for each: what
 // Tracker::Restore needs to rebuild the map and the recent keyframes exactly as they were.
 struct TrackerHistory {
@@ -140,6 +156,10 @@ struct TrackerHistory {
   // Loads frame `index` alone, whether or not its outcome is still known (for a replay of an
   // earlier restore's two-frame rebuild, whose poses the state holds). Empty: load() is used.
   std::function<bool(int index, RangeImage* frame)> load_frame;
+  // Optional: start from this snapshot (taken by the same configuration at or before the state)
+  // and load only the frames from snapshot->frames on. When it does not fit the state (a later
+  // two-frame rebuild, a keyframe it lacks, a map it cannot hold) every frame is replayed.
+  const TrackerMapSnapshot* snapshot = nullptr;
 };
 
 // A frame made ready for Tracker::Track by Tracker::Prepare: its image pyramid with surfaces.
@@ -195,6 +215,13 @@ class Tracker {
   bool Restore(const TrackerMotionState& state, const RangeImage& reference, const RangeImage& last,
                const TrackerHistory* history = nullptr);
   int frames() const { return frame_count_; }
+  // The map and the newest keyframes' renders after the newest Track() (waits for a background
+  // fusion). Only with `model` on and while every frame since the first is in the map (not after
+  // a restore that rebuilt it from two frames); nullopt otherwise.
+  std::optional<TrackerMapSnapshot> MapSnapshot();
+  // The snapshot's frame count the last Restore() started from (0: it replayed every frame, or
+  // needed none).
+  int restored_from_snapshot() const { return restored_from_snapshot_; }
   // Pyramid levels in use (from the finest tracked down): pyramid_levels, or fewer where the
   // coarsest would be under 32x24 px.
   int levels() const { return static_cast<int>(cameras_.size()); }
@@ -222,6 +249,10 @@ class Tracker {
   // lead to `state`.
   bool ReplayHistory(const TrackerMotionState& state, const RangeImage& reference,
                      const TrackerHistory& history);
+  // Whether ReplayHistory can start from `snapshot` on the way to `state`, needing the keyframes
+  // `wanted` (ascending).
+  bool SnapshotFits(const TrackerMapSnapshot& snapshot, const TrackerMotionState& state,
+                    const std::vector<int>& wanted) const;
   // The two-frame rebuild of an earlier restore (state.rebuilt_*) done again from the history;
   // appends the reference it rendered to `keyframes`.
   bool ReplayRebuild(const TrackerMotionState& state, const TrackerHistory& history,
@@ -238,8 +269,13 @@ class Tracker {
                             const Eigen::Isometry3d& T_world_last, int reference_index);
   // With `model` on, what a frame that becomes the reference is replaced by: the map rendered at
   // its pose, with the frame's intensities (so that the noise model gives the same sigma).
+  // With `index` >= 0 the render is also kept for MapSnapshot as keyframe `index`'s.
   PyramidPtr RenderModel(const SurfaceFrame& frame, const std::vector<float>& intensity,
-                         const Eigen::Isometry3d& T_world_sensor);
+                         const Eigen::Isometry3d& T_world_sensor, int index = -1);
+  // A keyframe's pyramid from its render (RenderModel's second half).
+  PyramidPtr SceneFromRender(const RangeImage& rendered) const;
+  // Keeps `keyframe` among the newest keyframes' renders (at most as many as recovery keeps).
+  void RememberRender(TrackerMapSnapshot::Keyframe keyframe);
   // Adds what a scene needs to every level, once: the normals BuildPyramid skipped and the
   // triangle planes (SurfaceFrame::planes).
   void MakeScene(Pyramid& pyramid) const;
@@ -288,7 +324,9 @@ class Tracker {
   void Fuse(PyramidPtr frame, const Eigen::Isometry3d& T_world_sensor);
   void WaitForFusion();  // before anything reads or replaces the map
 
-  std::unique_ptr<TsdfVolume> model_;  // config_.model only
+  std::unique_ptr<TsdfVolume> model_;                          // config_.model only
+  std::deque<TrackerMapSnapshot::Keyframe> keyframe_renders_;  // model only: newest last
+  int restored_from_snapshot_ = 0;
   bool fuse_in_background_ = false;
   std::future<void> fusion_;  // the background fusion in progress, if any
 };

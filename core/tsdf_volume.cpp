@@ -179,6 +179,55 @@ void TsdfVolume::Integrate(const std::vector<float>& range_m, const CameraModel&
   if (blocks_.size() > config_.max_blocks) Evict();
 }
 
+TsdfState TsdfVolume::State() const {
+  TsdfState state;
+  state.integrations = integrations_;
+  state.stamps = stamp_;
+  state.block_coords.reserve(3 * coords_.size());
+  for (const BlockCoord& c : coords_)
+    state.block_coords.insert(state.block_coords.end(), {c.x, c.y, c.z});
+  state.tsdf.reserve(blocks_.size() * kBlockVoxels);
+  state.weight.reserve(blocks_.size() * kBlockVoxels);
+  for (const Block& b : blocks_) {
+    state.tsdf.insert(state.tsdf.end(), std::begin(b.tsdf), std::end(b.tsdf));
+    state.weight.insert(state.weight.end(), std::begin(b.weight), std::end(b.weight));
+  }
+  return state;
+}
+
+bool TsdfVolume::SetState(const TsdfState& state) {
+  const size_t n = state.stamps.size();
+  if (state.block_coords.size() != 3 * n || state.tsdf.size() != n * kBlockVoxels ||
+      state.weight.size() != n * kBlockVoxels || n > config_.max_blocks)
+    return false;
+  for (const uint32_t stamp : state.stamps)
+    if (stamp > state.integrations) return false;
+  for (const int32_t c : state.block_coords)
+    if (c <= -kKeyBias || c >= kKeyBias) return false;
+  for (const float d : state.tsdf)
+    if (!(d >= -1.0f && d <= 1.0f)) return false;
+  for (const float w : state.weight)
+    if (!(w >= 0.0f) || !std::isfinite(w)) return false;
+  std::unordered_map<uint64_t, int> index;
+  index.reserve(n);
+  for (size_t k = 0; k < n; ++k) {
+    const int32_t* c = &state.block_coords[3 * k];
+    if (!index.emplace(Key(c[0], c[1], c[2]), static_cast<int>(k)).second) return false;
+  }
+  index_ = std::move(index);
+  blocks_.resize(n);
+  coords_.resize(n);
+  for (size_t k = 0; k < n; ++k) {
+    std::copy_n(&state.tsdf[k * kBlockVoxels], kBlockVoxels, blocks_[k].tsdf);
+    std::copy_n(&state.weight[k * kBlockVoxels], kBlockVoxels, blocks_[k].weight);
+    coords_[k] = {state.block_coords[3 * k], state.block_coords[3 * k + 1],
+                  state.block_coords[3 * k + 2]};
+  }
+  stamp_ = state.stamps;
+  integrations_ = state.integrations;
+  return true;
+}
+
 void TsdfVolume::Evict() {
   // Keep the newest 7/8 of the budget (so that eviction runs once per 1/8 of growth, not every
   // frame): those with the latest stamps; ties at the threshold stamp go by block order.

@@ -34,8 +34,22 @@ struct TsdfConfig {
   size_t max_blocks = 16384;
 };
 
+// A map's exact contents (TsdfVolume::State), e.g. for a snapshot a restarted tracker continues
+// from without fusing every frame again. Per block, in the map's own order: its block
+// coordinates (x, y, z), the last integration that touched it, and its voxels' distances and
+// weights (TsdfVolume::kVoxelsPerBlock each, x fastest).
+struct TsdfState {
+  std::vector<int32_t> block_coords;  // 3 per block
+  std::vector<uint32_t> stamps;       // 1 per block
+  std::vector<float> tsdf;            // kVoxelsPerBlock per block, in [-1, 1]
+  std::vector<float> weight;          // kVoxelsPerBlock per block, >= 0
+  uint32_t integrations = 0;          // Integrate() calls so far
+};
+
 class TsdfVolume {
  public:
+  static constexpr int kVoxelsPerBlock = 512;
+
   explicit TsdfVolume(const TsdfConfig& config);
 
   // Fuses `range_m` (camera.width x camera.height, in the camera's range kind, NaN = invalid),
@@ -52,6 +66,14 @@ class TsdfVolume {
   std::vector<float> Render(const CameraModel& camera, const Eigen::Isometry3d& T_world_sensor,
                             const std::vector<float>& hint_range_m, int threads = 1) const;
 
+  // The contents, and a map set to them: SetState(State()) changes nothing, so Integrate and
+  // Render then give what they would have. SetState refuses (false, the map unchanged) a state
+  // that no map could have: sizes that disagree, a block twice or out of range, values outside
+  // [-1, 1] or a negative weight, more blocks than config().max_blocks, or stamps past the
+  // integration count.
+  TsdfState State() const;
+  bool SetState(const TsdfState& state);
+
   size_t block_count() const { return blocks_.size(); }
   size_t memory_bytes() const { return blocks_.size() * sizeof(Block); }
   const TsdfConfig& config() const { return config_; }
@@ -59,6 +81,7 @@ class TsdfVolume {
  private:
   static constexpr int kBlockSide = 8;
   static constexpr int kBlockVoxels = kBlockSide * kBlockSide * kBlockSide;
+  static_assert(kBlockVoxels == kVoxelsPerBlock);
   struct Block {
     float tsdf[kBlockVoxels];    // d / truncation_m, in [-1, 1]
     float weight[kBlockVoxels];  // 0 = never observed

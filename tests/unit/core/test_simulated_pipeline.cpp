@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
+#include <optional>
 #include <vector>
 
 #include "core/median_filter.hpp"
@@ -174,22 +176,37 @@ TEST(Tracker, RestoredFromItsStateContinuesBitIdentically) {
 // newest frames and, when `with_history`, every earlier frame with its outcome; then both track
 // the rest. Returns the largest translation between their poses; `exact` says whether every pose
 // was bit-identical, `restored_exactly` what Restore() returned.
+// With `snapshot_after` > 0 the history carries the tracker's MapSnapshot() after that many frames
+// (`edit_snapshot` may change it first); `first_loaded` is the lowest frame the restore loaded.
 struct RestoreRun {
   double max_difference_m = 0;
   bool exact = true;
   bool restored_exactly = false;
+  int restored_from_snapshot = 0;
+  int first_loaded = -1;
 };
 RestoreRun StopAndRestore(const TrackerConfig& config, const std::vector<RangeImage>& frames,
-                          int stop_after, bool with_history, int unreadable_frame = -1) {
+                          int stop_after, bool with_history, int unreadable_frame = -1,
+                          int snapshot_after = 0,
+                          const std::function<void(TrackerMapSnapshot*)>& edit_snapshot = {}) {
   const sim::Dp200Config sensor;
   Tracker uninterrupted(sensor.camera, sensor.noise, config);
   std::vector<TrackedFrame> outcomes;
   TrackerHistory history;
+  std::optional<TrackerMapSnapshot> snapshot;
   for (int i = 0; i < stop_after; ++i) {
     outcomes.push_back(uninterrupted.Track(frames[i]));
     if (outcomes.back().keyframe) history.keyframes.push_back(i);
+    if (i + 1 == snapshot_after) {
+      snapshot = uninterrupted.MapSnapshot();
+      EXPECT_TRUE(snapshot.has_value());
+      if (snapshot && edit_snapshot) edit_snapshot(&*snapshot);
+    }
   }
+  if (snapshot) history.snapshot = &*snapshot;
+  RestoreRun run;
   history.load = [&](int index, RangeImage* frame, TrackedFrame* outcome) {
+    run.first_loaded = run.first_loaded < 0 ? index : std::min(run.first_loaded, index);
     if (index == unreadable_frame) return false;
     *frame = frames[static_cast<size_t>(index)];
     *outcome = outcomes[static_cast<size_t>(index)];
@@ -199,9 +216,9 @@ RestoreRun StopAndRestore(const TrackerConfig& config, const std::vector<RangeIm
   const TrackerMotionState state = uninterrupted.MotionState();
   const int reference_index = std::max(state.reference_index, 0);
   Tracker resumed(sensor.camera, sensor.noise, config);
-  RestoreRun run;
   run.restored_exactly = resumed.Restore(state, frames[reference_index], frames[stop_after - 1],
                                          with_history ? &history : nullptr);
+  run.restored_from_snapshot = resumed.restored_from_snapshot();
   for (size_t i = static_cast<size_t>(stop_after); i < frames.size(); ++i) {
     const TrackedFrame a = uninterrupted.Track(frames[i]);
     const TrackedFrame b = resumed.Track(frames[i]);
@@ -229,6 +246,46 @@ TEST(Tracker, RestoredWithItsHistoryContinuesBitIdentically) {
       EXPECT_TRUE(run.exact) << "model " << config.model << ", stop " << stop_after << ": "
                              << 1000 * run.max_difference_m << " mm";
     }
+}
+
+// With a snapshot of the map and the newest keyframes' renders (what the service stores every N
+// frames) a restore fuses only the frames since it and loads none before, and still continues
+// bit-identically. A snapshot that lacks a keyframe the restore needs, or whose map is damaged,
+// is passed over for the full replay (exact as well); without the map there is none.
+TEST(Tracker, RestoredFromAMapSnapshotContinuesBitIdentically) {
+  const std::vector<RangeImage> frames = RobotRunFrames(/*seed=*/5, 40);
+  const TrackerConfig config = DefaultTrackerConfig();
+  for (const auto& [stop_after, snapshot_after] :
+       {std::pair{20, 10}, std::pair{31, 31}, std::pair{31, 2}, std::pair{9, 1}}) {
+    SCOPED_TRACE(::testing::Message() << "stop " << stop_after << ", snapshot " << snapshot_after);
+    const RestoreRun run = StopAndRestore(config, frames, stop_after, /*with_history=*/true,
+                                          /*unreadable_frame=*/-1, snapshot_after);
+    EXPECT_TRUE(run.restored_exactly);
+    EXPECT_TRUE(run.exact) << 1000 * run.max_difference_m << " mm";
+    EXPECT_EQ(run.restored_from_snapshot, snapshot_after);
+    // Frames before the snapshot are not loaded (after it, every one is, to be fused).
+    if (snapshot_after < stop_after) {
+      EXPECT_EQ(run.first_loaded, snapshot_after);
+    } else {
+      EXPECT_EQ(run.first_loaded, -1);
+    }
+  }
+  const auto without_keyframes = [](TrackerMapSnapshot* s) { s->keyframes.clear(); };
+  const auto damaged_map = [](TrackerMapSnapshot* s) { s->map.tsdf.pop_back(); };
+  for (const auto& edit : {std::function<void(TrackerMapSnapshot*)>(without_keyframes),
+                           std::function<void(TrackerMapSnapshot*)>(damaged_map)}) {
+    const RestoreRun run = StopAndRestore(config, frames, 20, true, -1, 10, edit);
+    EXPECT_TRUE(run.restored_exactly);
+    EXPECT_TRUE(run.exact) << 1000 * run.max_difference_m << " mm";
+    EXPECT_EQ(run.restored_from_snapshot, 0) << "an unusable snapshot was used";
+    EXPECT_EQ(run.first_loaded, 0);
+  }
+  TrackerConfig no_model = config;
+  no_model.model = false;
+  const sim::Dp200Config sensor;
+  Tracker without_map(sensor.camera, sensor.noise, no_model);
+  without_map.Track(frames[0]);
+  EXPECT_FALSE(without_map.MapSnapshot().has_value());
 }
 
 // Keyframes kept until their alignment fails (no distance, turn or overlap rule): on a sideways
