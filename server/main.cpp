@@ -44,6 +44,8 @@ SQLite database FILE; clients query maps (Maps, Sessions) and watch live poses (
   --config FILE              settings file: "key = value" lines with the option names below
                              (flags given on the command line win)
   --max-queued-frames N      frames waiting per session before RESOURCE_EXHAUSTED (default 8)
+  --map-snapshot-every N     frames between a session's map snapshots, from which a restart
+                             continues (default 1000; 0 = none: a restart fuses every frame)
   --query-threads N          threads for map queries and session writes (default 2)
   --max-queued-queries N     queries waiting before RESOURCE_EXHAUSTED (default 256)
   --max-receive-mb N         largest message accepted, MiB, after decompression (default 2)
@@ -162,7 +164,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   PoseHub hub(std::chrono::milliseconds(config.subscriber_stall_ms));
-  auto registry = std::make_unique<SessionRegistry>(store.get(), &hub, config.max_queued_frames);
+  auto registry = std::make_unique<SessionRegistry>(
+      store.get(), &hub, SessionLimits{config.max_queued_frames, config.map_snapshot_every});
   if (error = registry->Load(); !error.empty()) {
     std::fprintf(stderr, "sightline-server: loading sessions from %s: %s\n", config.db.c_str(),
                  error.c_str());

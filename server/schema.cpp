@@ -115,6 +115,16 @@ CREATE TABLE tokens (
     R"sql(
 ALTER TABLE poses ADD COLUMN world_sensor BLOB;
 )sql",
+    // 3 -> 4: the newest snapshot of each session's map (server/map_snapshot_codec.hpp), so that
+    // a restart fuses only the frames since instead of every frame (docs/storage.md).
+    R"sql(
+CREATE TABLE map_snapshots (
+  session_id       INTEGER PRIMARY KEY REFERENCES sessions(id),
+  frames           INTEGER NOT NULL,
+  recorded_unix_ns INTEGER NOT NULL,
+  data             BLOB NOT NULL
+);
+)sql",
 };
 
 }  // namespace

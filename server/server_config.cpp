@@ -48,6 +48,8 @@ std::string ApplySetting(const std::string& key, const std::string& value, Serve
   if (key == "http") return c->http = value, "";
   if (key == "web-root") return c->web_root = value, "";
   if (key == "max-queued-frames") return SetInt(key, value, 1, 1024, &c->max_queued_frames);
+  if (key == "map-snapshot-every")
+    return SetInt(key, value, 0, 1'000'000'000, &c->map_snapshot_every);
   if (key == "query-threads") return SetInt(key, value, 1, 64, &c->query_threads);
   if (key == "max-queued-queries") return SetInt(key, value, 1, 100000, &c->max_queued_queries);
   if (key == "max-receive-mb") return SetInt(key, value, 1, 64, &c->max_receive_mb);

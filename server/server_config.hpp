@@ -13,6 +13,8 @@ struct ServerConfig {
   std::string http;      // HOST:PORT of the HTTP gateway and web viewer; "" = none; port 0 = any
   std::string web_root;  // the viewer's files; "" = next to the binary (docs/http.md)
   int max_queued_frames = 8;        // per session, waiting for its worker
+  int map_snapshot_every = 1000;    // frames between a session's map snapshots (a restart fuses
+                                    // only the frames since the newest); 0 = none
   int query_threads = 2;            // threads for map queries and session writes
   int max_queued_queries = 256;     // beyond: RESOURCE_EXHAUSTED
   int max_receive_mb = 2;           // largest message accepted, after decompression

@@ -9,6 +9,7 @@
 #include "core/range_meshing.hpp"
 #include "proto/wire/convert.hpp"
 #include "proto/wire/frame_codec.hpp"
+#include "server/map_snapshot_codec.hpp"
 #include "server/motion_state_codec.hpp"
 
 namespace sightline::server {
@@ -78,11 +79,12 @@ v1::IngestResponse RejectedOf(uint64_t seq, int code, const std::string& message
 }  // namespace
 
 Session::Session(SessionRow row, const SessionCounts& counts, Store* store, PoseHub* hub,
-                 int max_queued_frames)
+                 const SessionLimits& limits)
     : row_(std::move(row)),
       store_(store),
       hub_(hub),
-      max_queued_(max_queued_frames),
+      max_queued_(limits.max_queued_frames),
+      map_snapshot_every_(limits.map_snapshot_every),
       open_(row_.open),
       updated_unix_ns_(row_.updated_unix_ns) {
   // The row was validated when the session was created; a stored row that no longer converts
@@ -301,6 +303,25 @@ void Session::Restore() {
     history_error = "frame " + std::to_string(index) + " is not readable";
     return false;
   };
+  // The newest map snapshot, if any: the replay then starts there (Tracker::Restore checks that
+  // it fits; a damaged one is said and passed over, every frame fused again).
+  MapSnapshotRecord stored_snapshot;
+  core::TrackerMapSnapshot snapshot;
+  if (tracker_config_.model && frames_ok) {
+    std::string snapshot_error = store_->LoadMapSnapshot(row_.id, &stored_snapshot);
+    if (snapshot_error.empty() && stored_snapshot.frames > 0) {
+      snapshot_error = DecodeMapSnapshot(stored_snapshot.data, &snapshot);
+      if (snapshot_error.empty() && snapshot.frames != stored_snapshot.frames)
+        snapshot_error = "it covers " + std::to_string(snapshot.frames) + " frames, its row says " +
+                         std::to_string(stored_snapshot.frames);
+      if (snapshot_error.empty()) history.snapshot = &snapshot;
+    }
+    if (!snapshot_error.empty())
+      std::fprintf(stderr,
+                   "sightline-server: session '%s': its map snapshot is not usable (%s); every "
+                   "frame is fused again\n",
+                   row_.name.c_str(), snapshot_error.c_str());
+  }
   const bool needs_history = tracker_config_.model || tracker_config_.recovery;
   const auto t0 = std::chrono::steady_clock::now();
   const bool exact =
@@ -313,6 +334,12 @@ void Session::Restore() {
                  "(%s from frame %d on, where an earlier restart rebuilt it from two frames)\n",
                  row_.name.c_str(), state.rebuilt_at, state.frames - 1, seconds,
                  tracker_config_.model ? "map fused again" : "keyframes rebuilt", state.rebuilt_at);
+  } else if (needs_history && frames_ok && exact && tracker_->restored_from_snapshot() > 0) {
+    std::fprintf(stderr,
+                 "sightline-server: session '%s': tracker restored from its map snapshot of "
+                 "frames 0-%d and the %d frames since in %.1f s\n",
+                 row_.name.c_str(), tracker_->restored_from_snapshot() - 1,
+                 state.frames - tracker_->restored_from_snapshot(), seconds);
   } else if (needs_history && frames_ok && exact) {
     std::fprintf(stderr,
                  "sightline-server: session '%s': tracker restored from %d frames in %.1f s%s\n",
@@ -515,6 +542,30 @@ void Session::ProcessFrame(IngestItem& item) {
     }
     link->Send(AckOf(seq, &pose));
     hub_->Publish(row_.id, pose);
+  });
+  // After the frame's own commit in the store's queue, so a snapshot never covers a frame that
+  // is not stored.
+  if (map_snapshot_every_ > 0 && tracker_config_.model &&
+      (frame_index + 1) % map_snapshot_every_ == 0)
+    SubmitMapSnapshot();
+}
+
+void Session::SubmitMapSnapshot() {
+  std::optional<core::TrackerMapSnapshot> snapshot = tracker_->MapSnapshot();
+  if (!snapshot) return;  // no map, or one rebuilt from two frames (Tracker::MapSnapshot)
+  MapSnapshotRecord record;
+  record.session_id = row_.id;
+  record.frames = snapshot->frames;
+  record.data = EncodeMapSnapshot(*snapshot);
+  const int64_t frames = record.frames;
+  const size_t bytes = record.data.size();
+  store_->Submit(std::move(record), [this, frames, bytes](const std::string& error) {
+    // Not fatal: a restart then starts from an older snapshot, or fuses every frame.
+    if (!error.empty())
+      std::fprintf(stderr,
+                   "sightline-server: session '%s': map snapshot of %lld frames (%zu bytes) not "
+                   "stored: %s\n",
+                   row_.name.c_str(), static_cast<long long>(frames), bytes, error.c_str());
   });
 }
 

@@ -47,12 +47,18 @@ struct IngestItem {
   std::shared_ptr<IngestLink> link;
 };
 
+// What every session of a server is allowed (ServerConfig).
+struct SessionLimits {
+  int max_queued_frames = 8;      // waiting for the worker; beyond, Enqueue() refuses
+  int map_snapshot_every = 1000;  // frames between map snapshots (frame-to-model); 0 = none
+};
+
 class Session {
  public:
   // `row` and `counts` as stored; the tracker is restored from the stored state when frames
   // exist. `error` is set (and the session unusable) when the stored state cannot be read.
   Session(SessionRow row, const SessionCounts& counts, Store* store, PoseHub* hub,
-          int max_queued_frames);
+          const SessionLimits& limits);
   ~Session();  // Stop()s
   // Stops and joins the worker; queued frames are dropped (never acknowledged: agents resend).
   // Commit callbacks already in the store may still run: keep the Session alive until the store
@@ -83,11 +89,14 @@ class Session {
   void ProcessFrame(IngestItem& item);
   void ProcessDuplicate(IngestItem& item, const FrameRecord& stored);
   void OnCommitFailed(const std::shared_ptr<IngestLink>& link, const std::string& error);
+  // Stores the tracker's map snapshot (after the frame just submitted), replacing the last.
+  void SubmitMapSnapshot();
 
   SessionRow row_;  // immutable after construction except where noted
   Store* store_;
   PoseHub* hub_;
   const int max_queued_;
+  const int map_snapshot_every_;
   std::atomic<bool> open_;
   std::atomic<int64_t> updated_unix_ns_;  // Close() changes it while Describe() reads it
   std::atomic<bool> needs_restore_{true};

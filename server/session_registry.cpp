@@ -36,8 +36,8 @@ std::string NewUuid() {
 
 }  // namespace
 
-SessionRegistry::SessionRegistry(Store* store, PoseHub* hub, int max_queued_frames)
-    : store_(store), hub_(hub), max_queued_(max_queued_frames) {}
+SessionRegistry::SessionRegistry(Store* store, PoseHub* hub, const SessionLimits& limits)
+    : store_(store), hub_(hub), limits_(limits) {}
 
 std::string SessionRegistry::Load() {
   std::vector<SessionRow> rows;
@@ -49,7 +49,7 @@ std::string SessionRegistry::Load() {
     error = store_->LoadCounts(row.id, &counts);
     if (!error.empty()) return "session '" + row.name + "': " + error;
     const std::string name = row.name;
-    sessions_[name] = std::make_shared<Session>(std::move(row), counts, store_, hub_, max_queued_);
+    sessions_[name] = std::make_shared<Session>(std::move(row), counts, store_, hub_, limits_);
   }
   return "";
 }
@@ -94,8 +94,7 @@ RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request,
   row.tracker = wire::Resolved(request.tracker());
   const std::string error = store_->CreateSession(&row);
   if (!error.empty()) return {kInternal, "storage: " + error, nullptr};
-  auto session =
-      std::make_shared<Session>(std::move(row), SessionCounts{}, store_, hub_, max_queued_);
+  auto session = std::make_shared<Session>(std::move(row), SessionCounts{}, store_, hub_, limits_);
   sessions_[request.name()] = session;
   return {0, "", session};
 }

@@ -23,7 +23,7 @@ struct RegistryResult {
 
 class SessionRegistry {
  public:
-  SessionRegistry(Store* store, PoseHub* hub, int max_queued_frames);
+  SessionRegistry(Store* store, PoseHub* hub, const SessionLimits& limits);
   // Loads every stored session. "" on success.
   std::string Load();
 
@@ -43,7 +43,7 @@ class SessionRegistry {
  private:
   Store* store_;
   PoseHub* hub_;
-  const int max_queued_;
+  const SessionLimits limits_;
   int max_open_per_tenant_ = 10;
   mutable std::mutex mutex_;  // guards sessions_ and serialises Create/Close
   std::map<std::string, std::shared_ptr<Session>> sessions_;

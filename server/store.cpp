@@ -326,6 +326,24 @@ void Store::Submit(RejectedFrame item, Done done) {
            std::move(done)});
 }
 
+void Store::Submit(MapSnapshotRecord item, Done done) {
+  Enqueue({[item = std::move(item)](Db& db) {
+             return db
+                 .Prepare(
+                     "INSERT OR REPLACE INTO map_snapshots (session_id, frames, recorded_unix_ns, "
+                     "data) VALUES (?,?,?,?)")
+                 .Bind(1, item.session_id)
+                 .Bind(2, item.frames)
+                 .Bind(3,
+                       static_cast<int64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                std::chrono::system_clock::now().time_since_epoch())
+                                                .count()))
+                 .BindBlob(4, item.data)
+                 .Run();
+           },
+           std::move(done)});
+}
+
 void Store::Submit(GapRecord item, Done done) {
   Enqueue({[item](Db& db) {
              if (std::string e = CheckContiguous(db, item.session_id, item.epoch, item.from_seq);
@@ -549,6 +567,22 @@ std::string Store::LoadKeyframeIndexes(int64_t session_id, std::vector<int64_t>*
   int rc;
   while ((rc = q.Step()) == SQLITE_ROW) out->push_back(q.Int(0));
   return rc == SQLITE_DONE ? "" : db->LastError();
+}
+
+std::string Store::LoadMapSnapshot(int64_t session_id, MapSnapshotRecord* out) const {
+  *out = MapSnapshotRecord{};
+  std::string error;
+  std::unique_ptr<Db> db = Reader(&error);
+  if (!db) return error;
+  Statement q = db->Prepare("SELECT frames, data FROM map_snapshots WHERE session_id = ?");
+  q.Bind(1, session_id);
+  const int rc = q.Step();
+  if (rc == SQLITE_DONE) return "";
+  if (rc != SQLITE_ROW) return db->LastError();
+  out->session_id = session_id;
+  out->frames = q.Int(0);
+  out->data = q.Blob(1);
+  return "";
 }
 
 std::string Store::FindFrame(int64_t session_id, uint64_t epoch, uint64_t seq,

@@ -101,6 +101,13 @@ struct GapRecord {
   bool declared_by_agent = true;
 };
 
+// A session's map snapshot (core::Tracker::MapSnapshot, encoded): it replaces the one before.
+struct MapSnapshotRecord {
+  int64_t session_id = 0;
+  int64_t frames = 0;  // the frames it covers: 0 .. frames - 1
+  std::string data;    // EncodeMapSnapshot
+};
+
 struct StoreConfig {
   int max_group = 32;  // items per transaction
   std::chrono::milliseconds checkpoint_interval{1000};
@@ -123,6 +130,7 @@ class Store {
   void Submit(RegisteredFrame item, Done done);
   void Submit(RejectedFrame item, Done done);
   void Submit(GapRecord item, Done done);
+  void Submit(MapSnapshotRecord item, Done done);
   // Runs `done` once everything submitted before it has been committed (or failed).
   void AfterCommitted(Done done);
 
@@ -147,6 +155,8 @@ class Store {
   std::string LoadTrackedFrame(int64_t session_id, int64_t frame_index, TrackedRecord* out) const;
   // The frame indices of the session's keyframes, ascending.
   std::string LoadKeyframeIndexes(int64_t session_id, std::vector<int64_t>* out) const;
+  // The session's newest map snapshot; *out empty (frames 0) when it has none.
+  std::string LoadMapSnapshot(int64_t session_id, MapSnapshotRecord* out) const;
   // The stored frame with this key, if any (for dedupe of re-sent frames).
   std::string FindFrame(int64_t session_id, uint64_t epoch, uint64_t seq,
                         std::optional<FrameRecord>* out) const;

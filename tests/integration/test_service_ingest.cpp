@@ -151,6 +151,18 @@ std::string IntegrityCheck(const std::string& db_path) {
   return QueryFirst(db_path, "PRAGMA integrity_check");
 }
 
+// Runs `sql` on a read-write connection (with the server stopped); "" or SQLite's message.
+std::string ExecSql(const std::string& db_path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr);
+  char* message = nullptr;
+  const int rc = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &message);
+  std::string error = rc == SQLITE_OK ? "" : (message ? message : sqlite3_errmsg(db));
+  sqlite3_free(message);
+  sqlite3_close(db);
+  return error;
+}
+
 int64_t Count(const std::string& db_path, const std::string& sql) {
   const std::string text = QueryFirst(db_path, sql);
   return !text.empty() && std::isdigit(static_cast<unsigned char>(text[0])) ? std::stoll(text) : -1;
@@ -460,6 +472,49 @@ TEST(Service, ResumesAfterKill9WithoutLosingOrDuplicatingAcknowledgedFrames) {
   EXPECT_EQ(server.Stop(SIGTERM), 0);
   EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM frames"), 80);
   EXPECT_EQ(IntegrityCheck(server.db()), "ok");
+}
+
+// With a map snapshot every 10 frames a restart starts from the newest one and fuses only the
+// frames since. To prove it, the payloads of the frames before the snapshot are removed (all but
+// the reference's, which the resume reads): a full replay could then only rebuild the map from
+// two frames, yet the session continues bit-identically to an uninterrupted one. A damaged
+// snapshot is passed over for the full replay, exact as well.
+TEST(Service, ARestartContinuesFromTheMapSnapshot) {
+  ServerProcess reference;
+  CreateSession(reference.Channel().get(), "snap", nullptr, v1::FRAME_RETENTION_ALL, true);
+  const std::vector<v1::Pose> uninterrupted = StreamRobotRun(reference.Channel(), "snap", 60);
+  for (const bool damaged : {false, true}) {
+    SCOPED_TRACE(damaged ? "damaged snapshot" : "snapshot");
+    ServerProcess server("", 0, {"--map-snapshot-every", "10"});
+    CreateSession(server.Channel().get(), "snap", nullptr, v1::FRAME_RETENTION_ALL, true);
+    std::vector<v1::Pose> stored = StreamRobotRun(server.Channel(), "snap", 35);
+    server.Stop(SIGKILL);
+    EXPECT_EQ(Count(server.db(), "SELECT frames FROM map_snapshots"), 30);
+    EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM map_snapshots"), 1) << "one per session";
+    const std::string edit =
+        damaged ? "UPDATE map_snapshots SET data = substr(data, 1, 100)"
+                : "UPDATE frames SET range_data = NULL, intensity_data = NULL, encoding = NULL "
+                  "WHERE frame_index < 30 AND frame_index != (SELECT reference_frame_index "
+                  "FROM sessions WHERE name = 'snap')";
+    ASSERT_EQ(ExecSql(server.db(), edit), "");
+    server.Restart();
+    uint64_t committed = 0;
+    Ingest ingest(server.Channel(), "snap", 1, &committed);
+    EXPECT_EQ(committed, 35u);
+    for (uint64_t seq = 36; seq <= 60; ++seq) {
+      const v1::IngestResponse r = ingest.Send(wire::EncodeFrame(RobotRun().frames[seq - 1], seq));
+      ASSERT_TRUE(r.has_ack()) << r.DebugString();
+      stored.push_back(r.ack().pose());
+    }
+    EXPECT_TRUE(ingest.Close().ok());
+    ASSERT_EQ(stored.size(), uninterrupted.size());
+    for (size_t i = 0; i < stored.size(); ++i)
+      EXPECT_TRUE(SamePose(stored[i], uninterrupted[i])) << "pose " << i << " differs";
+    EXPECT_EQ(server.Stop(SIGTERM), 0);
+    // Frame 60's snapshot follows its commit, so only a stopped (drained) store surely has it.
+    EXPECT_EQ(Count(server.db(), "SELECT frames FROM map_snapshots"), 60);
+    EXPECT_EQ(IntegrityCheck(server.db()), "ok");
+  }
 }
 
 // Retention none keeps the newest frame and the current keyframe. Without the map that is all a
