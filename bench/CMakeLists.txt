@@ -79,4 +79,8 @@ if(SIGHTLINE_BUILD_TESTS)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_speed_limits.sh
                    $<TARGET_FILE:sightline_bench_speed>)
   set_tests_properties(bench.speed_limits PROPERTIES LABELS integration TIMEOUT 300)
+  add_test(NAME bench.restart
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_restart.sh
+                   $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(bench.restart PROPERTIES LABELS integration TIMEOUT 120)
 endif()
