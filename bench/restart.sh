@@ -14,20 +14,21 @@ shift 4
 [ -d "$DATA" ] || { echo "SKIP: $DATA absent"; exit 0; }
 export SIGHTLINE_INSECURE_PLAINTEXT=1
 # The server on core 0 and the agent on core 1 when there are two.
-pin() {
-  if [ "$(nproc)" -ge 2 ]; then taskset -c "$@"; else shift; "$@"; fi
-}
+pin0=() pin1=()
+if [ "$(nproc)" -ge 2 ]; then pin0=(taskset -c 0) pin1=(taskset -c 1); fi
 port=$(/usr/bin/python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+pid="" tmp=""
+trap '[ -z "$pid" ] || kill -9 "$pid" 2>/dev/null; [ -z "$tmp" ] || rm -rf "$tmp"' EXIT
 for every in "${@:-0 1000}"; do
   tmp=$(mktemp -d)
   start() {
-    pin 0 "$BUILD/server/sightline-server" --db "$tmp/db.sqlite" --insecure-plaintext \
+    "${pin0[@]}" "$BUILD/server/sightline-server" --db "$tmp/db.sqlite" --insecure-plaintext \
       --no-auth --listen "127.0.0.1:$port" --map-snapshot-every "$every" >"$tmp/out" 2>"$tmp/err.$1" &
     pid=$!
     for _ in $(seq 100); do grep -q "listening on" "$tmp/out" 2>/dev/null && break; sleep 0.1; done
   }
   agent() {
-    pin 1 "$BUILD/robot_agent/sightline-agent" --server "127.0.0.1:$port" --session k \
+    "${pin1[@]}" "$BUILD/robot_agent/sightline-agent" --server "127.0.0.1:$port" --session k \
       --source "replay:$DATA" --sensor "$SENSOR" --rate max --frames "$1" --spool "$tmp/spool" \
       >/dev/null 2>&1
   }
