@@ -18,7 +18,7 @@ pin0=() pin1=()
 if [ "$(nproc)" -ge 2 ]; then pin0=(taskset -c 0) pin1=(taskset -c 1); fi
 port=$(/usr/bin/python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 pid="" tmp=""
-trap '[ -z "$pid" ] || kill -9 "$pid" 2>/dev/null; [ -z "$tmp" ] || rm -rf "$tmp"' EXIT
+trap 'kill -9 "$pid" 2>/dev/null || true; rm -rf "$tmp"' EXIT
 for every in "${@:-0 1000}"; do
   tmp=$(mktemp -d)
   start() {
