@@ -2,13 +2,16 @@
 # SIGHTLINE_FUZZ=ON, which also instruments every library they link (top-level CMakeLists.txt).
 # fuzz/run.sh runs them; make_corpus writes the seed corpus under fuzz/corpus/.
 find_package(ZLIB REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)  # the map snapshot codec
 
 # The few app sources the targets exercise, compiled here so that a fuzz build does not compile
 # the whole server and agent (their gRPC services, SQLite store and USB driver are not fuzzed here).
 add_library(sightline_fuzz_app STATIC ${PROJECT_SOURCE_DIR}/server/request_checks.cpp
+            ${PROJECT_SOURCE_DIR}/server/map_snapshot_codec.cpp
             ${PROJECT_SOURCE_DIR}/robot_agent/spool.cpp
             ${PROJECT_SOURCE_DIR}/robot_agent/spool_record.cpp)
-target_link_libraries(sightline_fuzz_app PUBLIC sightline_wire sightline_io)
+target_link_libraries(sightline_fuzz_app PUBLIC sightline_wire sightline_io PRIVATE PkgConfig::ZSTD)
 sightline_warnings(sightline_fuzz_app)
 
 set(SIGHTLINE_FUZZ_TARGETS)

@@ -9,12 +9,14 @@
 #include <string>
 #include <vector>
 
+#include "core/tsdf_volume.hpp"
 #include "io/png16.hpp"
 #include "io/png_rgb.hpp"
 #include "io/sensor_file.hpp"
 #include "proto/wire/convert.hpp"
 #include "proto/wire/frame_codec.hpp"
 #include "robot_agent/spool_record.hpp"
+#include "server/map_snapshot_codec.hpp"
 #include "sightline/v1/ingest.pb.h"
 #include "sightline/v1/maps.pb.h"
 #include "sightline/v1/sessions.pb.h"
@@ -264,6 +266,36 @@ void Spool() {
               "acked_through 4611686018427387904\n"}));
 }
 
+// A map of a plane 30 cm ahead of a 4x3 camera, fused twice, and its render as the keyframe
+// (a few blocks: a small seed keeps the fuzzer fast).
+void MapSnapshot() {
+  core::CameraModel camera;
+  camera.width = 4;
+  camera.height = 3;
+  camera.fx = camera.fy = 3;
+  camera.cx = 1.5;
+  camera.cy = 1;
+  camera.range_kind = core::RangeKind::kZDepth;
+  const std::vector<float> plane(static_cast<size_t>(camera.PixelCount()), 0.3f);
+  core::TsdfVolume volume{core::TsdfConfig{}};
+  volume.Integrate(plane, camera, Eigen::Isometry3d::Identity());
+  volume.Integrate(plane, camera, Eigen::Isometry3d::Identity());
+  core::TrackerMapSnapshot snapshot;
+  snapshot.frames = 2;
+  snapshot.map = volume.State();
+  core::TrackerMapSnapshot::Keyframe keyframe;
+  keyframe.index = 1;
+  keyframe.rendered.width = camera.width;
+  keyframe.rendered.height = camera.height;
+  keyframe.rendered.range_m = volume.Render(camera, Eigen::Isometry3d::Identity(), plane);
+  keyframe.rendered.intensity.assign(plane.size(), 40.0f);
+  snapshot.keyframes.push_back(keyframe);
+  Put("fuzz_map_snapshot", "payload-plane",
+      std::string(1, '\0') + server::EncodeMapSnapshotPayload(snapshot));
+  Put("fuzz_map_snapshot", "blob-plane",
+      std::string(1, '\1') + server::EncodeMapSnapshot(snapshot));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -277,6 +309,7 @@ int main(int argc, char** argv) {
   ServiceRequests();
   Png();
   Dataset();
+  MapSnapshot();
   SensorJson();
   Spool();
   std::cout << "make_corpus: seeds written under " << g_root.string() << "\n";

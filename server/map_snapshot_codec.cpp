@@ -30,7 +30,9 @@ class Writer {
   void PutArray(const std::vector<T>& values) {
     Bytes(values.data(), values.size() * sizeof(T));
   }
-  void Bytes(const void* data, size_t size) { out_.append(static_cast<const char*>(data), size); }
+  void Bytes(const void* data, size_t size) {
+    if (size > 0) out_.append(static_cast<const char*>(data), size);  // data() may be null if 0
+  }
   std::string& out() { return out_; }
 
  private:
@@ -52,6 +54,7 @@ class Reader {
   }
   bool Bytes(void* data, size_t size) {
     if (size > in_.size() - pos_) return false;
+    if (size == 0) return true;  // an empty vector's data() may be null, which memcpy must not get
     std::memcpy(data, in_.data() + pos_, size);
     pos_ += size;
     return true;
@@ -129,7 +132,14 @@ std::string ParsePayload(const std::string& payload, core::TrackerMapSnapshot* s
 }  // namespace
 
 std::string EncodeMapSnapshot(const core::TrackerMapSnapshot& snapshot) {
-  const std::string payload = Payload(snapshot);
+  return WrapMapSnapshotPayload(Payload(snapshot));
+}
+
+std::string EncodeMapSnapshotPayload(const core::TrackerMapSnapshot& snapshot) {
+  return Payload(snapshot);
+}
+
+std::string WrapMapSnapshotPayload(const std::string& payload) {
   Writer w;
   w.Bytes(kMagic, sizeof kMagic);
   w.Put(kVersion);

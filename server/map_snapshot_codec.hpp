@@ -10,6 +10,9 @@
 namespace sightline::server {
 
 std::string EncodeMapSnapshot(const core::TrackerMapSnapshot& snapshot);
+// Its two steps: the uncompressed payload, and the blob around a payload (header, zstd).
+std::string EncodeMapSnapshotPayload(const core::TrackerMapSnapshot& snapshot);
+std::string WrapMapSnapshotPayload(const std::string& payload);
 // Empty on success; otherwise what is wrong (damaged, truncated, a format this server does not
 // know, sizes that do not add up), and *snapshot must not be used.
 std::string DecodeMapSnapshot(const std::string& blob, core::TrackerMapSnapshot* snapshot);
