@@ -505,6 +505,7 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   // Only the map and the recent keyframes need the frames before the stop.
   const bool needs_history = model_ || config_.recovery;
   if (needs_history && history && ReplayHistory(state, reference, *history)) return true;
+  restored_from_snapshot_ = 0;  // a replay that failed after starting from it
 
   // Without a usable history: the map restarts from the two frames the state names.
   std::vector<float> reference_intensity;

@@ -328,6 +328,15 @@ void Store::Submit(RejectedFrame item, Done done) {
 
 void Store::Submit(MapSnapshotRecord item, Done done) {
   Enqueue({[item = std::move(item)](Db& db) {
+             // Queued after the commit of its last frame: when that failed, the snapshot holds
+             // a frame the database does not, and must not be kept.
+             Statement q =
+                 db.Prepare("SELECT COALESCE(last_frame_index, -1) FROM sessions WHERE id = ?");
+             q.Bind(1, item.session_id);
+             if (q.Step() != SQLITE_ROW) return std::string("no such session");
+             if (q.Int(0) < item.frames - 1)
+               return "its frames up to " + std::to_string(item.frames - 1) +
+                      " are not all stored (the last is " + std::to_string(q.Int(0)) + ")";
              return db
                  .Prepare(
                      "INSERT OR REPLACE INTO map_snapshots (session_id, frames, recorded_unix_ns, "

@@ -108,6 +108,26 @@ TEST_F(StoreTest, CommitsInSequenceAndRefusesAHoleUnderTheAck) {
   EXPECT_EQ(counts.frames_failed, 3u);
 }
 
+// One map snapshot per session, the newest replacing the last, and only over stored frames: one
+// queued after a frame whose commit failed is refused.
+TEST_F(StoreTest, KeepsTheNewestMapSnapshotOfStoredFramesOnly) {
+  auto store = Open();
+  const int64_t s = CreateSession(*store, "a");
+  MapSnapshotRecord got;
+  EXPECT_EQ(store->LoadMapSnapshot(s, &got), "");
+  EXPECT_EQ(got.frames, 0) << "none yet";
+  EXPECT_EQ(Commit(*store, MapSnapshotRecord{s, 1, "early"}),
+            "its frames up to 0 are not all stored (the last is -1)");
+  for (uint64_t seq = 1; seq <= 3; ++seq) ASSERT_EQ(Commit(*store, Frame(s, seq, 100, 0)), "");
+  EXPECT_EQ(Commit(*store, MapSnapshotRecord{s, 2, "two"}), "");
+  EXPECT_EQ(Commit(*store, MapSnapshotRecord{s, 3, std::string("three\0", 6)}), "");
+  EXPECT_NE(Commit(*store, MapSnapshotRecord{s, 4, "four"}), "");
+  ASSERT_EQ(store->LoadMapSnapshot(s, &got), "");
+  EXPECT_EQ(got.frames, 3);
+  EXPECT_EQ(got.data, std::string("three\0", 6));
+  EXPECT_NE(Commit(*store, MapSnapshotRecord{s + 1, 1, "x"}), "") << "no such session";
+}
+
 TEST_F(StoreTest, ReadsTrajectoriesPosesAroundATimeAndTheInformationMatrix) {
   auto store = Open();
   const int64_t s = CreateSession(*store, "a");
