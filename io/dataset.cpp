@@ -97,9 +97,10 @@ std::string CameraText(const core::CameraModel& c) {
          ", fy " + Decimal(c.fy) + ", cx " + Decimal(c.cx) + ", cy " + Decimal(c.cy);
 }
 
-// The camera a preset `sensor` takes from `folder`'s camera-intrinsics.txt and its first frame
-// (`first_frame`). Returns an error, or empty with a note saying what was used.
-std::string ApplyFolderIntrinsics(const std::string& folder, const std::string& first_frame,
+// The camera a preset `sensor` takes from `folder`'s camera-intrinsics.txt and its first
+// readable frame of `frames` (a damaged one is skipped when tracking). Returns an error, or empty
+// with a note saying what was used.
+std::string ApplyFolderIntrinsics(const std::string& folder, const std::vector<std::string>& frames,
                                   SensorDescription* sensor, std::vector<std::string>* notes) {
   const std::string file = (fs::path(folder) / kCameraIntrinsicsFileName).string();
   std::error_code ec;
@@ -107,8 +108,10 @@ std::string ApplyFolderIntrinsics(const std::string& folder, const std::string& 
   const CameraIntrinsicsLoadResult loaded = LoadCameraIntrinsicsFile(file);
   if (!loaded.ok())
     return loaded.error + " (correct it, remove it, or describe the camera in a sensor.json)";
-  const Png16ReadResult frame = ReadPng16(first_frame);
-  if (!frame.ok()) return frame.error;
+  Png16ReadResult frame;
+  for (const std::string& path : frames)
+    if ((frame = ReadPng16(path)).ok()) break;
+  if (!frame.ok()) return file + ": no frame readable to take the image size from: " + frame.error;
   const core::CameraModel preset = sensor->camera;
   core::CameraModel& camera = sensor->camera;
   camera.width = frame.image.width;
@@ -220,7 +223,7 @@ DatasetOpenResult DatasetReader::Open(const std::string& folder,
 
   if (sensor && source == SensorSource::kPreset) {
     if (std::string e =
-            ApplyFolderIntrinsics(folder, reader.depth_paths_[0], &reader.sensor_, &result.notes);
+            ApplyFolderIntrinsics(folder, reader.depth_paths_, &reader.sensor_, &result.notes);
         !e.empty()) {
       result.error = e;
       return result;

@@ -428,7 +428,7 @@ int RunTrack(std::span<const std::string> args) {
     }
     if ((i + 1) % progress_every == 0 && i + 1 < frames)
       std::fprintf(stderr, "track: %d/%d frames, %.1f ms/frame\n", i + 1, frames,
-                   track_ms / static_cast<double>(estimate.size()));
+                   track_ms / static_cast<double>(std::max<size_t>(1, estimate.size())));
   }
 
   const double run_ms = MsSince(run_start);

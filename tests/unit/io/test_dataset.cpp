@@ -209,6 +209,21 @@ TEST_F(DatasetTest, APresetTakesTheFolderCameraIntrinsics) {
                               ": 8x6, fx 7, fy 7.5, cx 3.25, cy 2.4 (instead of the tum preset's "
                               "640x480, fx 525, fy 525, cx 319.5, cy 239.5)"});
   EXPECT_TRUE(preset.reader->LoadFrame(0).ok());
+  {
+    // A damaged first frame: the size comes from the next one that reads.
+    DatasetCreateResult more = DatasetWriter::Create(Folder("damaged"), SmallSensor());
+    ASSERT_TRUE(more.ok()) << more.error;
+    ASSERT_EQ(more.writer->WriteFrame(SyntheticFrame(0, false)), "");
+    ASSERT_EQ(more.writer->WriteFrame(SyntheticFrame(1, false)), "");
+    fs::resize_file(Folder("damaged") + "/depth/000000.png", 20);
+    fs::copy_file(intrinsics, Folder("damaged") + "/camera-intrinsics.txt");
+    const DatasetOpenResult damaged = OpenDataset(Folder("damaged"), "tum");
+    ASSERT_TRUE(damaged.ok()) << damaged.error;
+    EXPECT_EQ(damaged.reader->Sensor().camera.width, 8);
+    fs::resize_file(Folder("damaged") + "/depth/000001.png", 20);
+    EXPECT_NE(OpenDataset(Folder("damaged"), "tum").error.find("no frame readable"),
+              std::string::npos);
+  }
 
   // A sensor.json describes its camera exactly: the folder's own and one named by --sensor.
   for (const std::string& argument : {std::string(), folder + "/sensor.json"}) {
