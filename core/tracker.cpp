@@ -6,6 +6,15 @@
 namespace sightline::core {
 
 namespace {
+
+// Keyframe `index` of `snapshot`, or null (SnapshotFits checks that every one needed is there).
+const TrackerMapSnapshot::Keyframe* SnapshotKeyframe(const TrackerMapSnapshot& snapshot,
+                                                     int index) {
+  for (const TrackerMapSnapshot::Keyframe& kf : snapshot.keyframes)
+    if (kf.index == index) return &kf;
+  return nullptr;
+}
+
 constexpr int kMinLevelWidthPx = 32;
 // The prior follows the capture times only when an interval differs clearly from the last one
 // (dropped frames, a stalled sensor): timestamp jitter must not modulate the prediction.
@@ -170,11 +179,13 @@ Tracker::PyramidPtr Tracker::SceneFromRender(const RangeImage& rendered) const {
   return std::make_shared<Pyramid>(BuildPyramid(rendered, nullptr, /*as_scene=*/true));
 }
 
+size_t Tracker::KeptKeyframes() const {
+  return config_.recovery ? static_cast<size_t>(std::max(config_.recovery_keyframes, 1)) : 1;
+}
+
 void Tracker::RememberRender(TrackerMapSnapshot::Keyframe keyframe) {
-  const size_t keep =
-      config_.recovery ? static_cast<size_t>(std::max(config_.recovery_keyframes, 1)) : 1;
   keyframe_renders_.push_back(std::move(keyframe));
-  while (keyframe_renders_.size() > keep) keyframe_renders_.pop_front();
+  while (keyframe_renders_.size() > KeptKeyframes()) keyframe_renders_.pop_front();
 }
 
 std::optional<TrackerMapSnapshot> Tracker::MapSnapshot() {
@@ -441,7 +452,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
       reference_index_ = out.index;
       if (config_.recovery) {
         recent_keyframes_.push_back({scene, out.T_world_sensor, out.index});
-        const size_t keep = static_cast<size_t>(std::max(config_.recovery_keyframes, 1));
+        const size_t keep = KeptKeyframes();
         if (recent_keyframes_.size() > keep)
           recent_keyframes_.erase(recent_keyframes_.begin(),
                                   recent_keyframes_.end() - static_cast<ptrdiff_t>(keep));
@@ -586,10 +597,8 @@ bool Tracker::SnapshotFits(const TrackerMapSnapshot& snapshot, const TrackerMoti
   if (state.rebuilt_at != 0 || snapshot.frames <= 0 || snapshot.frames > state.frames) return false;
   for (const int index : wanted) {
     if (index >= snapshot.frames) break;
-    const auto kf =
-        std::find_if(snapshot.keyframes.begin(), snapshot.keyframes.end(),
-                     [&](const TrackerMapSnapshot::Keyframe& k) { return k.index == index; });
-    if (kf == snapshot.keyframes.end() || kf->rendered.width != cameras_[0].width ||
+    const TrackerMapSnapshot::Keyframe* kf = SnapshotKeyframe(snapshot, index);
+    if (!kf || kf->rendered.width != cameras_[0].width ||
         kf->rendered.height != cameras_[0].height ||
         kf->rendered.range_m.size() != static_cast<size_t>(cameras_[0].PixelCount()) ||
         (!kf->rendered.intensity.empty() &&
@@ -604,8 +613,7 @@ bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& r
   if (!history.load) return false;
   // The keyframes Track() would still hold: the newest (the reference, unless a fallback or a
   // recovery moved it) and, with recovery, the ones before it.
-  const size_t keep =
-      config_.recovery ? static_cast<size_t>(std::max(config_.recovery_keyframes, 1)) : 1;
+  const size_t keep = KeptKeyframes();
   // An earlier restore rebuilt the map from two frames at `start`: the frames before were never
   // fused into the map the tracker went on with, nor were their keyframes kept.
   const int start = state.rebuilt_at;
@@ -629,9 +637,7 @@ bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& r
       model_->SetState(snapshot->map)) {
     // The map after snapshot->frames frames, and the keyframes before it as rendered then.
     for (; next_wanted < wanted.size() && wanted[next_wanted] < snapshot->frames; ++next_wanted) {
-      const TrackerMapSnapshot::Keyframe& kf = *std::find_if(
-          snapshot->keyframes.begin(), snapshot->keyframes.end(),
-          [&](const TrackerMapSnapshot::Keyframe& k) { return k.index == wanted[next_wanted]; });
+      const TrackerMapSnapshot::Keyframe& kf = *SnapshotKeyframe(*snapshot, wanted[next_wanted]);
       PyramidPtr scene = SceneFromRender(kf.rendered);
       MakeScene(*scene);
       keyframes.push_back({scene, kf.T_world_sensor, kf.index});

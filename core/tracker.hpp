@@ -274,8 +274,10 @@ class Tracker {
                          const Eigen::Isometry3d& T_world_sensor, int index = -1);
   // A keyframe's pyramid from its render (RenderModel's second half).
   PyramidPtr SceneFromRender(const RangeImage& rendered) const;
-  // Keeps `keyframe` among the newest keyframes' renders (at most as many as recovery keeps).
+  // Keeps `keyframe` among the newest keyframes' renders (at most KeptKeyframes()).
   void RememberRender(TrackerMapSnapshot::Keyframe keyframe);
+  // How many keyframes the tracker holds: recovery's recent ones, else the reference alone.
+  size_t KeptKeyframes() const;
   // Adds what a scene needs to every level, once: the normals BuildPyramid skipped and the
   // triangle planes (SurfaceFrame::planes).
   void MakeScene(Pyramid& pyramid) const;

@@ -8,6 +8,12 @@
 namespace sightline::server {
 namespace {
 
+int64_t NowUnixNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
 const char* RetentionName(v1::FrameRetention r) {
   switch (r) {
     case v1::FRAME_RETENTION_KEYFRAMES:
@@ -191,9 +197,7 @@ std::string ApplyRegistered(Db& db, const RegisteredFrame& r) {
             .BindBlob(1, r.tracker_state)
             .Bind(2, r.reference_frame_index)
             .Bind(3, r.frame_index)
-            .Bind(4, static_cast<int64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                              std::chrono::system_clock::now().time_since_epoch())
-                                              .count()))
+            .Bind(4, NowUnixNs())
             .Bind(5, r.session_id)
             .Run();
   return e;
@@ -343,10 +347,7 @@ void Store::Submit(MapSnapshotRecord item, Done done) {
                      "data) VALUES (?,?,?,?)")
                  .Bind(1, item.session_id)
                  .Bind(2, item.frames)
-                 .Bind(3,
-                       static_cast<int64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                                std::chrono::system_clock::now().time_since_epoch())
-                                                .count()))
+                 .Bind(3, NowUnixNs())
                  .BindBlob(4, item.data)
                  .Run();
            },
@@ -367,10 +368,7 @@ void Store::Submit(GapRecord item, Done done) {
                  .Bind(3, static_cast<int64_t>(item.from_seq))
                  .Bind(4, static_cast<int64_t>(item.to_seq))
                  .Bind(5, std::string_view(item.declared_by_agent ? "agent" : "server"))
-                 .Bind(6,
-                       static_cast<int64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                                std::chrono::system_clock::now().time_since_epoch())
-                                                .count()))
+                 .Bind(6, NowUnixNs())
                  .Run();
            },
            std::move(done)});

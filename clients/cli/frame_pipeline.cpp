@@ -31,7 +31,6 @@ FramePipeline::~FramePipeline() {
 
 PipelineFrame FramePipeline::Produce(int index) {
   PipelineFrame out;
-  out.index = index;
   io::FrameLoadResult loaded = reader_.LoadFrame(index);
   if (!loaded.ok()) {
     out.error = loaded.error;

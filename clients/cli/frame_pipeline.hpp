@@ -23,7 +23,6 @@ struct PipelineFrame {
   core::PreparedFrame prepared;
   double prepare_ms = 0;      // wall time of correction, filter and preparation (loading excluded)
   double prepare_cpu_ms = 0;  // the preparing thread's CPU time for it
-  int index = 0;              // the dataset's frame number
   std::string error;          // the frame could not be loaded (the frames after it still come)
 };
 
