@@ -27,8 +27,12 @@ Correction AlignToMap(const TsdfVolume& map, const CameraModel& camera, const No
   rendered.intensity = frame.image.intensity;
   SurfaceFrame scene = PrepareSurface(rendered, camera, noise, config.surface);
   scene.planes = TrianglePlanes(scene);
+  SurfaceConfig aligned = config.surface;
+  aligned.normal_radius_px =
+      AlignedNormalRadiusPx(config.aligned_normal_radius_px, config.aligned_normal_max_noise_rad,
+                            config.surface, frame.image.range_m, camera);
   const SurfaceFrame model =
-      PrepareSurface(frame.image, camera, noise, config.surface,
+      PrepareSurface(frame.image, camera, noise, aligned,
                      ModelSampleStride(camera.width, camera.height, config.icp));
   const IcpResult r = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), config.icp);
   return {r.T_scene_model,
@@ -55,6 +59,8 @@ MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker, const C
   // 320x240 frame's 76800 pixels with the default, so every 3rd pixel: 8533).
   if (config.icp.max_samples > 0) config.icp.max_samples *= 2;
   config.surface = tracker.surface;
+  config.aligned_normal_radius_px = tracker.aligned_normal_radius_px;
+  config.aligned_normal_max_noise_rad = tracker.aligned_normal_max_noise_rad;
   config.tsdf = tracker.tsdf;
   config.tsdf.max_blocks *= 4;
   config.min_inlier_ratio = tracker.loss_min_inlier_ratio;

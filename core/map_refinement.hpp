@@ -38,6 +38,8 @@ struct MapRefinementConfig {
   int passes = 3;
   IcpConfig icp;  // each re-alignment's (one level, from the current pose)
   SurfaceConfig surface;
+  int aligned_normal_radius_px = 0;  // the re-aligned frame's normals (TrackerConfig's fields)
+  double aligned_normal_max_noise_rad = 0.1;
   TsdfConfig tsdf;  // a fresh map per pass, of every frame: max_blocks bounds its memory
   double min_inlier_ratio = 0.3;  // health check, as TrackerConfig's loss_* fields
   double max_rms_sigmas = 4.0;

@@ -47,13 +47,14 @@ int SurfaceFrame::ValidNormalCount() const {
 }
 
 void CompleteNormals(SurfaceFrame& frame, const SurfaceConfig& config) {
-  if (frame.normal_stride <= 1) return;
+  const int radius_px = NormalRadiusPx(config, frame.width());
+  if (frame.normal_stride <= 1 && frame.normal_radius_px == radius_px) return;
   VertexMap vertices{frame.width(), frame.height(), std::move(frame.points)};
-  frame.normals =
-      EstimateNormals(vertices, frame.range_m, ContinuityTest(frame.camera, config.continuity),
-                      NormalRadiusPx(config, frame.width()));
+  frame.normals = EstimateNormals(vertices, frame.range_m,
+                                  ContinuityTest(frame.camera, config.continuity), radius_px);
   frame.points = std::move(vertices.points);
   frame.normal_stride = 1;
+  frame.normal_radius_px = radius_px;
 }
 
 TrianglePlane TrianglePlaneOf(const SurfaceFrame& frame, int quad, bool triangle_a) {
@@ -91,8 +92,9 @@ SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
   VertexMap vertices = ComputeVertexMap(image, camera);
   const ContinuityTest continuous(camera, config.continuity);
   frame.normal_stride = std::max(normal_stride, 1);
-  frame.normals = EstimateNormals(vertices, frame.range_m, continuous,
-                                  NormalRadiusPx(config, camera.width), frame.normal_stride);
+  frame.normal_radius_px = NormalRadiusPx(config, camera.width);
+  frame.normals = EstimateNormals(vertices, frame.range_m, continuous, frame.normal_radius_px,
+                                  frame.normal_stride);
   frame.points = std::move(vertices.points);
 
   const int w = camera.width, h = camera.height;

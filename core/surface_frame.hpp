@@ -46,6 +46,10 @@ struct SurfaceFrame {
   // Normals were estimated only at pixels whose u and v are multiples of this (PrepareSurface's
   // normal_stride); CompleteNormals() fills in the rest when the frame becomes a scene.
   int normal_stride = 1;
+  // The tangent baseline, in pixels, its normals were estimated with (NormalRadiusPx). A frame
+  // prepared to be aligned may have a narrower one than a scene's; CompleteNormals then redoes
+  // them all when it becomes a scene.
+  int normal_radius_px = 0;
 
   int width() const { return camera.width; }
   int height() const { return camera.height; }
@@ -77,8 +81,9 @@ SurfaceFrame PrepareSurface(const RangeImage& image, const CameraModel& camera,
                             const NoiseModel& noise, const SurfaceConfig& config = {},
                             int normal_stride = 1);
 
-// Estimates the normals PrepareSurface skipped (normal_stride > 1), with the same config; a
-// scene's ray hits need them at every pixel. Does nothing when they are all there.
+// Estimates the normals PrepareSurface skipped (normal_stride > 1) with `config`'s baseline, and
+// all of them again when they were estimated with another one; a scene's ray hits need them at
+// every pixel. Does nothing when they are all there, at that baseline.
 void CompleteNormals(SurfaceFrame& frame, const SurfaceConfig& config = {});
 
 }  // namespace sightline::core

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/aligned_normal_baseline.hpp"
+
 namespace sightline::core {
 
 namespace {
@@ -49,6 +51,7 @@ TrackerConfig DefaultTrackerConfig() {
   config.coarse_budget_scales = true;
   config.model = true;
   config.wide_starts = true;
+  config.aligned_normal_radius_px = kAlignedNormalsFromNoise;
   return config;
 }
 
@@ -71,6 +74,14 @@ CameraModel TrackedCamera(const TrackerConfig& config, const CameraModel& input,
 }
 
 }  // namespace
+
+int AlignedNormalRadiusPx(int setting, double max_noise_rad, const SurfaceConfig& surface,
+                          const std::vector<float>& range_m, const CameraModel& camera) {
+  const int widest = NormalRadiusPx(surface, camera.width);
+  if (setting == 0) return widest;
+  if (setting > 0) return setting;
+  return NarrowestNormalRadiusPx(PixelNoisePerPitch(range_m, camera), max_noise_rad, widest);
+}
 
 int TrackedHalvings(const TrackerConfig& config, const CameraModel& input) {
   int halvings = 0;
@@ -136,8 +147,14 @@ Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame,
   const float max_jump_m = static_cast<float>(config_.surface.continuity.noise_margin_m);
   RangeImage image;
   const RangeImage* finest = &FinestImage(frame, &image);
-  pyramid.push_back(
-      PrepareSurface(*finest, cameras_[0], noise_, config_.surface, normal_stride(0)));
+  // A frame to be aligned takes its finest normals from the aligned baseline; should it become a
+  // scene after all, MakeScene estimates them again with the surface's.
+  SurfaceConfig finest_surface = config_.surface;
+  if (!as_scene && config_.aligned_normal_radius_px != 0)
+    finest_surface.normal_radius_px = AlignedNormalRadiusPx(
+        config_.aligned_normal_radius_px, config_.aligned_normal_max_noise_rad, config_.surface,
+        finest->range_m, cameras_[0]);
+  pyramid.push_back(PrepareSurface(*finest, cameras_[0], noise_, finest_surface, normal_stride(0)));
   if (finest_intensity) *finest_intensity = finest->intensity;
   for (size_t level = 1; level < cameras_.size(); ++level) {
     image = Downsample2x(level == 1 ? *finest : image, max_jump_m);

@@ -26,6 +26,15 @@ namespace sightline::core {
 struct TrackerConfig {
   IcpConfig icp;  // used at the finest level, its max_samples in sensor pixels (FinestIcpConfig)
   SurfaceConfig surface;
+  // The tangent baseline, in pixels, of the normals a new frame is aligned along at the finest
+  // level: each sample's error is measured along its own normal (paper eq. 1). 0 = the surface's
+  // (SurfaceConfig::normal_radius_px; width / 32), which scenes and coarser levels always use;
+  // kAlignedNormalsFromNoise: per frame, the narrowest baseline up to the surface's whose
+  // normals' noise, judged from the frame's own pixel-to-pixel range noise, stays within
+  // aligned_normal_max_noise_rad (core/aligned_normal_baseline.hpp): 1 px for 7-Scenes' Kinect
+  // frames, whose neighbours barely differ, and about the surface's for time-of-flight pixels.
+  int aligned_normal_radius_px = 0;
+  double aligned_normal_max_noise_rad = 0.1;
   int pyramid_levels = 1;  // 1 = the paper (full resolution only); each level halves,
                            // down to no less than 32x24 px
   int max_width_px = 0;    // 0 = the ICP ends at full resolution (the paper); W: at the image
@@ -80,8 +89,13 @@ struct TrackerConfig {
 // The paper's tracker (TrackerConfig{} itself) and the service's default: every improvement on,
 // as measured in docs/registration.md and docs/benchmarks.md.
 inline TrackerConfig PaperTrackerConfig() { return TrackerConfig{}; }
+inline constexpr int kAlignedNormalsFromNoise = -1;  // TrackerConfig::aligned_normal_radius_px
 TrackerConfig DefaultTrackerConfig();
 
+// The normal radius of a new frame's finest level (`range_m` at `camera`, the finest tracked
+// size) that `setting` (TrackerConfig::aligned_normal_radius_px) asks for.
+int AlignedNormalRadiusPx(int setting, double max_noise_rad, const SurfaceConfig& surface,
+                          const std::vector<float>& range_m, const CameraModel& camera);
 // How many times max_width_px halves a frame of `input` size before the finest tracked level.
 int TrackedHalvings(const TrackerConfig& config, const CameraModel& input);
 // config.icp for the finest tracked level of a sensor of `input` size. icp.max_samples counts the

@@ -53,6 +53,12 @@ constexpr FlagSpec kTrackFlags[] = {
      "a pair's sigma is the range sigma times the |cos| of the angle between its normal and "
      "line of sight, at least C (0.05-1; default 1 = the range sigma; 0.5-0.6 measured better "
      "on 7-Scenes, worse on several simulated runs)"},
+    {"aligned-normals", "PX|auto",
+     "tangent baseline of the normals a new frame's errors are measured along at the finest "
+     "level: auto (the default) = per frame, the narrowest up to the scenes' whose normals' "
+     "noise, judged from the frame's pixel-to-pixel range noise, stays within 0.1 rad (1 px "
+     "for Kinect frames, about the scenes' for time-of-flight pixels); PX = that many pixels; "
+     "0 = the scenes' width / 32 (the paper's variant)"},
     {"median", "XxYxT", "spatio-temporal median filter, odd sizes, e.g. 3x3x3 (default off)"},
     {"pyramid", "L", "coarse-to-fine levels, 1 = full resolution only as the paper"},
     {"max-width", "W", "track the image halved until at most W px wide (0 = full resolution)"},
@@ -108,7 +114,7 @@ void PrintTrackUsage(std::FILE* out) {
       "                       [--sensor FILE|tum|7scenes] [--method default|paper] "
       "[--weighting none|inv-sigma|inv-var]\n"
       "                       [--kernel none|huber|tukey|cauchy] [--kernel-scale S] "
-      "[--incidence-sigma C] "
+      "[--incidence-sigma C] [--aligned-normals PX|auto] "
       "[--median XxYxT] [--pyramid L] [--max-width W]\n"
       "                       [--[no-]motion-prior] [--[no-]keyframes] "
       "[--[no-]freeze-degenerate] [--[no-]recovery] [--[no-]wide-starts]\n"
@@ -305,6 +311,16 @@ int RunTrack(std::span<const std::string> args) {
   if (!kernel_scale.ok()) return report.Usage(kernel_scale.error);
   if (!(kernel_scale.value > 0)) return report.Usage("--kernel-scale must be positive");
   config.icp.kernel_scale_sigmas = kernel_scale.value;
+  if (flags.Has("aligned-normals")) {
+    const std::string& text = flags.values.find("aligned-normals")->second;
+    if (text == "auto") {
+      config.aligned_normal_radius_px = core::kAlignedNormalsFromNoise;
+    } else {
+      const std::string error =
+          GetInt(flags, "aligned-normals", 0, 0, 64, &config.aligned_normal_radius_px);
+      if (!error.empty()) return report.Usage(error + " (or auto)");
+    }
+  }
   const FlagNumber incidence = GetDouble(flags, "incidence-sigma", config.icp.min_incidence_cos);
   if (!incidence.ok()) return report.Usage(incidence.error);
   if (!(incidence.value >= 0.05 && incidence.value <= 1))

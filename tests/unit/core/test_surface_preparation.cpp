@@ -150,6 +150,39 @@ TEST(SurfacePreparation, NormalsEqualTheirDefinition) {
   }
 }
 
+TEST(SurfacePreparation, NormalsOfANarrowerBaselineAreRedoneWhenTheFrameBecomesAScene) {
+  // The tracker prepares a frame to be aligned with nearest-neighbour normals
+  // (TrackerConfig::aligned_normal_radius_px); as a scene it must have exactly the normals of the
+  // surface's own baseline, also where every pixel already has one (stride 1: 64x64).
+  for (const auto& [w, h, stride] : {std::tuple{64, 64, 1}, {320, 240, 4}}) {
+    const CameraModel camera = SmallCamera(w, h);
+    const RangeImage image = TestFrame(w, h, 5u + w);
+    const NoiseModel noise = sim::Dp200NoiseModel();
+    const SurfaceFrame scene = PrepareSurface(image, camera, noise);
+    SurfaceConfig narrow;
+    narrow.normal_radius_px = 1;
+    SurfaceFrame aligned = PrepareSurface(image, camera, noise, narrow, stride);
+    EXPECT_EQ(aligned.normal_radius_px, 1);
+    EXPECT_EQ(scene.normal_radius_px, NormalRadiusPx(SurfaceConfig{}, w));
+    ASSERT_GT(scene.normal_radius_px, 1);
+    int differing = 0;
+    for (size_t k = 0; k < scene.normals.size(); k += static_cast<size_t>(stride))
+      differing += aligned.normals[k].allFinite() && scene.normals[k].allFinite() &&
+                           (aligned.normals[k] - scene.normals[k]).norm() > 1e-6f
+                       ? 1
+                       : 0;
+    EXPECT_GT(differing, 0) << "the two baselines should give different normals";
+    CompleteNormals(aligned);
+    EXPECT_EQ(aligned.normal_stride, 1);
+    EXPECT_EQ(aligned.normal_radius_px, scene.normal_radius_px);
+    differing = 0;
+    for (size_t k = 0; k < scene.normals.size(); ++k)
+      for (int c = 0; c < 3; ++c)
+        differing += SameFloat(scene.normals[k][c], aligned.normals[k][c]) ? 0 : 1;
+    EXPECT_EQ(differing, 0) << w << "x" << h << " after CompleteNormals";
+  }
+}
+
 TEST(SurfacePreparation, StridedNormalsAreTheFullOnesWhereSampledAndCompleteToThem) {
   // A frame that is only registered gets normals at the ICP's sample grid; they must be the very
   // ones a full estimate gives (the tracker's poses must not change), and CompleteNormals must
