@@ -31,8 +31,9 @@ struct TrackerConfig {
   // (SurfaceConfig::normal_radius_px; width / 32), which scenes and coarser levels always use;
   // kAlignedNormalsFromNoise: per frame, the narrowest baseline up to the surface's whose
   // normals' noise, judged from the frame's own pixel-to-pixel range noise, stays within
-  // aligned_normal_max_noise_rad (core/aligned_normal_baseline.hpp): 1 px for 7-Scenes' Kinect
-  // frames, whose neighbours barely differ, and about the surface's for time-of-flight pixels.
+  // aligned_normal_max_noise_rad (core/aligned_normal_baseline.hpp): 3 px instead of 10 for
+  // 7-Scenes' Kinect frames at 320 px, whose neighbours differ far less than their sigma, and the
+  // surface's for the DP200's time-of-flight pixels.
   int aligned_normal_radius_px = 0;
   double aligned_normal_max_noise_rad = 0.1;
   int pyramid_levels = 1;  // 1 = the paper (full resolution only); each level halves,

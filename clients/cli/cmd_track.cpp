@@ -56,9 +56,9 @@ constexpr FlagSpec kTrackFlags[] = {
     {"aligned-normals", "PX|auto",
      "tangent baseline of the normals a new frame's errors are measured along at the finest "
      "level: auto (the default) = per frame, the narrowest up to the scenes' whose normals' "
-     "noise, judged from the frame's pixel-to-pixel range noise, stays within 0.1 rad (1 px "
-     "for Kinect frames, about the scenes' for time-of-flight pixels); PX = that many pixels; "
-     "0 = the scenes' width / 32 (the paper's variant)"},
+     "noise, judged from the frame's pixel-to-pixel range noise, stays within 0.1 rad (3 px "
+     "for 7-Scenes' Kinect frames at 320 px, the scenes' for the DP200); PX = that many "
+     "pixels; 0 = the scenes' width / 32 (the paper's variant)"},
     {"median", "XxYxT", "spatio-temporal median filter, odd sizes, e.g. 3x3x3 (default off)"},
     {"pyramid", "L", "coarse-to-fine levels, 1 = full resolution only as the paper"},
     {"max-width", "W", "track the image halved until at most W px wide (0 = full resolution)"},

@@ -129,6 +129,10 @@ expect_one_line_error "bad --threads 3" "$SL" track "$tmp/run" -o "$tmp/x.tum" -
 expect_one_line_error "bad --refine -1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --refine -1
 expect_one_line_error "bad --incidence-sigma 0" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
   --incidence-sigma 0
+expect_one_line_error "bad --aligned-normals wide" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
+  --aligned-normals wide
+expect_one_line_error "bad --aligned-normals 65" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
+  --aligned-normals 65
 expect_one_line_error "bad --voxel 0" "$SL" track "$tmp/run" -o "$tmp/x.tum" --voxel 0
 expect_one_line_error "--truncation under 2 voxels" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
   --model --voxel 0.02 --truncation 0.03
