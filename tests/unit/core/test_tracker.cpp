@@ -9,6 +9,7 @@
 #include <tuple>
 #include <vector>
 
+#include "core/cubic_spline.hpp"
 #include "core/map_refinement.hpp"
 #include "core/range_correction.hpp"
 #include "core/sim/dp200_simulator.hpp"
@@ -28,17 +29,20 @@ struct SequenceRun {
   double max_translation_error_m = 0;  // over tracked frames, world frame = first frame's
 };
 
-// Captures `truth` in `scene` (DP200, `exposure`, noise seeded, range-corrected as the robot
-// does), stamps frames with the truth's times and tracks them. Frames listed in `dropped` are
-// never captured, as if the link lost them.
+// Captures `truth` in `scene` (DP200, `exposure`, noise seeded unless `with_noise` is false,
+// range-corrected as the robot does), stamps frames with the truth's times and tracks them.
+// Frames listed in `dropped` are never captured, as if the link lost them.
 SequenceRun TrackSequence(const sim::Scene& scene, const Trajectory& truth,
                           const TrackerConfig& config, uint64_t seed,
                           const std::vector<int>& dropped = {}, double exposure = 3.0,
-                          const CameraModel& camera = sim::Dp200Config{}.camera) {
+                          const CameraModel& camera = sim::Dp200Config{}.camera,
+                          bool with_noise = true) {
   sim::Dp200Config sensor;
   sensor.camera = camera;
   sensor.exposure = exposure;
   sensor.seed = seed;
+  sensor.with_noise = with_noise;
+  if (!with_noise) sensor.noise.bias_of_intensity = CubicSpline();  // none added, none removed
   sim::Dp200Simulator dp200(sensor);
   Tracker tracker(sensor.camera, sensor.noise, config);
   SequenceRun run;
@@ -456,6 +460,34 @@ TEST(Tracker, WideStartsRunOnlyWhereNoMotionIsKnownEvenWithoutCaptureTimes) {
     EXPECT_TRUE(wide.frames[k].T_world_sensor.isApprox(single.frames[k].T_world_sensor, 0))
         << "frame " << k;
   }
+}
+
+TEST(Tracker, AFramesNormalsAreAsNarrowAsItsOwnNoiseAllows) {
+  // The robot run seen by a quiet 160x120 sensor (exact ranges): the new frames' finest normals
+  // then come from the nearest neighbours (core/aligned_normal_baseline.hpp), not smoothed over
+  // width / 32 = 5 px, and the run drifts 7 % less (sideways runs 3-9 % less, forward runs
+  // ~10 % more: docs/benchmarks.md). With the DP200's noise the rule keeps 5 px there
+  // (AlignedNormalBaseline tests), so noisy runs are as before.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  CameraModel camera = sim::Dp200Config{}.camera;
+  camera.width = 160;
+  camera.height = 120;
+  camera.fx = camera.fy = camera.fx * 160 / 64;
+  camera.cx = 79.5;
+  camera.cy = 59.5;
+  TrackerConfig wide = DefaultTrackerConfig();
+  wide.aligned_normal_radius_px = 0;
+  const Trajectory truth = sim::RobotRunTrajectory();
+  const SequenceRun narrow = TrackSequence(room, truth, DefaultTrackerConfig(), /*seed=*/1, {}, 3.0,
+                                           camera, /*with_noise=*/false);
+  const SequenceRun smoothed =
+      TrackSequence(room, truth, wide, /*seed=*/1, {}, 3.0, camera, /*with_noise=*/false);
+  std::printf(
+      "quiet 160x120 robot run: ATE %.3f mm with the frame's own baseline, %.3f mm at "
+      "width / 32\n",
+      1000 * Ate(narrow), 1000 * Ate(smoothed));
+  EXPECT_EQ(narrow.untracked, 0);
+  EXPECT_LT(Ate(narrow), 0.97 * Ate(smoothed));
 }
 
 TEST(Tracker, FrameToModelDriftsLessOnTheRobotRun) {
