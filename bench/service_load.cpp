@@ -38,6 +38,7 @@ struct Options {
   double rate_hz = 30;
   double seconds = 10;
   std::vector<int> sessions = {1, 4, 8, 16};
+  std::string map_snapshot_every;  // the server's --map-snapshot-every; empty = its default
 };
 
 struct Frames {
@@ -151,9 +152,21 @@ double Percentile(std::vector<double> v, double q) {
 
 int main(int argc, char** argv) {
   Options options;
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]) == "--help") {
+      std::printf(
+          "usage: sightline_bench_service [--width W] [--height H] [--rate HZ] [--seconds S]\n"
+          "                               [--sessions N,N,...] [--map-snapshot-every N]\n"
+          "Streams simulated frames into a real sightline-server over loopback gRPC, one stream\n"
+          "per session, and prints the acknowledgement latency (p50, p99, max) and rate for each\n"
+          "session count (default 64x64 at 30 Hz for 10 s; sessions 1,4,8,16).\n");
+      return 0;
+    }
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i], value = argv[i + 1];
-    if (flag == "--width")
+    if (flag == "--map-snapshot-every")
+      options.map_snapshot_every = std::to_string(std::stoi(value));
+    else if (flag == "--width")
       options.width = std::stoi(value);
     else if (flag == "--height")
       options.height = std::stoi(value);
@@ -176,7 +189,11 @@ int main(int argc, char** argv) {
   std::printf("%8s %8s %8s %9s %9s %9s %10s %s\n", "sessions", "sent", "acked", "p50_ms", "p99_ms",
               "max_ms", "ack_hz", "kept_up");
   for (int n : options.sessions) {
-    testing::ServerProcess server;
+    testing::ServerProcess server(
+        "", 0,
+        options.map_snapshot_every.empty()
+            ? std::vector<std::string>{}
+            : std::vector<std::string>{"--map-snapshot-every", options.map_snapshot_every});
     std::vector<SessionResult> results(static_cast<size_t>(n));
     std::vector<std::thread> threads;
     for (int k = 0; k < n; ++k)
