@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -162,8 +163,17 @@ int main(int argc, char** argv) {
           "session count (default 64x64 at 30 Hz for 10 s; sessions 1,4,8,16).\n");
       return 0;
     }
+  if (argc % 2 == 0) {
+    std::fprintf(stderr, "sightline_bench_service: %s needs a value (--help)\n", argv[argc - 1]);
+    return 2;
+  }
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i], value = argv[i + 1];
+    if (value.empty() || !(std::isdigit(static_cast<unsigned char>(value[0])))) {
+      std::fprintf(stderr, "sightline_bench_service: %s: expected a number, got '%s'\n",
+                   flag.c_str(), value.c_str());
+      return 2;
+    }
     if (flag == "--map-snapshot-every")
       options.map_snapshot_every = std::to_string(std::stoi(value));
     else if (flag == "--width")

@@ -151,7 +151,7 @@ TEST(SurfacePreparation, NormalsEqualTheirDefinition) {
 }
 
 TEST(SurfacePreparation, NormalsOfANarrowerBaselineAreRedoneWhenTheFrameBecomesAScene) {
-  // The tracker prepares a frame to be aligned with nearest-neighbour normals
+  // The tracker may prepare a frame to be aligned with a narrower normal baseline than a scene's
   // (TrackerConfig::aligned_normal_radius_px); as a scene it must have exactly the normals of the
   // surface's own baseline, also where every pixel already has one (stride 1: 64x64).
   for (const auto& [w, h, stride] : {std::tuple{64, 64, 1}, {320, 240, 4}}) {

@@ -466,7 +466,7 @@ TEST(Tracker, AFramesNormalsAreAsNarrowAsItsOwnNoiseAllows) {
   // The robot run seen by a quiet 160x120 sensor (exact ranges): the new frames' finest normals
   // then come from the nearest neighbours (core/aligned_normal_baseline.hpp), not smoothed over
   // width / 32 = 5 px, and the run drifts 7 % less (sideways runs 3-9 % less, forward runs
-  // ~10 % more: docs/benchmarks.md). With the DP200's noise the rule keeps 5 px there
+  // 10-15 % more: docs/benchmarks.md). With the DP200's noise the rule keeps 5 px there
   // (AlignedNormalBaseline tests), so noisy runs are as before.
   const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
   CameraModel camera = sim::Dp200Config{}.camera;
