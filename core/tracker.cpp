@@ -150,7 +150,7 @@ Tracker::Pyramid Tracker::BuildPyramid(const RangeImage& frame,
   // A frame to be aligned takes its finest normals from the aligned baseline; should it become a
   // scene after all, MakeScene estimates them again with the surface's.
   SurfaceConfig finest_surface = config_.surface;
-  if (!as_scene && config_.aligned_normal_radius_px != 0)
+  if (!as_scene)
     finest_surface.normal_radius_px = AlignedNormalRadiusPx(
         config_.aligned_normal_radius_px, config_.aligned_normal_max_noise_rad, config_.surface,
         finest->range_m, cameras_[0]);
