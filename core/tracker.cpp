@@ -51,6 +51,7 @@ TrackerConfig DefaultTrackerConfig() {
   config.coarse_budget_scales = true;
   config.model = true;
   config.wide_starts = true;
+  config.continue_unconverged = true;
   config.aligned_normal_radius_px = kAlignedNormalsFromNoise;
   return config;
 }
@@ -365,6 +366,14 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
                          Orthonormalized(T_world_reference_.inverse() * T_world_predicted));
   out.tracked = Healthy(out.icp);
   int attempts_iterations = out.icp.iterations;
+  if (!out.tracked && config_.continue_unconverged && !out.icp.converged && PairsHealthy(out.icp)) {
+    const IcpResult more = AlignPyramid(*pyramid, *reference_, out.icp.T_scene_model);
+    attempts_iterations += more.iterations;
+    if (PairsHealthy(more)) {
+      out.icp = more;
+      out.tracked = Healthy(more);
+    }
+  }
   if (!out.tracked && config_.keyframes && !reference_is_last_ && last_tracked_) {
     // The keyframe is too far behind: fall back to the previous frame, which overlaps more (not
     // when that frame was itself lost: its pose is only a prediction).

@@ -43,7 +43,8 @@ constexpr FlagSpec kTrackFlags[] = {
      "when there is one); default DATASET_DIR's sensor.json"},
     {"method", "M",
      "default | paper: the measured best tracker (pyramid 3, motion prior, keyframes, inv-var, "
-     "huber, degeneracy freeze, recovery, wide starts, frame-to-model, a budget of 19200 sensor "
+     "huber, degeneracy freeze, recovery, continued unconverged alignments, wide starts, "
+     "frame-to-model, a budget of 19200 sensor "
      "pixels, at most 320 px wide) or the paper's (1 level, previous pose, previous frame, "
      "inv-sigma, every pixel); the flags below change either"},
     {"weighting", "W", "none | inv-sigma | inv-var"},
@@ -73,6 +74,10 @@ constexpr FlagSpec kTrackFlags[] = {
     {"no-freeze-degenerate", "", "solve all six directions (the paper)"},
     {"recovery", "", "detect tracking loss and re-align to recent keyframes"},
     {"no-recovery", "", "accept any converged ICP (the paper)"},
+    {"continue-unconverged", "",
+     "an alignment that ran out of iterations with healthy pairs is continued once before the "
+     "frame counts as lost"},
+    {"no-continue-unconverged", "", "such a frame goes straight to recovery (or fails)"},
     {"wide-starts", "",
      "when no motion is known yet or a frame pairs under half its samples, align it again from "
      "starts 10 and 20 cm along and 0.15 and 0.3 rad about each axis and keep the one that pairs "
@@ -117,8 +122,9 @@ void PrintTrackUsage(std::FILE* out) {
       "[--incidence-sigma C] [--aligned-normals PX|auto] "
       "[--median XxYxT] [--pyramid L] [--max-width W]\n"
       "                       [--[no-]motion-prior] [--[no-]keyframes] "
-      "[--[no-]freeze-degenerate] [--[no-]recovery] [--[no-]wide-starts]\n"
-      "                       [--keyframe-distance M] [--keyframe-angle DEG] [--[no-]model] "
+      "[--[no-]freeze-degenerate] [--[no-]recovery] [--[no-]continue-unconverged]\n"
+      "                       [--[no-]wide-starts] "
+      "[--keyframe-distance M] [--keyframe-angle DEG] [--[no-]model] "
       "[--voxel M] [--truncation M]\n"
       "                       [--stride N] [--max-samples N] [--max-frames N] [--strict] "
       "[--threads 1|2] "
@@ -270,8 +276,9 @@ int RunTrack(std::span<const std::string> args) {
        {std::pair{"motion-prior", &config.constant_velocity},
         std::pair{"keyframes", &config.keyframes},
         std::pair{"freeze-degenerate", &config.icp.freeze_degenerate},
-        std::pair{"recovery", &config.recovery}, std::pair{"wide-starts", &config.wide_starts},
-        std::pair{"model", &config.model}}) {
+        std::pair{"recovery", &config.recovery},
+        std::pair{"continue-unconverged", &config.continue_unconverged},
+        std::pair{"wide-starts", &config.wide_starts}, std::pair{"model", &config.model}}) {
     const std::string off = std::string("no-") + name;
     if (flags.Has(name) && flags.Has(off))
       return report.Usage(std::string("--") + name + " and --" + off + " contradict each other");

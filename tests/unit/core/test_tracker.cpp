@@ -283,41 +283,90 @@ TEST(Tracker, DroppedFramesSequenceRecovers) {
   EXPECT_GT(Ate(without), 0.05);
 }
 
-TEST(Tracker, AnUnconvergedAlignmentIsReplacedOnlyByOneThatPairsMore) {
-  // 160x120, sideways from rest at 2 m/s^2 to 90 cm/s (13.5 cm per 150 ms frame), then
-  // cruising: frame 6 did not converge within the iteration limit while 88 % of its samples paired
-  // at 1.0 sigma; the recovery used to replace it by a re-alignment that paired 61 % and was
-  // 23.6 cm off (bench/speed_limits.cpp --in-motion, seed 1).
-  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+// The DP200's field of view at 160x120.
+CameraModel Camera160x120() {
   CameraModel camera;
   camera.width = 160;
   camera.height = 120;
   camera.fx = camera.fy = 0.96 * 160;
   camera.cx = 79.5;
   camera.cy = 59.5;
+  return camera;
+}
+
+// Sideways from rest at 2 m/s^2 up to `speed_m_s`, then cruising, from x = -1.1 m of the
+// furnished room, one frame every 150 ms (bench/speed_limits.cpp --in-motion).
+Trajectory SidewaysInMotion(double speed_m_s, int frames) {
   Trajectory truth;
-  for (const double x : {0.0, 0.0225, 0.09, 0.2025, 0.3375, 0.4725, 0.6075}) {
+  const double t_top = speed_m_s / 2.0;
+  for (int k = 0; k < frames; ++k) {
+    const double t = 0.15 * k;
+    const double x = t <= t_top ? t * t : 0.5 * speed_m_s * t_top + speed_m_s * (t - t_top);
     StampedPose pose;
-    pose.t_s = 0.15 * static_cast<double>(truth.size());
+    pose.t_s = t;
     pose.T_world_sensor.translation() = Eigen::Vector3d(-1.1 + x, 0, 0);
     truth.push_back(pose);
   }
-  const SequenceRun run =
-      TrackSequence(room, truth, DefaultTrackerConfig(), /*seed=*/101, {}, 3.0, camera);
+  return truth;
+}
+
+// The worst frame-to-frame translation error of a run.
+double MaxStepError(const SequenceRun& run) {
   double max_step_error_m = 0;
-  for (size_t k = 1; k < truth.size(); ++k) {
+  for (size_t k = 1; k < run.truth.size(); ++k) {
     const Eigen::Vector3d step_true =
         run.truth[k].T_world_sensor.translation() - run.truth[k - 1].T_world_sensor.translation();
     const Eigen::Vector3d step = run.estimate[k].T_world_sensor.translation() -
                                  run.estimate[k - 1].T_world_sensor.translation();
     max_step_error_m = std::max(max_step_error_m, (step - step_true).norm());
   }
+  return max_step_error_m;
+}
+
+TEST(Tracker, AnUnconvergedAlignmentIsReplacedOnlyByOneThatPairsMore) {
+  // 160x120 sideways to 90 cm/s: frame 6 did not converge within the iteration limit while 88 %
+  // of its samples paired at 1.0 sigma; the recovery used to replace it by a re-alignment that
+  // paired 61 % and was 23.6 cm off (bench/speed_limits.cpp --in-motion, seed 1).
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const CameraModel camera = Camera160x120();
+  const Trajectory truth = SidewaysInMotion(0.9, 7);  // x += 0, 2.25, 9, 20.25, 33.75 .. cm
+  const SequenceRun run =
+      TrackSequence(room, truth, DefaultTrackerConfig(), /*seed=*/101, {}, 3.0, camera);
+  const double max_step_error_m = MaxStepError(run);
   std::printf(
       "160x120 sideways to 90 cm/s: %d untracked, %d lost, %d recovered, max step error "
       "%.1f mm\n",
       run.untracked, run.lost, run.recovered, 1000 * max_step_error_m);
   EXPECT_EQ(run.untracked, 0);
   EXPECT_LT(max_step_error_m, 0.02);
+}
+
+TEST(Tracker, AnAlignmentOutOfIterationsWithHealthyPairsIsContinuedNotLost) {
+  // 160x120 sideways to 150 cm/s (22.5 cm per frame): frame 5 runs out of iterations while
+  // sliding sideways with 84 % of its samples paired at 0.8 sigma. Continued once from where it
+  // stopped, it converges; without that the recovery re-aligns it to every recent keyframe from
+  // 14 starts before keeping it (bench/speed_limits.cpp --in-motion, seeds 101-103 alike).
+  const CameraModel camera = Camera160x120();
+  const Trajectory truth = SidewaysInMotion(1.5, 7);
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  TrackerConfig without = DefaultTrackerConfig();
+  ASSERT_TRUE(without.continue_unconverged);
+  without.continue_unconverged = false;
+  const SequenceRun continued =
+      TrackSequence(room, truth, DefaultTrackerConfig(), /*seed=*/101, {}, 3.0, camera);
+  const SequenceRun recovered = TrackSequence(room, truth, without, /*seed=*/101, {}, 3.0, camera);
+  EXPECT_EQ(continued.untracked, 0);
+  EXPECT_EQ(continued.lost, 0);
+  EXPECT_LT(MaxStepError(continued), 0.01);
+  ASSERT_EQ(recovered.lost, 1);
+  for (size_t k = 0; k < recovered.frames.size(); ++k) {
+    if (!recovered.frames[k].lost) continue;
+    const int continuing = continued.frames[k].icp.iterations;
+    const int recovering = recovered.frames[k].icp.iterations;
+    std::printf("frame %zu: %d iterations continued, %d through the recovery\n", k, continuing,
+                recovering);
+    EXPECT_LT(5 * continuing, recovering);
+  }
 }
 
 TEST(Tracker, AStepOrTurnFromRestBeyondTheBasinIsFoundFromWideStarts) {
