@@ -369,6 +369,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
   if (!out.tracked && config_.continue_unconverged && !out.icp.converged && PairsHealthy(out.icp)) {
     const IcpResult more = AlignPyramid(*pyramid, *reference_, out.icp.T_scene_model);
     attempts_iterations += more.iterations;
+    out.continued = true;
     if (PairsHealthy(more)) {
       out.icp = more;
       out.tracked = Healthy(more);

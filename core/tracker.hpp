@@ -120,6 +120,8 @@ struct TrackedFrame {
   bool keyframe = false;   // became the reference for the frames after it
   bool lost = false;       // recovery on: the normal alignment failed the health check
   bool recovered = false;  // lost, then re-aligned to a recent keyframe (tracked again)
+  bool continued = false;  // ran out of iterations with healthy pairs and was aligned again from
+                           // where it stopped (TrackerConfig::continue_unconverged)
   IcpResult icp;           // finest-level result (iterations summed over levels and attempts)
 };
 

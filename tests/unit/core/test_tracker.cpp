@@ -366,6 +366,8 @@ TEST(Tracker, AnAlignmentOutOfIterationsWithHealthyPairsIsContinuedNotLost) {
     std::printf("frame %zu: %d iterations continued, %d through the recovery\n", k, continuing,
                 recovering);
     EXPECT_LT(5 * continuing, recovering);
+    EXPECT_TRUE(continued.frames[k].continued);
+    EXPECT_FALSE(recovered.frames[k].continued);
   }
 }
 
