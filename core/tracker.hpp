@@ -59,14 +59,14 @@ struct TrackerConfig {
   double loss_max_rms_sigmas = 4.0;        // pairs of two noisy frames give ~1.4 sigma when right
   int loss_max_degenerate_directions = 3;  // a single plane (3 free) is still a registration
   int recovery_keyframes = 4;              // recent keyframes kept for re-alignment
+  double recovery_max_distance_scale = 4;  // wider pairing distance at coarse recovery levels
+  double recovery_turn_rad = 0.2;          // turned starts tried when re-aligning (and twice it)
   // An alignment that ran out of iterations while its pairs are healthy (as above) is usually
   // still sliding along a weakly constrained direction: continue it once from where it stopped
   // before the frame counts as lost. Off = the paper. Measured (bench/speed_limits.cpp
   // --in-motion, 160x120 sideways at 120-240 cm/s): 2-3x fewer iterations per frame, since the
   // recovery's dozens of re-alignments are no longer needed.
   bool continue_unconverged = false;
-  double recovery_max_distance_scale = 4;  // wider pairing distance at coarse recovery levels
-  double recovery_turn_rad = 0.2;          // turned starts tried when re-aligning (and twice it)
   // Wide starts. Off = the paper: one alignment from the start pose. On: when that start is only a
   // guess (no motion is known yet: the first frames, or after a lost frame), when the alignment
   // paired fewer than wide_start_below_inlier_ratio of its samples, or when its share of paired

@@ -324,21 +324,26 @@ double MaxStepError(const SequenceRun& run) {
 }
 
 TEST(Tracker, AnUnconvergedAlignmentIsReplacedOnlyByOneThatPairsMore) {
-  // 160x120 sideways to 90 cm/s: frame 6 did not converge within the iteration limit while 88 %
-  // of its samples paired at 1.0 sigma; the recovery used to replace it by a re-alignment that
-  // paired 61 % and was 23.6 cm off (bench/speed_limits.cpp --in-motion, seed 1).
+  // 160x120 sideways to 150 cm/s (22.5 cm per frame), without the continuation (next test), so
+  // that the frame that runs out of iterations while its pairs agree within the noise goes to
+  // the recovery. Were it replaced by any healthy re-alignment, seed 103 would take one a whole
+  // step (22.5 cm) off where the alignment that ran out of iterations was right, and lose two
+  // frames after it (measured with the rule taken out).
   const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
   const CameraModel camera = Camera160x120();
-  const Trajectory truth = SidewaysInMotion(0.9, 7);  // x += 0, 2.25, 9, 20.25, 33.75 .. cm
-  const SequenceRun run =
-      TrackSequence(room, truth, DefaultTrackerConfig(), /*seed=*/101, {}, 3.0, camera);
-  const double max_step_error_m = MaxStepError(run);
-  std::printf(
-      "160x120 sideways to 90 cm/s: %d untracked, %d lost, %d recovered, max step error "
-      "%.1f mm\n",
-      run.untracked, run.lost, run.recovered, 1000 * max_step_error_m);
-  EXPECT_EQ(run.untracked, 0);
-  EXPECT_LT(max_step_error_m, 0.02);
+  const Trajectory truth = SidewaysInMotion(1.5, 9);
+  TrackerConfig config = DefaultTrackerConfig();
+  config.continue_unconverged = false;
+  for (const uint64_t seed : {101, 102, 103}) {
+    const SequenceRun run = TrackSequence(room, truth, config, seed, {}, 3.0, camera);
+    const double max_step_error_m = MaxStepError(run);
+    std::printf("seed %d: %d untracked, %d lost, %d recovered, max step error %.1f mm\n",
+                static_cast<int>(seed), run.untracked, run.lost, run.recovered,
+                1000 * max_step_error_m);
+    EXPECT_GE(run.lost, 1) << "seed " << seed << ": nothing went to the recovery";
+    EXPECT_EQ(run.untracked, 0) << "seed " << seed;
+    EXPECT_LT(max_step_error_m, 0.01) << "seed " << seed;
+  }
 }
 
 TEST(Tracker, AnAlignmentOutOfIterationsWithHealthyPairsIsContinuedNotLost) {
