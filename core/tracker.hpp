@@ -64,7 +64,7 @@ struct TrackerConfig {
   // An alignment that ran out of iterations while its pairs are healthy (as above) is usually
   // still sliding along a weakly constrained direction: continue it once from where it stopped
   // before the frame counts as lost. Off = the paper. Measured (bench/speed_limits.cpp
-  // --in-motion, 160x120 sideways at 120-240 cm/s): 2-3x fewer iterations per frame, since the
+  // --in-motion, 160x120 sideways at 120-240 cm/s): 1.6-2.7x fewer iterations per frame, since the
   // recovery's dozens of re-alignments are no longer needed.
   bool continue_unconverged = false;
   // Wide starts. Off = the paper: one alignment from the start pose. On: when that start is only a
