@@ -299,6 +299,10 @@ bool Tracker::Healthy(const IcpResult& r) const {
   return PairsHealthy(r);
 }
 
+bool Tracker::RanOutWithHealthyPairs(const IcpResult& r) const {
+  return !r.converged && PairsHealthy(r);
+}
+
 bool Tracker::PairsHealthy(const IcpResult& r) const {
   // With the ICP's own minimum count a frame without valid pixels stays lost (it was reported
   // tracked at the predicted pose, "recovered").
@@ -366,7 +370,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
                          Orthonormalized(T_world_reference_.inverse() * T_world_predicted));
   out.tracked = Healthy(out.icp);
   int attempts_iterations = out.icp.iterations;
-  if (!out.tracked && config_.continue_unconverged && !out.icp.converged && PairsHealthy(out.icp)) {
+  if (config_.continue_unconverged && RanOutWithHealthyPairs(out.icp)) {
     const IcpResult more = AlignPyramid(*pyramid, *reference_, out.icp.T_scene_model);
     attempts_iterations += more.iterations;
     out.continued = true;
@@ -403,7 +407,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     // 1.0 sigma, not converged after 30 iterations; the best re-alignment paired 61 % and was
     // 23 cm off).
     const IcpResult unconverged = out.icp;
-    const bool unconverged_plausible = !unconverged.converged && PairsHealthy(unconverged);
+    const bool unconverged_plausible = RanOutWithHealthyPairs(unconverged);
     std::vector<Eigen::Isometry3d> starts = {T_world_predicted, T_world_last_};
     for (int axis = 0; axis < 3; ++axis)
       for (const double angle_rad : {config_.recovery_turn_rad, -config_.recovery_turn_rad,

@@ -317,6 +317,8 @@ class Tracker {
   bool Healthy(const IcpResult& result) const;
   // Healthy's tests of the pairs (inlier ratio, residual, degeneracy) without convergence.
   bool PairsHealthy(const IcpResult& result) const;
+  // Out of iterations while its pairs pass those tests: usually still sliding, not wrong.
+  bool RanOutWithHealthyPairs(const IcpResult& result) const;
   // The constant-velocity prediction for a frame captured at t_capture_ns.
   Eigen::Isometry3d Predict(int64_t t_capture_ns) const;
 
