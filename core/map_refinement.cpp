@@ -51,10 +51,11 @@ Correction SelfOffset(const CameraModel& camera, const NoiseModel& noise,
 
 }  // namespace
 
-MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker, const CameraModel& input) {
+MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker, const CameraModel& input,
+                                           const NoiseModel& noise) {
   MapRefinementConfig config;
   // The frames are refined at the width they were tracked at: the finest level's settings.
-  config.icp = FinestIcpConfig(tracker, input);
+  config.icp = FinestIcpConfig(tracker, input, noise);
   // One level instead of a pyramid, once per pass: twice the tracker's budget (9600 of a
   // 320x240 frame's 76800 pixels with the default, so every 3rd pixel: 8533).
   if (config.icp.max_samples > 0) config.icp.max_samples *= 2;

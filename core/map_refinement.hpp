@@ -58,7 +58,8 @@ struct MapRefinementConfig {
 // finest-level ICP (FinestIcpConfig) with twice the sample budget (one level per frame instead
 // of a pyramid), its surfaces, map and health check, and a map 4x as large (it holds the whole
 // run, not the surroundings of the sensor).
-MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker, const CameraModel& input);
+MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker, const CameraModel& input,
+                                           const NoiseModel& noise);
 
 // One frame to refine: its range image at the width the map is fused at (see camera below) and
 // its pose. Frames with `use` false (e.g. not tracked: their pose is only a prediction) are

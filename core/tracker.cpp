@@ -53,6 +53,7 @@ TrackerConfig DefaultTrackerConfig() {
   config.wide_starts = true;
   config.continue_unconverged = true;
   config.aligned_normal_radius_px = kAlignedNormalsFromNoise;
+  config.incidence_sigma_from_noise = true;
   return config;
 }
 
@@ -90,10 +91,13 @@ int TrackedHalvings(const TrackerConfig& config, const CameraModel& input) {
   return halvings;
 }
 
-IcpConfig FinestIcpConfig(const TrackerConfig& config, const CameraModel& input) {
+IcpConfig FinestIcpConfig(const TrackerConfig& config, const CameraModel& input,
+                          const NoiseModel& noise) {
   IcpConfig icp = config.icp;
   if (icp.max_samples > 0)
     icp.max_samples = std::max(1, icp.max_samples >> (2 * TrackedHalvings(config, input)));
+  if (config.incidence_sigma_from_noise && noise.kind == NoiseKind::kDepth)
+    icp.min_incidence_cos = std::cos(config.surface.continuity.max_incidence_deg * M_PI / 180.0);
   return icp;
 }
 
@@ -101,7 +105,7 @@ Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const Track
     : input_camera_(camera),
       noise_(noise),
       config_(config),
-      finest_icp_(FinestIcpConfig(config, camera)) {
+      finest_icp_(FinestIcpConfig(config, camera, noise)) {
   if (config_.model) model_ = std::make_unique<TsdfVolume>(config_.tsdf);
   cameras_.push_back(TrackedCamera(config_, camera));
   for (int level = 1; level < std::max(config_.pyramid_levels, 1); ++level) {

@@ -36,6 +36,14 @@ struct TrackerConfig {
   // surface's for the DP200's time-of-flight pixels.
   int aligned_normal_radius_px = 0;
   double aligned_normal_max_noise_rad = 0.1;
+  // Each pair's sigma across the surface from the noise model (FinestIcpConfig). A depth-only
+  // model's sigma(z) is the axial noise of a depth camera (Nguyen et al. measured the Kinect's
+  // along the line of sight and found it independent of the angle up to ~60 deg), so a pair's
+  // residual along the surface normal sees |cos| of it: icp.min_incidence_cos becomes the cosine
+  // of surface.continuity.max_incidence_deg, the steepest incidence still kept as surface.
+  // Intensity (time-of-flight) models keep icp.min_incidence_cos: the simulated DP200 runs
+  // tracked worse with the projection (docs/benchmarks.md, 2026-12-22 and 2026-12-24).
+  bool incidence_sigma_from_noise = false;
   int pyramid_levels = 1;  // 1 = the paper (full resolution only); each level halves,
                            // down to no less than 32x24 px
   int max_width_px = 0;    // 0 = the ICP ends at full resolution (the paper); W: at the image
@@ -109,7 +117,9 @@ int TrackedHalvings(const TrackerConfig& config, const CameraModel& input);
 // sensor's pixels: it is divided by 4 for each halving, since a halved pixel averages four. So
 // one budget samples every pixel of a 160x120 sensor and 4800 of a 640x480 one's 320x240 (the
 // stride's count jumps 4x from 1 to 2, docs/registration.md).
-IcpConfig FinestIcpConfig(const TrackerConfig& config, const CameraModel& input);
+// With incidence_sigma_from_noise, icp.min_incidence_cos follows `noise` (see there).
+IcpConfig FinestIcpConfig(const TrackerConfig& config, const CameraModel& input,
+                          const NoiseModel& noise);
 
 // The outcome for one frame.
 struct TrackedFrame {
@@ -326,7 +336,7 @@ class Tracker {
   std::vector<CameraModel> cameras_;  // one per pyramid level in use, finest first
   NoiseModel noise_;
   TrackerConfig config_;
-  IcpConfig finest_icp_;  // FinestIcpConfig(config_, input_camera_)
+  IcpConfig finest_icp_;  // FinestIcpConfig(config_, input_camera_, noise_)
   int frame_count_ = 0;
   PyramidPtr levels_last_;  // the newest frame
   PyramidPtr reference_;    // the frame new ones are aligned to; null before the first

@@ -50,10 +50,12 @@ constexpr FlagSpec kTrackFlags[] = {
     {"weighting", "W", "none | inv-sigma | inv-var"},
     {"kernel", "K", "robust kernel on top of the weights: none | huber | tukey | cauchy"},
     {"kernel-scale", "S", "kernel threshold in noise sigmas of each pixel (default 3)"},
-    {"incidence-sigma", "C",
+    {"incidence-sigma", "C|auto",
      "a pair's sigma is the range sigma times the |cos| of the angle between its normal and "
-     "line of sight, at least C (0.05-1; default 1 = the range sigma; 0.5-0.6 measured better "
-     "on 7-Scenes, worse on several simulated runs)"},
+     "line of sight, at least C (0.05-1; 1 = the range sigma as it is); auto (the default) = "
+     "cos 80 deg (the steepest surface kept) for depth-only noise models (tum, 7scenes: a depth "
+     "camera's axial noise), 1 for intensity (time-of-flight) models, whose simulated runs "
+     "tracked worse with it; the paper's variant: 1"},
     {"aligned-normals", "PX|auto",
      "tangent baseline of the normals a new frame's errors are measured along at the finest "
      "level: auto (the default) = per frame, the narrowest up to the scenes' whose normals' "
@@ -119,7 +121,7 @@ void PrintTrackUsage(std::FILE* out) {
       "                       [--sensor FILE|tum|7scenes] [--method default|paper] "
       "[--weighting none|inv-sigma|inv-var]\n"
       "                       [--kernel none|huber|tukey|cauchy] [--kernel-scale S] "
-      "[--incidence-sigma C] [--aligned-normals PX|auto] "
+      "[--incidence-sigma C|auto] [--aligned-normals PX|auto] "
       "[--median XxYxT] [--pyramid L] [--max-width W]\n"
       "                       [--[no-]motion-prior] [--[no-]keyframes] "
       "[--[no-]freeze-degenerate] [--[no-]recovery] [--[no-]continue-unconverged]\n"
@@ -330,11 +332,18 @@ int RunTrack(std::span<const std::string> args) {
       if (!error.empty()) return report.Usage(error + " (or auto)");
     }
   }
-  const FlagNumber incidence = GetDouble(flags, "incidence-sigma", config.icp.min_incidence_cos);
-  if (!incidence.ok()) return report.Usage(incidence.error);
-  if (!(incidence.value >= 0.05 && incidence.value <= 1))
-    return report.Usage("--incidence-sigma must be within 0.05-1");
-  config.icp.min_incidence_cos = incidence.value;
+  if (flags.Has("incidence-sigma")) {
+    if (flags.values.find("incidence-sigma")->second == "auto") {
+      config.incidence_sigma_from_noise = true;
+    } else {
+      const FlagNumber incidence = GetDouble(flags, "incidence-sigma", 1);
+      if (!incidence.ok()) return report.Usage(incidence.error + " (or auto)");
+      if (!(incidence.value >= 0.05 && incidence.value <= 1))
+        return report.Usage("--incidence-sigma must be within 0.05-1 (or auto)");
+      config.incidence_sigma_from_noise = false;
+      config.icp.min_incidence_cos = incidence.value;
+    }
+  }
   if (flags.Has("weighting")) {
     const std::string& text = flags.values.find("weighting")->second;
     const std::optional<core::Weighting> weighting = ParseWeighting(text);
@@ -466,7 +475,7 @@ int RunTrack(std::span<const std::string> args) {
   std::string refine_json;
   if (refine_passes > 0) {
     core::MapRefinementConfig refine_config =
-        core::MapRefinementConfigFor(config, tracker.camera());
+        core::MapRefinementConfigFor(config, tracker.camera(), sensor_used.noise);
     refine_config.passes = refine_passes;
     refine_config.threads = threads;
     std::fprintf(stderr,

@@ -59,8 +59,8 @@ double MeanError(const Sequence& s, const std::vector<RefinementFrame>& frames) 
 
 MapRefinementConfig Config(int passes) {
   // Every sequence here is the simulator's 64x64 DP200, which the tracker does not halve.
-  MapRefinementConfig config =
-      MapRefinementConfigFor(DefaultTrackerConfig(), sim::Dp200Config{}.camera);
+  MapRefinementConfig config = MapRefinementConfigFor(
+      DefaultTrackerConfig(), sim::Dp200Config{}.camera, sim::Dp200Config{}.noise);
   config.passes = passes;
   return config;
 }

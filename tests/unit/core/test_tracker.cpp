@@ -123,12 +123,19 @@ TEST(Tracker, TheSampleBudgetCountsTheSensorsPixels) {
   EXPECT_EQ(TrackedHalvings(config, test::SmallCamera(640, 480)), 1);
   EXPECT_EQ(TrackedHalvings(config, test::SmallCamera(1280, 960)), 2);
   EXPECT_EQ(TrackedHalvings(config, test::SmallCamera(160, 120)), 0);
-  EXPECT_EQ(FinestIcpConfig(config, test::SmallCamera(640, 480)).max_samples, 4800);
-  EXPECT_EQ(FinestIcpConfig(config, test::SmallCamera(1280, 960)).max_samples, 1200);
-  EXPECT_EQ(FinestIcpConfig(config, test::SmallCamera(160, 120)).max_samples, 19200);
-  EXPECT_EQ(FinestIcpConfig(PaperTrackerConfig(), test::SmallCamera(640, 480)).max_samples, 0);
+  EXPECT_EQ(FinestIcpConfig(config, test::SmallCamera(640, 480), KinectDepthNoise()).max_samples,
+            4800);
+  EXPECT_EQ(FinestIcpConfig(config, test::SmallCamera(1280, 960), KinectDepthNoise()).max_samples,
+            1200);
+  EXPECT_EQ(FinestIcpConfig(config, test::SmallCamera(160, 120), KinectDepthNoise()).max_samples,
+            19200);
+  EXPECT_EQ(FinestIcpConfig(PaperTrackerConfig(), test::SmallCamera(640, 480), KinectDepthNoise())
+                .max_samples,
+            0);
   // The refinement runs at the tracked width with twice the finest budget.
-  EXPECT_EQ(MapRefinementConfigFor(config, test::SmallCamera(640, 480)).icp.max_samples, 9600);
+  EXPECT_EQ(MapRefinementConfigFor(config, test::SmallCamera(640, 480), KinectDepthNoise())
+                .icp.max_samples,
+            9600);
 
   // What the ICP then samples of a frame of the room, by sensor size.
   const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);

@@ -156,7 +156,7 @@ TEST(Convert, TheSampleBudgetCountsSensorPixelsAndStoredSessionsKeepTheirs) {
   EXPECT_EQ(defaults.max_samples(), 0u);
   ASSERT_EQ(FromProto(v1::TrackerParameters{}, vga, &config), "");
   EXPECT_EQ(config.icp.max_samples, 19200);
-  EXPECT_EQ(core::FinestIcpConfig(config, vga).max_samples, 4800);
+  EXPECT_EQ(core::FinestIcpConfig(config, vga, core::KinectDepthNoise()).max_samples, 4800);
   // A session stored before sample_budget, with the then default max_samples 8000 per tracked
   // level: it still samples 8000 of the 320x240 level, and 8000 of a 160x120 sensor's.
   v1::TrackerParameters stored = defaults;
@@ -164,12 +164,12 @@ TEST(Convert, TheSampleBudgetCountsSensorPixelsAndStoredSessionsKeepTheirs) {
   stored.set_max_samples(8000);
   ASSERT_EQ(FromProto(stored, vga, &config), "");
   EXPECT_EQ(config.icp.max_samples, 32000);
-  EXPECT_EQ(core::FinestIcpConfig(config, vga).max_samples, 8000);
+  EXPECT_EQ(core::FinestIcpConfig(config, vga, core::KinectDepthNoise()).max_samples, 8000);
   core::CameraModel qqvga;
   qqvga.width = 160;
   qqvga.height = 120;
   ASSERT_EQ(FromProto(stored, qqvga, &config), "");
-  EXPECT_EQ(core::FinestIcpConfig(config, qqvga).max_samples, 8000);
+  EXPECT_EQ(core::FinestIcpConfig(config, qqvga, core::KinectDepthNoise()).max_samples, 8000);
   // The paper's method samples every pixel; a budget past 10 M is refused.
   v1::TrackerParameters paper;
   paper.set_method(v1::TRACKING_METHOD_PAPER);
