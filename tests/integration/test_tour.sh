@@ -75,6 +75,22 @@ grep -q "exposure 1)" "$tmp/wall.out" && ! grep -q warning "$tmp/wall.err" ||
 "$SL" simulate "$tmp/wall3" --scene wall --trajectory lateral --exposure 3 2>"$tmp/wall3.err" >/dev/null
 grep -q "warning: only" "$tmp/wall3.err" || fail "no warning for a saturated wall at exposure 3"
 
+echo "== simulate a Kinect-class depth camera (room, lateral, 160x120) and track it"
+"$SL" simulate "$tmp/kinect" --scene room --trajectory lateral --sensor kinect --width 160 \
+  --height 120 | tee "$tmp/kinect.out"
+grep -q "160x120, kinect)" "$tmp/kinect.out" || fail "simulate --sensor kinect: unexpected summary"
+[ ! -e "$tmp/kinect/intensity.txt" ] || fail "the depth camera wrote intensity frames"
+grep -q '"kind": "depth"' "$tmp/kinect/sensor.json" &&
+  grep -q '"range_kind": "z_depth"' "$tmp/kinect/sensor.json" ||
+  fail "the depth camera's sensor.json is not a depth-only z-depth sensor"
+"$SL" track "$tmp/kinect" -o "$tmp/kinect.tum" --stats-json "$tmp/kinect.json" >/dev/null
+/usr/bin/python3 - "$tmp/kinect.json" <<'PY' || fail "the Kinect-class run is not tracked within 5 mm"
+import json, sys
+s = json.load(open(sys.argv[1]))
+print("check: Kinect-class lateral run ATE %.2f mm, %d lost" % (1000 * s["ate_rmse_m"], s["lost"]))
+sys.exit(0 if s["ate_rmse_m"] < 0.005 and s["lost"] == 0 else 1)
+PY
+
 poses=$(grep -cv '^#' "$tmp/t.tum" || true)
 echo "check: TUM file has 150 poses (got $poses)"
 [ "$poses" -eq 150 ] || fail "expected 150 poses in the TUM file, got $poses"
@@ -129,6 +145,12 @@ expect_one_line_error "bad --threads 3" "$SL" track "$tmp/run" -o "$tmp/x.tum" -
 expect_one_line_error "bad --refine -1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --refine -1
 expect_one_line_error "bad --incidence-sigma 0" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
   --incidence-sigma 0
+expect_one_line_error "bad --incidence-sigma steep" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
+  --incidence-sigma steep
+expect_one_line_error "bad simulate --sensor" "$SL" simulate "$tmp/x" --scene room \
+  --trajectory lateral --sensor lidar
+expect_one_line_error "simulate --exposure for the kinect" "$SL" simulate "$tmp/x" --scene room \
+  --trajectory lateral --sensor kinect --exposure 2
 expect_one_line_error "bad --aligned-normals wide" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
   --aligned-normals wide
 expect_one_line_error "bad --aligned-normals 65" "$SL" track "$tmp/run" -o "$tmp/x.tum" \

@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "core/se3.hpp"
+#include "core/sim/depth_camera_simulator.hpp"
 #include "core/sim/dp200_noise_model.hpp"
 #include "core/sim/dp200_simulator.hpp"
 #include "core/sim/scene.hpp"
@@ -446,6 +447,49 @@ TEST(SimDp200, LargestCaptureRenders) {
 void ExpectRates(const Trajectory& trajectory, int frames, double rate_hz) {
   ASSERT_EQ(static_cast<int>(trajectory.size()), frames);
   for (int k = 0; k < frames; ++k) EXPECT_NEAR(trajectory[k].t_s, k / rate_hz, 1e-12);
+}
+
+TEST(SimDepthCamera, ExactDepthIsAlongTheAxisAndOnlyWithinTheWorkingRange) {
+  DepthCameraConfig config;
+  config.with_noise = false;
+  DepthCameraSimulator camera(config);
+  const Eigen::Isometry3d at_origin = Eigen::Isometry3d::Identity();
+  // A wall square to the axis has one z-depth everywhere (a radial range would grow outwards).
+  const RangeImage wall = camera.Capture(FlatWall(1.5), at_origin);
+  EXPECT_FALSE(wall.HasIntensity());
+  EXPECT_EQ(wall.ValidCount(), config.camera.PixelCount());
+  for (float z : wall.range_m) ASSERT_NEAR(z, 1.5, kFloatRangeTolM);
+  EXPECT_EQ(camera.Capture(FlatWall(0.45), at_origin).ValidCount(), 0);  // too close
+  EXPECT_EQ(camera.Capture(FlatWall(4.6), at_origin).ValidCount(), 0);   // too far
+  EXPECT_EQ(camera.Capture(FlatWall(4.4), at_origin).ValidCount(), config.camera.PixelCount());
+}
+
+TEST(SimDepthCamera, NoisyDepthHasTheKinectSigmaAndLiesOnTheDisparityGrid) {
+  DepthCameraSimulator camera(DepthCameraConfig{});
+  const DepthCameraConfig& config = camera.config();
+  const double z = 2.0;
+  const RangeImage wall = camera.Capture(FlatWall(z), Eigen::Isometry3d::Identity());
+  ASSERT_EQ(wall.ValidCount(), config.camera.PixelCount());
+  double sum = 0, sum_sq = 0;
+  for (float d : wall.range_m) {
+    ASSERT_NEAR(camera.OnDisparityGrid(d), d, 1e-5) << "off the disparity grid: " << d;
+    sum += d;
+    sum_sq += (d - z) * (d - z);
+  }
+  const double n = config.camera.PixelCount();
+  // Rounding to steps q adds q^2 / 12 to the variance (q = z^2 step / (f b): 12.7 mm at 2 m).
+  const double q = z * z * config.disparity_step_px / (config.camera.fx * config.baseline_m);
+  const double sigma = config.noise.Sigma(0, z);  // 6.1 mm
+  EXPECT_NEAR(sum / n, z, 5e-4);
+  EXPECT_NEAR(std::sqrt(sum_sq / n), std::sqrt(sigma * sigma + q * q / 12), 0.1 * sigma);
+  // Without the rounding the spread is the noise model's alone.
+  DepthCameraConfig unrounded = config;
+  unrounded.disparity_step_px = 0;
+  DepthCameraSimulator smooth(unrounded);
+  const RangeImage smooth_wall = smooth.Capture(FlatWall(z), Eigen::Isometry3d::Identity());
+  double smooth_sq = 0;
+  for (float d : smooth_wall.range_m) smooth_sq += (d - z) * (d - z);
+  EXPECT_NEAR(std::sqrt(smooth_sq / n), sigma, 0.03 * sigma);
 }
 
 TEST(SimTrajectories, SimpleTrajectoriesHaveTheirFramesRatesAndSteps) {

@@ -12,6 +12,7 @@
 #include "core/cubic_spline.hpp"
 #include "core/map_refinement.hpp"
 #include "core/range_correction.hpp"
+#include "core/sim/dp200_noise_model.hpp"
 #include "core/sim/dp200_simulator.hpp"
 #include "core/sim/scenes.hpp"
 #include "core/sim/sim_trajectories.hpp"
@@ -158,6 +159,24 @@ TEST(Tracker, TheSampleBudgetCountsTheSensorsPixels) {
     EXPECT_LE(f.icp.samples, max_samples) << width;
     EXPECT_GT(f.icp.samples, max_samples / 2) << width;
   }
+}
+
+TEST(Tracker, EachPairsSigmaAcrossTheSurfaceFollowsTheNoiseModel) {
+  // A depth camera's sigma(z) is along the line of sight: projected onto the normal, down to the
+  // steepest incidence kept as surface (80 deg). A time-of-flight model's sigma stays as it is.
+  const CameraModel vga = test::SmallCamera(640, 480);
+  const double steepest = std::cos(80 * M_PI / 180);
+  const TrackerConfig config = DefaultTrackerConfig();
+  EXPECT_NEAR(FinestIcpConfig(config, vga, KinectDepthNoise()).min_incidence_cos, steepest, 1e-12);
+  EXPECT_EQ(FinestIcpConfig(config, vga, sim::Dp200NoiseModel()).min_incidence_cos, 1.0);
+  EXPECT_NEAR(MapRefinementConfigFor(config, vga, KinectDepthNoise()).icp.min_incidence_cos,
+              steepest, 1e-12);
+  EXPECT_EQ(FinestIcpConfig(PaperTrackerConfig(), vga, KinectDepthNoise()).min_incidence_cos, 1.0);
+  TrackerConfig fixed = config;  // `--incidence-sigma 0.5`
+  fixed.incidence_sigma_from_noise = false;
+  fixed.icp.min_incidence_cos = 0.5;
+  EXPECT_EQ(FinestIcpConfig(fixed, vga, KinectDepthNoise()).min_incidence_cos, 0.5);
+  EXPECT_EQ(FinestIcpConfig(fixed, vga, sim::Dp200NoiseModel()).min_incidence_cos, 0.5);
 }
 
 TEST(Tracker, FlatWallDoesNotDriftAlongTheWallBeyondThePrior) {
