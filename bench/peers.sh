@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Sightline against its peers on the same frames, alternating runs (issue 5, docs/benchmarks.md):
 #   - Sightline's default tracker (frame-to-model), the same refined against the map of all
-#     frames (`--refine 6`, "refined"), with the residual's sigma across the surface
-#     (`--incidence-sigma 0.5`, "incidence"), the default without the map (`--no-model`) and the
-#     paper's variant (`sightline track`);
+#     frames (`--refine 6`, "refined"), with each pair's sigma the range sigma as it is, not
+#     projected across the surface (`--incidence-sigma 1`, "range-sigma": the default until
+#     2026-12-24, the same as the default on the DP200), the default without the map
+#     (`--no-model`) and the paper's variant (`sightline track`);
 #   - a projective point-to-plane ICP from PCL 1.13 parts (bench/peer_pcl.cpp; needs libpcl-dev);
 #   - Open3D's point-to-plane ICP (bench/peer_open3d_sequence.py; needs python3-open3d). It reads
 #     7-Scenes' millimetre z-depth itself; the simulated DP200 sequences (radial ranges) reach it
@@ -91,7 +92,7 @@ for spec in "robot-run:room:robot-run:3" "sideways:room:lateral:3" "flat-wall:wa
 done
 
 # Sightline's variants (see the case below) and the peers, in the order they run and print.
-TRACKERS=(default refined incidence no-model paper pcl open3d o3d-tsdf)
+TRACKERS=(default refined range-sigma no-model paper pcl open3d o3d-tsdf)
 RESULTS="$WORK/results.tsv"  # dataset tracker round ms ate rpe_m rpe_deg
 : >"$RESULTS"
 evaluate() {  # GROUND_TRUTH ESTIMATE -> "ate rpe_m rpe_deg"
@@ -112,15 +113,15 @@ for entry in "${DATASETS[@]}"; do
     for tracker in "${TRACKERS[@]}"; do
       out="$WORK/$name.$tracker.$round.tum"
       case $tracker in
-        default | refined | incidence | no-model | paper)
+        default | refined | range-sigma | no-model | paper)
           # no-model: the default tracker aligning to raw keyframes, without the TSDF map;
           # refined: the default, then 6 passes against the map of all frames (--refine 6), its
           # ms/frame the tracking median plus the refinement's time divided by the frames;
-          # incidence: the default with each pair's sigma across the surface (--incidence-sigma)
+          # range-sigma: the default with each pair's sigma not projected (--incidence-sigma 1)
           method_flags=(--method "$tracker")
           [ "$tracker" = no-model ] && method_flags=(--method default --no-model)
           [ "$tracker" = refined ] && method_flags=(--method default --refine 6)
-          [ "$tracker" = incidence ] && method_flags=(--method default --incidence-sigma 0.5)
+          [ "$tracker" = range-sigma ] && method_flags=(--method default --incidence-sigma 1)
           "${PIN[@]}" "$SL" track "$folder" "${sensor_flag[@]}" "${method_flags[@]}" -o "$out" \
             --stats-json "$out.json" >/dev/null 2>&1
           ms=$(/usr/bin/python3 -c 'import json,sys; s = json.load(open(sys.argv[1])); print(s["registration_ms"]["median"] + s.get("refine", {}).get("ms", 0) / s["frames"])' "$out.json") ;;
