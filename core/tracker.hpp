@@ -38,9 +38,10 @@ struct TrackerConfig {
   double aligned_normal_max_noise_rad = 0.1;
   // Each pair's sigma across the surface from the noise model (FinestIcpConfig). A depth-only
   // model's sigma(z) is the axial noise of a depth camera (Nguyen et al. measured the Kinect's
-  // along the line of sight and found it independent of the angle up to ~60 deg), so a pair's
-  // residual along the surface normal sees |cos| of it: icp.min_incidence_cos becomes the cosine
-  // of surface.continuity.max_incidence_deg, the steepest incidence still kept as surface.
+  // in depth, nearly independent of the surface's angle up to ~60 deg), which moves a point
+  // along its ray, so a pair's residual along the surface normal sees |cos| of it:
+  // icp.min_incidence_cos becomes the cosine of surface.continuity.max_incidence_deg, the
+  // steepest incidence still kept as surface.
   // Intensity (time-of-flight) models keep icp.min_incidence_cos: the simulated DP200 runs
   // tracked worse with the projection (docs/benchmarks.md, 2026-12-22 and 2026-12-24).
   bool incidence_sigma_from_noise = false;

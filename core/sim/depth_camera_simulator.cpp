@@ -5,6 +5,7 @@
 #include <utility>
 
 namespace sightline::core::sim {
+
 CameraModel KinectCamera() {
   CameraModel camera;
   camera.width = 640;
