@@ -177,8 +177,8 @@ std::string FromProto(const v1::TrackerParameters& in, const core::CameraModel& 
   if (p.sample_budget() > 10'000'000) return "tracker: sample_budget must be at most 10000000";
   if (p.mesh_width() > 4096) return "tracker: mesh_width must be at most 4096";
   // What the parameters do not name (robust kernel, degeneracy freeze, loss recovery, wide starts,
-  // the tracked width, the new frame's normal baseline) is the paper's for PAPER and
-  // core::DefaultTrackerConfig()'s otherwise.
+  // the tracked width, the new frame's normal baseline, each pair's sigma across the surface) is
+  // the paper's for PAPER and core::DefaultTrackerConfig()'s otherwise.
   core::TrackerConfig config = p.method() == v1::TRACKING_METHOD_PAPER
                                    ? core::PaperTrackerConfig()
                                    : core::DefaultTrackerConfig();
