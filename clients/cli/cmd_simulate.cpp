@@ -31,7 +31,7 @@ constexpr int kMaxHeight = 480;
 constexpr FlagSpec kSimulateFlags[] = {
     {"scene", "S", "room | corridor | wall (required)"},
     {"trajectory", "T", "stationary | lateral | forward | robot-run (required)"},
-    {"sensor", "S",
+    {"sensor", "NAME",
      "dp200 (default: time-of-flight, radial range + intensity) | kinect (structured-light "
      "depth camera: z-depth, no intensity, axial noise sigma(z) on a 1/8 px disparity grid, "
      "0.5-4.5 m)"},
