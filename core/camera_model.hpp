@@ -3,6 +3,7 @@
 // z forward (optical axis); pixel (u, v) has its centre at integer coordinates.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <vector>
 
 namespace sightline::core {
 
@@ -53,5 +54,26 @@ struct CameraModel {
     return c;
   }
 };
+
+// The TUM RGB-D benchmark's default Kinect depth camera: 640x480, f = 525 px, z-depth.
+inline CameraModel TumKinectCamera() {
+  CameraModel camera;
+  camera.width = 640;
+  camera.height = 480;
+  camera.fx = camera.fy = 525.0;
+  camera.cx = 319.5;
+  camera.cy = 239.5;
+  camera.range_kind = RangeKind::kZDepth;
+  return camera;
+}
+
+// Every pixel's unit line of sight, row-major (a simulator's per-pixel rays, built once).
+inline std::vector<Eigen::Vector3d> UnitRays(const CameraModel& camera) {
+  std::vector<Eigen::Vector3d> rays;
+  rays.reserve(camera.PixelCount());
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) rays.push_back(camera.UnitRay(u, v));
+  return rays;
+}
 
 }  // namespace sightline::core

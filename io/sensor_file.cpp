@@ -331,17 +331,12 @@ std::string SaveNoiseModelFile(const std::string& path, const core::NoiseModel& 
 
 std::optional<SensorDescription> SensorPreset(std::string_view name) {
   SensorDescription sensor;
-  sensor.camera.width = 640;
-  sensor.camera.height = 480;
-  sensor.camera.range_kind = core::RangeKind::kZDepth;
+  sensor.camera = core::TumKinectCamera();
   sensor.noise = core::KinectDepthNoise();
   sensor.intensity_scale = 1;
   if (name == "tum") {
     // TUM RGB-D benchmark's default depth intrinsics; depth PNGs store 5000 per metre.
     sensor.name = "tum";
-    sensor.camera.fx = sensor.camera.fy = 525.0;
-    sensor.camera.cx = 319.5;
-    sensor.camera.cy = 239.5;
     sensor.depth_scale = 5000;
     sensor.invalid_raw_values = {0};
     return sensor;

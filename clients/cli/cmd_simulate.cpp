@@ -107,7 +107,7 @@ int RunSimulate(std::span<const std::string> args) {
   const bool kinect = sensor_name == "kinect";
   if (kinect && flags.Has("exposure"))
     return report.Usage("--exposure sets the DP200's light; the kinect has none to set");
-  const core::CameraModel native = kinect ? core::sim::KinectCamera() : core::CameraModel{};
+  const core::CameraModel native = kinect ? core::TumKinectCamera() : core::CameraModel{};
   int width = 0, height = 0, seed = 0;
   for (const std::string& error : {GetInt(flags, "width", native.width, 1, kMaxWidth, &width),
                                    GetInt(flags, "height", native.height, 1, kMaxHeight, &height),

@@ -6,25 +6,10 @@
 
 namespace sightline::core::sim {
 
-CameraModel KinectCamera() {
-  CameraModel camera;
-  camera.width = 640;
-  camera.height = 480;
-  camera.fx = camera.fy = 525.0;
-  camera.cx = 319.5;
-  camera.cy = 239.5;
-  camera.range_kind = RangeKind::kZDepth;
-  return camera;
-}
-
 DepthCameraSimulator::DepthCameraSimulator(DepthCameraConfig config)
-    : config_(std::move(config)), rng_(config_.seed) {
+    : config_(std::move(config)), unit_rays_sensor_(UnitRays(config_.camera)), rng_(config_.seed) {
   assert(config_.camera.IsValid() && config_.camera.range_kind == RangeKind::kZDepth);
   assert(config_.noise.kind == NoiseKind::kDepth && config_.noise.Validate().empty());
-  const CameraModel& camera = config_.camera;
-  unit_rays_sensor_.reserve(camera.PixelCount());
-  for (int v = 0; v < camera.height; ++v)
-    for (int u = 0; u < camera.width; ++u) unit_rays_sensor_.push_back(camera.UnitRay(u, v));
 }
 
 double DepthCameraSimulator::OnDisparityGrid(double z_m) const {

@@ -18,13 +18,10 @@
 
 namespace sightline::core::sim {
 
-// 640x480, f = 525 px, z-depth: the TUM RGB-D benchmark's default Kinect intrinsics.
-CameraModel KinectCamera();
-
 struct DepthCameraConfig {
-  CameraModel camera = KinectCamera();
-  NoiseModel noise = KinectDepthNoise();  // kind kDepth: sigma of z
-  double min_depth_m = 0.5;               // closer or farther: no depth (0 in the sensor's PNG)
+  CameraModel camera = TumKinectCamera();  // 640x480, f = 525 px, z-depth
+  NoiseModel noise = KinectDepthNoise();   // kind kDepth: sigma of z
+  double min_depth_m = 0.5;                // closer or farther: no depth (0 in the sensor's PNG)
   double max_depth_m = 4.5;
   double baseline_m = 0.075;         // projector to camera
   double disparity_step_px = 0.125;  // 0 = no rounding

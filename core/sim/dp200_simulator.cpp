@@ -39,12 +39,8 @@ double ReceivedIntensity(const Dp200Config& sensor, double albedo, double cos_in
 }
 
 Dp200Simulator::Dp200Simulator(Dp200Config config)
-    : config_(std::move(config)), rng_(config_.seed) {
+    : config_(std::move(config)), unit_rays_sensor_(UnitRays(config_.camera)), rng_(config_.seed) {
   assert(config_.camera.IsValid() && config_.noise.Validate().empty());
-  const CameraModel& camera = config_.camera;
-  unit_rays_sensor_.reserve(camera.PixelCount());
-  for (int v = 0; v < camera.height; ++v)
-    for (int u = 0; u < camera.width; ++u) unit_rays_sensor_.push_back(camera.UnitRay(u, v));
 }
 
 RangeImage Dp200Simulator::Capture(const Scene& scene, const Eigen::Isometry3d& T_world_sensor) {
