@@ -3,6 +3,8 @@
 // z forward (optical axis); pixel (u, v) has its centre at integer coordinates.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
+#include <string>
 #include <vector>
 
 namespace sightline::core {
@@ -54,6 +56,35 @@ struct CameraModel {
     return c;
   }
 };
+
+// The sizes a camera may have: what the wire format and sensor files accept (px per side).
+inline constexpr int kMaxCameraSidePx = 4096;
+
+// Why `camera` cannot be tracked, or "" when it can. Besides a size of 1..kMaxCameraSidePx px:
+// focal lengths that give each axis a field of view of 1-170 deg (beyond, projected pixel
+// coordinates leave float's exact range and the association reads outside the image), and the
+// principal point on the image (off it, the matrix is for another resolution).
+inline std::string CameraProblem(const CameraModel& camera) {
+  const CameraModel& c = camera;
+  if (c.width < 1 || c.width > kMaxCameraSidePx || c.height < 1 || c.height > kMaxCameraSidePx)
+    return "camera: width and height must be 1.." + std::to_string(kMaxCameraSidePx) + " px";
+  if (!std::isfinite(c.fx) || !std::isfinite(c.fy) || !std::isfinite(c.cx) || !std::isfinite(c.cy))
+    return "camera: fx, fy, cx and cy must be finite numbers";
+  // Field of view 2 atan(side / 2f) within 1..170 deg <=> f within side * [0.0437, 57.3].
+  auto fov_ok = [](double f, int side) {
+    return f >= side / (2 * std::tan(85 * M_PI / 180)) &&
+           f <= side / (2 * std::tan(0.5 * M_PI / 180));
+  };
+  if (!fov_ok(c.fx, c.width) || !fov_ok(c.fy, c.height))
+    return "camera: fx and fy must give a field of view of 1-170 deg (fx " + std::to_string(c.fx) +
+           " for " + std::to_string(c.width) + " px, fy " + std::to_string(c.fy) + " for " +
+           std::to_string(c.height) + " px)";
+  if (!(c.cx >= 0 && c.cx <= c.width && c.cy >= 0 && c.cy <= c.height))
+    return "camera: the principal point (cx " + std::to_string(c.cx) + ", cy " +
+           std::to_string(c.cy) + ") must lie on the " + std::to_string(c.width) + "x" +
+           std::to_string(c.height) + " image";
+  return "";
+}
 
 // The TUM RGB-D benchmark's default Kinect depth camera: 640x480, f = 525 px, z-depth.
 inline CameraModel TumKinectCamera() {

@@ -66,7 +66,11 @@ inline bool IntersectRay(const SurfaceFrame& scene, const TrianglePlane* planes,
   const float inv_z = 1.0f / x.z();
   const float u = static_cast<float>(cam.fx) * x.x() * inv_z + static_cast<float>(cam.cx);
   const float v = static_cast<float>(cam.fy) * x.y() * inv_z + static_cast<float>(cam.cy);
-  if (!(u >= 0 && v >= 0)) return false;  // also rejects NaN
+  // Bounds in float before the cast: a float beyond int's range converts to anything (a camera
+  // with fx = 1e12 read outside the image). Also rejects NaN.
+  if (!(u >= 0 && v >= 0 && u < static_cast<float>(cam.width - 1) &&
+        v < static_cast<float>(cam.height - 1)))
+    return false;
   const int i = static_cast<int>(u), j = static_cast<int>(v);
   if (i >= cam.width - 1 || j >= cam.height - 1) return false;
   // The grid triangle containing (u, v): A above the diagonal (frac u >= frac v), B below.

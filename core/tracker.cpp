@@ -103,6 +103,7 @@ IcpConfig FinestIcpConfig(const TrackerConfig& config, const CameraModel& input,
 
 Tracker::Tracker(const CameraModel& camera, const NoiseModel& noise, const TrackerConfig& config)
     : input_camera_(camera),
+      camera_problem_(CameraProblem(camera)),
       noise_(noise),
       config_(config),
       finest_icp_(FinestIcpConfig(config, camera, noise)) {
@@ -329,6 +330,8 @@ Eigen::Isometry3d Tracker::Predict(int64_t t_capture_ns) const {
 
 PreparedFrame Tracker::Prepare(const RangeImage& frame) const {
   PreparedFrame prepared;
+  prepared.t_capture_ns_ = frame.t_capture_ns;
+  if (!camera_problem_.empty()) return prepared;  // Track() reports it untracked
   prepared.pyramid_ = std::make_shared<Pyramid>(
       BuildPyramid(frame, config_.model ? &prepared.finest_intensity_ : nullptr));
   prepared.t_capture_ns_ = frame.t_capture_ns;
@@ -341,6 +344,10 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
   out.index = frame_count_++;
   out.t_capture_ns = t_capture_ns;
   PyramidPtr pyramid = std::move(prepared.pyramid_);
+  if (!pyramid) {  // camera_problem(): nothing was prepared
+    out.T_world_sensor = T_world_last_;
+    return out;
+  }
   const int64_t interval_ns = frame_count_ > 1 ? t_capture_ns - t_last_ns_ : 0;
 
   if (!reference_) {
@@ -524,6 +531,7 @@ TrackerMotionState Tracker::MotionState() const {
 bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& reference,
                       const RangeImage& last, const TrackerHistory* history) {
   frame_count_ = state.frames;
+  if (!camera_problem_.empty()) return false;  // Track() reports every frame untracked
   T_world_reference_ = state.T_world_reference;
   reference_index_ = state.reference_index;
   T_world_last_ = state.T_world_last;

@@ -13,6 +13,7 @@
 #include <future>
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "core/line_of_sight_icp.hpp"
@@ -221,6 +222,12 @@ class Tracker {
   // and a render waits for them, so results are identical.
   void FuseInBackground(bool on) { fuse_in_background_ = on; }
 
+  // Why this tracker's camera cannot be tracked (CameraProblem), or "". With a problem every
+  // frame is reported untracked at the first pose: callers validate the camera first (the
+  // server's Sessions.Create, sensor.json), and this guard keeps the core from reading outside
+  // an image should one slip through.
+  const std::string& camera_problem() const { return camera_problem_; }
+
   // Registers the next frame. Precondition: frame size equals the camera's.
   TrackedFrame Track(const RangeImage& frame) { return Track(Prepare(frame)); }
   // The same in two steps. Prepare() depends on the frame and the configuration only (it reads no
@@ -334,6 +341,7 @@ class Tracker {
   Eigen::Isometry3d Predict(int64_t t_capture_ns) const;
 
   CameraModel input_camera_;
+  std::string camera_problem_;        // CameraProblem(input_camera_)
   std::vector<CameraModel> cameras_;  // one per pyramid level in use, finest first
   NoiseModel noise_;
   TrackerConfig config_;

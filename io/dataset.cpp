@@ -120,13 +120,14 @@ std::string ApplyFolderIntrinsics(const std::string& folder, const std::vector<s
   camera.fy = loaded.intrinsics.fy;
   camera.cx = loaded.intrinsics.cx;
   camera.cy = loaded.intrinsics.cy;
-  if (std::string problem = ValidateSensor(*sensor); !problem.empty()) return file + ": " + problem;
-  // A principal point off the image is a matrix for another resolution (or no matrix at all).
+  // A principal point off the image is a matrix for another resolution (or no matrix at all):
+  // said first, since the field of view is then wrong too.
   if (!(camera.cx >= 0 && camera.cx <= camera.width && camera.cy >= 0 &&
         camera.cy <= camera.height))
     return file + ": principal point (" + Decimal(camera.cx) + ", " + Decimal(camera.cy) +
            ") lies outside the " + std::to_string(camera.width) + "x" +
            std::to_string(camera.height) + " frames";
+  if (std::string problem = ValidateSensor(*sensor); !problem.empty()) return file + ": " + problem;
   const bool same = camera.width == preset.width && camera.height == preset.height &&
                     camera.fx == preset.fx && camera.fy == preset.fy && camera.cx == preset.cx &&
                     camera.cy == preset.cy;

@@ -277,6 +277,7 @@ std::string ValidateSensor(const SensorDescription& sensor) {
   if (!(c.fx > 0) || !(c.fy > 0) || !std::isfinite(c.fx) || !std::isfinite(c.fy))
     return "camera focal lengths must be positive";
   if (!std::isfinite(c.cx) || !std::isfinite(c.cy)) return "camera principal point must be finite";
+  if (std::string problem = core::CameraProblem(c); !problem.empty()) return problem;
   if (!(sensor.depth_scale > 0) || !std::isfinite(sensor.depth_scale))
     return "depth_scale must be positive";
   if (!(sensor.intensity_scale > 0) || !std::isfinite(sensor.intensity_scale))

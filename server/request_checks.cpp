@@ -12,18 +12,20 @@ RequestCheck Invalid(std::string message) { return {kInvalidArgument, std::move(
 }  // namespace
 
 RequestCheck CheckHello(const v1::Hello& hello) {
-  if (hello.boot_epoch() == 0) return Invalid("hello: boot_epoch must be > 0");
+  if (hello.boot_epoch() == 0 || hello.boot_epoch() > kMaxBootEpoch)
+    return Invalid("hello: boot_epoch must be 1.." + std::to_string(kMaxBootEpoch));
   return {};
 }
 
 RequestCheck CheckFrame(const v1::Frame& frame) {
-  if (frame.seq() == 0) return Invalid("frame seq must be >= 1");
+  if (frame.seq() == 0 || frame.seq() > kMaxSeq)
+    return Invalid("frame seq must be 1.." + std::to_string(kMaxSeq));
   return {};
 }
 
 RequestCheck CheckGap(const v1::Gap& gap) {
-  if (gap.from_seq() == 0 || gap.to_seq() < gap.from_seq())
-    return Invalid("gap: need 1 <= from_seq <= to_seq");
+  if (gap.from_seq() == 0 || gap.to_seq() < gap.from_seq() || gap.to_seq() > kMaxSeq)
+    return Invalid("gap: need 1 <= from_seq <= to_seq <= " + std::to_string(kMaxSeq));
   return {};
 }
 

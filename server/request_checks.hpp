@@ -4,6 +4,7 @@
 // unit tests call them directly. Codes are google.rpc.Code values (0 = OK).
 #include <Eigen/Geometry>
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 
@@ -20,11 +21,18 @@ struct RequestCheck {
   bool ok() const { return code == 0; }
 };
 
+// The largest seq a frame or gap may carry: 2^53 - 1, exact in every JSON client's numbers
+// (JavaScript, Python's float), and far below the store's signed 64-bit columns, so sums over
+// gaps and `seq + 1` cannot overflow (9.5 million years at 30 Hz).
+inline constexpr uint64_t kMaxSeq = (uint64_t{1} << 53) - 1;
+// The largest boot epoch: what the store's signed 64-bit column holds.
+inline constexpr uint64_t kMaxBootEpoch = uint64_t{INT64_MAX};
+
 // Ingest.Stream, per message kind. A frame's payload is checked later by wire::DecodeFrame
 // against the session's camera; here only what needs no session.
-RequestCheck CheckHello(const v1::Hello& hello);  // boot_epoch > 0
-RequestCheck CheckFrame(const v1::Frame& frame);  // seq >= 1
-RequestCheck CheckGap(const v1::Gap& gap);        // 1 <= from_seq <= to_seq
+RequestCheck CheckHello(const v1::Hello& hello);  // 1 <= boot_epoch <= kMaxBootEpoch
+RequestCheck CheckFrame(const v1::Frame& frame);  // 1 <= seq <= kMaxSeq
+RequestCheck CheckGap(const v1::Gap& gap);        // 1 <= from_seq <= to_seq <= kMaxSeq
 // The kind is set and its check passes.
 RequestCheck CheckIngestRequest(const v1::IngestRequest& request);
 

@@ -496,11 +496,15 @@ std::string Store::LoadCounts(int64_t session_id, SessionCounts* out) const {
   while ((rc = c.Step()) == SQLITE_ROW)
     out->committed_through[static_cast<uint64_t>(c.Int(0))] = static_cast<uint64_t>(c.Int(1));
   if (rc != SQLITE_DONE) return db->LastError();
-  Statement g =
-      db->Prepare("SELECT COALESCE(SUM(to_seq - from_seq + 1), 0) FROM gaps WHERE session_id = ?");
+  // TOTAL sums in floating point: gaps an older server stored unchecked may add up past int64
+  // (SUM then fails with "integer overflow" and the session would not load).
+  Statement g = db->Prepare("SELECT TOTAL(to_seq - from_seq + 1) FROM gaps WHERE session_id = ?");
   g.Bind(1, session_id);
   if (g.Step() != SQLITE_ROW) return db->LastError();
-  out->frames_gapped = static_cast<uint64_t>(g.Int(0));
+  const double gapped = g.Double(0);
+  out->frames_gapped = gapped >= 0x1p64 ? UINT64_MAX
+                       : gapped > 0     ? static_cast<uint64_t>(gapped)
+                                        : 0;
   return "";
 }
 

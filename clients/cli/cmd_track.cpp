@@ -206,6 +206,13 @@ bool WriteStatsJson(const std::string& path, const std::vector<FrameStats>& per_
     std::snprintf(buffer, sizeof buffer, "%.9g", v);
     return std::string(buffer);
   };
+  // Capture times in full: 9 digits leave a 2011 TUM stamp (1.3e9 s) at whole seconds.
+  auto time_s = [](double v) {
+    char buffer[64];
+    if (!std::isfinite(v)) return std::string("null");
+    std::snprintf(buffer, sizeof buffer, "%.17g", v);
+    return std::string(buffer);
+  };
   std::fprintf(out, "{\n  %s,\n", counts_json.c_str());
   std::fprintf(out, "  \"registration_ms\": {\"median\": %s, \"p95\": %s, \"max\": %s},\n",
                number(Quantile(ms, 0.5)).c_str(), number(Quantile(ms, 0.95)).c_str(),
@@ -228,7 +235,7 @@ bool WriteStatsJson(const std::string& path, const std::vector<FrameStats>& per_
                  "\"recovered\": %s, \"continued\": %s, \"iterations\": %d, \"inliers\": %d, "
                  "\"rms_residual_m\": %s, \"rms_residual_sigmas\": %s, "
                  "\"degenerate_directions\": %d, \"min_eigen_ratio\": %s, \"ms\": %s}%s\n",
-                 number(f.t_s).c_str(), f.tracked ? "true" : "false", f.keyframe ? "true" : "false",
+                 time_s(f.t_s).c_str(), f.tracked ? "true" : "false", f.keyframe ? "true" : "false",
                  f.lost ? "true" : "false", f.recovered ? "true" : "false",
                  f.continued ? "true" : "false", f.iterations, f.inliers,
                  number(f.rms_residual_m).c_str(), number(f.rms_residual_sigmas).c_str(),

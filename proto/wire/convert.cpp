@@ -72,14 +72,17 @@ std::string FromProto(const v1::Camera& in, core::CameraModel* out) {
   if (!std::isfinite(in.cx()) || !std::isfinite(in.cy())) return "camera: cx and cy must be finite";
   if (in.range_kind() != v1::RANGE_KIND_RADIAL && in.range_kind() != v1::RANGE_KIND_Z_DEPTH)
     return "camera: range_kind must be RADIAL or Z_DEPTH";
-  out->width = static_cast<int>(in.width());
-  out->height = static_cast<int>(in.height());
-  out->fx = in.fx();
-  out->fy = in.fy();
-  out->cx = in.cx();
-  out->cy = in.cy();
-  out->range_kind = in.range_kind() == v1::RANGE_KIND_RADIAL ? core::RangeKind::kRadial
-                                                             : core::RangeKind::kZDepth;
+  core::CameraModel camera;
+  camera.width = static_cast<int>(in.width());
+  camera.height = static_cast<int>(in.height());
+  camera.fx = in.fx();
+  camera.fy = in.fy();
+  camera.cx = in.cx();
+  camera.cy = in.cy();
+  camera.range_kind = in.range_kind() == v1::RANGE_KIND_RADIAL ? core::RangeKind::kRadial
+                                                               : core::RangeKind::kZDepth;
+  if (std::string problem = core::CameraProblem(camera); !problem.empty()) return problem;
+  *out = camera;
   return "";
 }
 

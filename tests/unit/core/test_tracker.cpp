@@ -276,6 +276,47 @@ TEST(Tracker, AFrameWithoutValidPixelsIsLostNotTracked) {
   }
 }
 
+TEST(Tracker, ACameraItCannotHandleIsRefusedNotACrash) {
+  // Issue 32's probe: a session with fx = 1e12 crashed the server at its second frame, when the
+  // association cast pixel coordinates beyond int's range into an index. Frames rendered with a
+  // sane camera are handed to trackers whose camera is absurd: each frame is reported untracked.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const Trajectory truth = sim::ForwardTrajectory(/*step_m=*/0.02, /*frames=*/3);
+  sim::Dp200Config sensor;
+  sim::Dp200Simulator dp200(sensor);
+  for (auto edit : {+[](CameraModel& c) { c.fx = 1e12; }, +[](CameraModel& c) { c.fx = 1e308; },
+                    +[](CameraModel& c) { c.cx = -1e12; }, +[](CameraModel& c) { c.cy = 1e20; }}) {
+    CameraModel camera = sensor.camera;
+    edit(camera);
+    EXPECT_FALSE(CameraProblem(camera).empty());
+    Tracker tracker(camera, sensor.noise, DefaultTrackerConfig());
+    EXPECT_EQ(tracker.camera_problem(), CameraProblem(camera));
+    for (const StampedPose& pose : truth) {
+      const TrackedFrame f =
+          tracker.Track(CorrectRange(dp200.Capture(room, pose.T_world_sensor), sensor.noise).image);
+      EXPECT_FALSE(f.tracked);
+    }
+  }
+  EXPECT_EQ(CameraProblem(sensor.camera), "");
+}
+
+TEST(LineOfSight, PixelCoordinatesBeyondIntsRangeFindNoMatch) {
+  // The association itself: a point that projects to u = 1e12 (a camera no validation would
+  // pass) has no match, where the cast to int once read outside the scene's arrays.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  sim::Dp200Config sensor;
+  sim::Dp200Simulator dp200(sensor);
+  const RangeImage image =
+      CorrectRange(dp200.Capture(room, Eigen::Isometry3d::Identity()), sensor.noise).image;
+  SurfaceFrame scene = PrepareSurface(image, sensor.camera, sensor.noise, SurfaceConfig{});
+  scene.planes = TrianglePlanes(scene);
+  scene.camera.fx = 1e12;
+  scene.camera.cx = 1e12;
+  EXPECT_FALSE(IntersectLineOfSight(scene, Eigen::Vector3f(0.1f, 0.1f, 1.0f)));
+  scene.camera.cx = -1e12;
+  EXPECT_FALSE(IntersectLineOfSight(scene, Eigen::Vector3f(0.1f, 0.1f, 1.0f)));
+}
+
 TEST(Tracker, DroppedFramesSequenceRecovers) {
   // The robot run with six frames lost by the link while the robot starts its first turn (truth
   // frames 40-45): the next frame arrives 21 deg turned, against a prior that says "standing".

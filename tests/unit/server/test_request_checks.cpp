@@ -1,0 +1,103 @@
+// The request checks' ranges: each value the black-box probe used to crash the server or corrupt
+// its store (issue 32, findings 1 and 2) is refused with INVALID_ARGUMENT, and the edges of each
+// range still pass.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+
+#include "core/noise_model.hpp"
+#include "proto/wire/convert.hpp"
+#include "server/request_checks.hpp"
+
+namespace sightline::server {
+namespace {
+
+constexpr int kInvalidArgument = 3;
+
+// A 640x480 Kinect-class session, valid as it stands.
+v1::CreateSessionRequest KinectSession() {
+  v1::CreateSessionRequest request;
+  request.set_name("probe");
+  request.mutable_sensor()->set_name("kinect");
+  *request.mutable_sensor()->mutable_camera() = wire::ToProto(core::TumKinectCamera());
+  *request.mutable_sensor()->mutable_noise() = wire::ToProto(core::KinectDepthNoise());
+  return request;
+}
+
+RequestCheck CreateWith(void (*edit)(v1::Camera*)) {
+  v1::CreateSessionRequest request = KinectSession();
+  edit(request.mutable_sensor()->mutable_camera());
+  core::TrackerConfig config;
+  return CheckCreateSession(request, &config);
+}
+
+TEST(RequestChecks, ValidSessionPasses) {
+  core::TrackerConfig config;
+  const RequestCheck check = CheckCreateSession(KinectSession(), &config);
+  EXPECT_TRUE(check.ok()) << check.message;
+}
+
+TEST(RequestChecks, AbsurdIntrinsicsAreRefused) {
+  // The probe's values: each crashed the server at a session's second frame.
+  for (auto edit : std::initializer_list<void (*)(v1::Camera*)>{
+           [](v1::Camera* c) { c->set_fx(1e12); },
+           [](v1::Camera* c) { c->set_fx(1e20); },
+           [](v1::Camera* c) { c->set_fx(1e308); },
+           [](v1::Camera* c) { c->set_fy(1e12); },
+           [](v1::Camera* c) { c->set_cx(1e12); },
+           [](v1::Camera* c) { c->set_cx(-1e12); },
+           [](v1::Camera* c) { c->set_cy(1e20); },
+           [](v1::Camera* c) { c->set_fx(1e-3); },  // a 180 deg field of view, or nearly
+           [](v1::Camera* c) { c->set_cy(-1); },
+       }) {
+    const RequestCheck check = CreateWith(edit);
+    EXPECT_EQ(check.code, kInvalidArgument) << check.message;
+    EXPECT_NE(check.message.find("camera"), std::string::npos) << check.message;
+  }
+}
+
+TEST(RequestChecks, IntrinsicsAtTheRangesEdgesPass) {
+  for (auto edit : std::initializer_list<void (*)(v1::Camera*)>{
+           [](v1::Camera* c) { c->set_fx(30); },     // ~169 deg across 640 px
+           [](v1::Camera* c) { c->set_fx(36000); },  // ~1 deg
+           [](v1::Camera* c) { c->set_cx(0); },
+           [](v1::Camera* c) { c->set_cy(480); },
+       }) {
+    const RequestCheck check = CreateWith(edit);
+    EXPECT_TRUE(check.ok()) << check.message;
+  }
+}
+
+TEST(RequestChecks, SeqsBeyondTheStoresRangeAreRefused) {
+  v1::Frame frame;
+  frame.set_seq(kMaxSeq);
+  EXPECT_TRUE(CheckFrame(frame).ok());
+  // The probe's seqs: above INT64_MAX they were stored as negative numbers.
+  for (const uint64_t seq : {kMaxSeq + 1, uint64_t{INT64_MAX}, uint64_t{1} << 63,
+                             (uint64_t{1} << 63) + 5, UINT64_MAX, uint64_t{0}}) {
+    frame.set_seq(seq);
+    EXPECT_EQ(CheckFrame(frame).code, kInvalidArgument) << seq;
+  }
+}
+
+TEST(RequestChecks, GapsBeyondTheStoresRangeAreRefused) {
+  v1::Gap gap;
+  gap.set_from_seq(2);
+  gap.set_to_seq(kMaxSeq);
+  EXPECT_TRUE(CheckGap(gap).ok());
+  gap.set_to_seq(UINT64_MAX - 4);  // the probe's Gap{2, 2^64 - 5}
+  EXPECT_EQ(CheckGap(gap).code, kInvalidArgument);
+  gap.set_to_seq(1);  // ends before it starts
+  EXPECT_EQ(CheckGap(gap).code, kInvalidArgument);
+}
+
+TEST(RequestChecks, BootEpochsBeyondTheStoresRangeAreRefused) {
+  v1::Hello hello;
+  hello.set_boot_epoch(kMaxBootEpoch);
+  EXPECT_TRUE(CheckHello(hello).ok());
+  hello.set_boot_epoch(kMaxBootEpoch + 1);
+  EXPECT_EQ(CheckHello(hello).code, kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace sightline::server
