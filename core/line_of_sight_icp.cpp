@@ -218,7 +218,8 @@ enum class Pass { kSolve, kStatistics };
 // block sums for the degeneracy analysis.
 NormalEquations Accumulate(const std::vector<ModelSample>& samples, const SurfaceFrame& scene,
                            const TrianglePlane* planes, const Eigen::Isometry3d& T_scene_model,
-                           const IcpConfig& config, Pass pass, BlockSums* blocks) {
+                           const IcpConfig& config, Pass pass, BlockSums* blocks,
+                           std::vector<float>* abs_normalized = nullptr) {
   NormalEquations eq;
   const Eigen::Matrix3f R = T_scene_model.linear().cast<float>();
   const Eigen::Vector3f t = T_scene_model.translation().cast<float>();
@@ -257,6 +258,7 @@ NormalEquations Accumulate(const std::vector<ModelSample>& samples, const Surfac
     }
     eq.sum_sq_residual += residual * residual;
     eq.sum_sq_normalized += static_cast<double>(residual * s.inv_sigma) * (residual * s.inv_sigma);
+    if (abs_normalized) abs_normalized->push_back(std::abs(residual * s.inv_sigma));
     eq.sum_sq_range += hit.y.squaredNorm();
     ++eq.count;
   }
@@ -529,14 +531,20 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   }
 
   BlockSums blocks(block_count);
+  std::vector<float> abs_normalized;
+  abs_normalized.reserve(samples.size());
   const NormalEquations stats =
-      Accumulate(samples, scene, planes, T, config, Pass::kStatistics, &blocks);
+      Accumulate(samples, scene, planes, T, config, Pass::kStatistics, &blocks, &abs_normalized);
   result.T_scene_model = T;
   result.samples = static_cast<int>(samples.size());
   result.inliers = stats.count;
   if (stats.count > 0) {
     result.rms_residual_m = std::sqrt(stats.sum_sq_residual / stats.count);
     result.rms_residual_sigmas = std::sqrt(stats.sum_sq_normalized / stats.count);
+    // The median absolute residual over 0.6745, a Gaussian's sigma, robust to outliers.
+    const auto middle = abs_normalized.begin() + static_cast<ptrdiff_t>(abs_normalized.size() / 2);
+    std::nth_element(abs_normalized.begin(), middle, abs_normalized.end());
+    result.residual_scale_sigmas = 1.4826 * *middle;
     result.information = stats.H();
     result.degeneracy =
         AnalyzeDegeneracy(blocks.GeometryMatrix(), std::sqrt(stats.sum_sq_range / stats.count),
@@ -549,9 +557,9 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
 }
 
 bool PairsHealthy(const IcpResult& r, int min_inliers, double min_inlier_ratio,
-                  double max_rms_sigmas, int max_degenerate_directions) {
+                  double max_residual_scale_sigmas, int max_degenerate_directions) {
   return r.inliers >= min_inliers && r.inliers >= min_inlier_ratio * r.samples &&
-         r.rms_residual_sigmas <= max_rms_sigmas &&
+         r.residual_scale_sigmas <= max_residual_scale_sigmas &&
          r.degeneracy.degenerate_directions <= max_degenerate_directions;
 }
 

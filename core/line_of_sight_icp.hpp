@@ -59,6 +59,9 @@ struct IcpResult {
   double rms_residual_m = 0;                // unweighted RMS of n . (y - x) at the solution
   double rms_residual_sigmas = 0;           // RMS of n . (y - x) / sigma(x): ~1-2 when the pairs
                                             // agree within the noise model, far above when not
+  double residual_scale_sigmas = 0;         // 1.4826 * median |n . (y - x)| / sigma(x): the same
+                                            // robust to outliers (a Gaussian's sigma: ~1.4 when
+                                            // both frames' noise is as the model says)
   Matrix6d information = Matrix6d::Zero();  // sum J^T J / sigma^2 at the solution, [v; w]
   Degeneracy degeneracy;
 };
@@ -86,10 +89,11 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
                            const Eigen::Isometry3d& T_scene_model_init, const IcpConfig& config);
 
 // Whether a result's pairs look like a registration (convergence aside): at least min_inliers
-// pairs and min_inlier_ratio of the samples, a residual RMS within max_rms_sigmas of the noise
-// model's sigma, and at most max_degenerate_directions unconstrained directions. (A frame
-// without valid pixels has no samples, and 0 >= ratio * 0: min_inliers keeps it out.)
+// pairs and min_inlier_ratio of the samples, a robust residual scale of at most
+// max_residual_scale_sigmas (IcpResult::residual_scale_sigmas; infinity: any), and at most
+// max_degenerate_directions unconstrained directions. (A frame without valid pixels has no
+// samples, and 0 >= ratio * 0: min_inliers keeps it out.)
 bool PairsHealthy(const IcpResult& result, int min_inliers, double min_inlier_ratio,
-                  double max_rms_sigmas, int max_degenerate_directions);
+                  double max_residual_scale_sigmas, int max_degenerate_directions);
 
 }  // namespace sightline::core

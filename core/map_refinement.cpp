@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <future>
+#include <limits>
 #include <string>
 
 #include "core/se3.hpp"
@@ -37,7 +38,8 @@ Correction AlignToMap(const TsdfVolume& map, const CameraModel& camera, const No
   const IcpResult r = AlignLineOfSight(model, scene, Eigen::Isometry3d::Identity(), config.icp);
   return {r.T_scene_model,
           r.converged && PairsHealthy(r, config.icp.min_inliers, config.min_inlier_ratio,
-                                      config.max_rms_sigmas, config.max_degenerate_directions)};
+                                      std::numeric_limits<double>::infinity(),
+                                      config.max_degenerate_directions)};
 }
 
 // Where a frame aligns to a map of itself alone: not the identity, since the map resamples the
@@ -65,7 +67,6 @@ MapRefinementConfig MapRefinementConfigFor(const TrackerConfig& tracker, const C
   config.tsdf = tracker.tsdf;
   config.tsdf.max_blocks *= 4;
   config.min_inlier_ratio = tracker.loss_min_inlier_ratio;
-  config.max_rms_sigmas = tracker.loss_max_rms_sigmas;
   config.max_degenerate_directions = tracker.loss_max_degenerate_directions;
   return config;
 }

@@ -41,8 +41,9 @@ struct MapRefinementConfig {
   int aligned_normal_radius_px = 0;  // the re-aligned frame's normals (TrackerConfig's fields)
   double aligned_normal_max_noise_rad = 0.1;
   TsdfConfig tsdf;  // a fresh map per pass, of every frame: max_blocks bounds its memory
-  double min_inlier_ratio = 0.3;  // health check, as TrackerConfig's loss_* fields
-  double max_rms_sigmas = 4.0;
+  // Health check by geometry, as TrackerConfig's loss_* fields (the residual is not judged: a
+  // pass has no sequence of residuals to judge it against).
+  double min_inlier_ratio = 0.3;
   int max_degenerate_directions = 3;
   double max_correction_m = 0.05;
   double max_correction_rad = 0.05;

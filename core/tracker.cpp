@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/aligned_normal_baseline.hpp"
 
@@ -271,13 +272,14 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
 }
 
 int Tracker::AlignFromWideStarts(const Pyramid& pyramid, const Eigen::Isometry3d& T_world_start,
-                                 IcpResult* best) const {
+                                 int budget, IcpResult* best) const {
   // Shifted along and turned about each sensor axis by one and two steps either way: a step
   // from rest beyond the basin is a translation (sideways, forward) or a turn (a robot turning
-  // on the spot), and the image alone does not say which.
+  // on the spot), and the image alone does not say which. The single steps first, so that a
+  // budget spent early has tried every axis.
   std::vector<Eigen::Isometry3d> offsets;
-  for (int axis = 0; axis < 3; ++axis)
-    for (const double steps : {1.0, -1.0, 2.0, -2.0}) {
+  for (const double steps : {1.0, -1.0, 2.0, -2.0})
+    for (int axis = 0; axis < 3; ++axis) {
       Eigen::Isometry3d shift = Eigen::Isometry3d::Identity();
       shift.translation()[axis] = steps * config_.wide_start_shift_m;
       offsets.push_back(shift);
@@ -286,6 +288,7 @@ int Tracker::AlignFromWideStarts(const Pyramid& pyramid, const Eigen::Isometry3d
   int iterations = 0;
   const int first_inliers = best->inliers;
   for (const Eigen::Isometry3d& offset : offsets) {
+    if (iterations >= budget) break;
     const IcpResult r =
         AlignPyramid(pyramid, *reference_,
                      Orthonormalized(T_world_reference_.inverse() * T_world_start * offset));
@@ -310,9 +313,40 @@ bool Tracker::RanOutWithHealthyPairs(const IcpResult& r) const {
 
 bool Tracker::PairsHealthy(const IcpResult& r) const {
   // With the ICP's own minimum count a frame without valid pixels stays lost (it was reported
-  // tracked at the predicted pose, "recovered").
-  return core::PairsHealthy(r, config_.icp.min_inliers, config_.loss_min_inlier_ratio,
-                            config_.loss_max_rms_sigmas, config_.loss_max_degenerate_directions);
+  // tracked at the predicted pose, "recovered"). Until a frame was tracked there is no residual
+  // to compare with, and none is judged.
+  const double max_scale = typical_residual_scale_ > 0
+                               ? config_.loss_max_residual_jump * typical_residual_scale_
+                               : std::numeric_limits<double>::infinity();
+  return core::PairsHealthy(r, config_.icp.min_inliers, config_.loss_min_inlier_ratio, max_scale,
+                            config_.loss_max_degenerate_directions);
+}
+
+Tracker::PyramidPtr Tracker::AnchorReference(const PyramidPtr& frame,
+                                             const std::vector<float>& finest_intensity,
+                                             const Eigen::Isometry3d& T_world_sensor, int index) {
+  PyramidPtr scene = frame;
+  if (model_) {
+    WaitForFusion();
+    model_ = std::make_unique<TsdfVolume>(config_.tsdf);
+    keyframe_renders_.clear();  // renders of the map before (MapSnapshot)
+    Fuse(frame, T_world_sensor);
+    scene = RenderModel(frame->front(), finest_intensity, T_world_sensor, index);
+  }
+  MakeScene(*scene);
+  reference_ = scene;
+  T_world_reference_ = T_world_sensor;
+  reference_index_ = index;
+  if (config_.recovery) recent_keyframes_.assign(1, {scene, T_world_sensor, index});
+  return scene;
+}
+
+void Tracker::Reanchor(const PyramidPtr& frame, const std::vector<float>& finest_intensity,
+                       const Eigen::Isometry3d& T_world_sensor, int index) {
+  // The older keyframes and the map placed the frame nowhere healthy; a frame at a wrong pose
+  // fused into them would spoil what the next frames align to. A new map from this frame alone
+  // lets them track again, relative to the best estimate.
+  AnchorReference(frame, finest_intensity, T_world_sensor, index);
 }
 
 Eigen::Isometry3d Tracker::Predict(int64_t t_capture_ns) const {
@@ -358,16 +392,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     if (out.tracked) {
       out.icp.converged = true;
       out.keyframe = true;
-      PyramidPtr scene = pyramid;
-      if (model_) {
-        Fuse(pyramid, T_world_last_);
-        scene = RenderModel(pyramid->front(), prepared.finest_intensity_, T_world_last_, out.index);
-      }
-      MakeScene(*scene);
-      reference_ = scene;
-      T_world_reference_ = T_world_last_;
-      reference_index_ = out.index;
-      if (config_.recovery) recent_keyframes_.assign(1, {scene, T_world_last_, out.index});
+      AnchorReference(pyramid, prepared.finest_intensity_, T_world_last_, out.index);
     }
     reference_is_last_ = out.keyframe;
     levels_last_ = std::move(pyramid);
@@ -382,6 +407,10 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
   out.tracked = Healthy(out.icp);
   int attempts_iterations = out.icp.iterations;
   if (config_.continue_unconverged && RanOutWithHealthyPairs(out.icp)) {
+    // Only a converged continuation is tracked: counting one still sliding after twice the
+    // iterations as tracked took TUM fr1/desk from 2.7 to 53 cm ATE (frames 288-297 slid along a
+    // direction the degeneracy freeze held), where recovery's re-alignments to other keyframes
+    // found converged poses (docs/benchmarks.md, 2026-12-25).
     const IcpResult more = AlignPyramid(*pyramid, *reference_, out.icp.T_scene_model);
     attempts_iterations += more.iterations;
     out.continued = true;
@@ -390,6 +419,10 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
       out.tracked = Healthy(more);
     }
   }
+  // What re-alignments (recovery, wide starts) may spend from here on.
+  const int budget_end = attempts_iterations + std::max(0, config_.frame_iteration_budget);
+  // The best estimate should the frame stay lost: the first alignment, if it paired enough.
+  const IcpResult first = out.icp;
   if (!out.tracked && config_.keyframes && !reference_is_last_ && last_tracked_) {
     // The keyframe is too far behind: fall back to the previous frame, which overlaps more (not
     // when that frame was itself lost: its pose is only a prediction).
@@ -427,6 +460,7 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     for (auto kf = recent_keyframes_.rbegin(); kf != recent_keyframes_.rend() && !out.tracked;
          ++kf) {
       for (const Eigen::Isometry3d& T_world_start : starts) {
+        if (attempts_iterations >= budget_end) break;
         const IcpResult r = AlignPyramid(
             *pyramid, *kf->levels, Orthonormalized(kf->T_world_sensor.inverse() * T_world_start),
             config_.recovery_max_distance_scale);
@@ -458,13 +492,35 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
     const double inlier_ratio = InlierRatio(out.icp);
     if (start_is_guess || inlier_ratio < config_.wide_start_below_inlier_ratio ||
         inlier_ratio < config_.wide_start_below_inlier_drop * last_inlier_ratio_)
-      attempts_iterations += AlignFromWideStarts(*pyramid, T_world_predicted, &out.icp);
+      attempts_iterations += AlignFromWideStarts(*pyramid, T_world_predicted,
+                                                 budget_end - attempts_iterations, &out.icp);
+  }
+  if (!out.tracked && config_.recovery && first.samples >= config_.icp.min_inliers) {
+    // Lost for good: re-anchored at the best estimate. (A frame without enough valid pixels
+    // cannot be a reference: it stays at the prediction, and the next frame tries again.)
+    out.reanchored = true;
+    const bool first_paired = first.inliers >= config_.icp.min_inliers &&
+                              first.inliers >= config_.loss_min_inlier_ratio * first.samples;
+    out.icp = first;
+    out.T_world_sensor = Orthonormalized(first_paired ? T_world_reference_ * first.T_scene_model
+                                                      : T_world_predicted);
   }
   out.icp.iterations = attempts_iterations;
   // Composition multiplies rounding errors: without re-orthonormalising, R^T R drifts from I by
   // a factor ~3 per frame through the inverse-as-transpose of Isometry3d.
-  out.T_world_sensor =
-      Orthonormalized(out.tracked ? T_world_reference_ * out.icp.T_scene_model : T_world_predicted);
+  if (!out.reanchored)
+    out.T_world_sensor = Orthonormalized(out.tracked ? T_world_reference_ * out.icp.T_scene_model
+                                                     : T_world_predicted);
+  if (out.tracked && out.icp.residual_scale_sigmas > 0) {
+    // A running mean over the last ~10 tracked frames: follows a scene's or a motion's residual
+    // level, while one wrong minimum stands out against it.
+    constexpr double kTypicalResidualGain = 0.1;
+    typical_residual_scale_ =
+        typical_residual_scale_ > 0
+            ? typical_residual_scale_ +
+                  kTypicalResidualGain * (out.icp.residual_scale_sigmas - typical_residual_scale_)
+            : out.icp.residual_scale_sigmas;
+  }
 
   T_last_motion_ =
       out.tracked ? T_world_last_.inverse() * out.T_world_sensor : Eigen::Isometry3d::Identity();
@@ -473,6 +529,10 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
   last_inlier_ratio_ = out.tracked ? InlierRatio(out.icp) : 0.0;
   T_world_last_ = out.T_world_sensor;
 
+  if (out.reanchored) {
+    out.keyframe = true;
+    Reanchor(pyramid, prepared.finest_intensity_, out.T_world_sensor, out.index);
+  }
   if (out.tracked && model_) Fuse(pyramid, out.T_world_sensor);
   if (out.tracked) {
     bool new_reference = true;  // the paper: every frame is the next one's reference
@@ -518,6 +578,7 @@ TrackerMotionState Tracker::MotionState() const {
   state.last_interval_ns = last_interval_ns_;
   state.last_tracked = last_tracked_;
   state.last_inlier_ratio = last_inlier_ratio_;
+  state.typical_residual_scale = typical_residual_scale_;
   state.reference_index = reference_ ? reference_index_ : -1;
   state.rebuilt_at = rebuilt_at_;
   state.rebuilt_reference_index = rebuilt_reference_index_;
@@ -540,6 +601,7 @@ bool Tracker::Restore(const TrackerMotionState& state, const RangeImage& referen
   last_interval_ns_ = state.last_interval_ns;
   last_tracked_ = state.last_tracked;
   last_inlier_ratio_ = state.last_inlier_ratio;
+  typical_residual_scale_ = state.typical_residual_scale;
   rebuilt_at_ = state.rebuilt_at;
   rebuilt_reference_index_ = state.rebuilt_reference_index;
   rebuilt_reference_is_last_ = state.rebuilt_reference_is_last;
@@ -695,11 +757,18 @@ bool Tracker::ReplayHistory(const TrackerMotionState& state, const RangeImage& r
     outcome = TrackedFrame{};
     if (!history.load(index, &frame, &outcome)) return false;
     if (frame.width != input_camera_.width || frame.height != input_camera_.height) return false;
-    if (is_wanted && !(outcome.tracked && outcome.keyframe)) return false;
-    if (model_ && outcome.tracked)
+    // A keyframe that was not tracked was re-anchored: the map and the keyframes restart there.
+    const bool reanchored = outcome.keyframe && !outcome.tracked;
+    if (is_wanted && !outcome.keyframe) return false;
+    if (model_ && reanchored) {
+      model_ = std::make_unique<TsdfVolume>(config_.tsdf);
+      keyframe_renders_.clear();
+    }
+    if (model_ && (outcome.tracked || reanchored))
       model_->Integrate(FinestImage(frame, &scratch).range_m, cameras_[0], outcome.T_world_sensor);
     if (!is_wanted) continue;
     ++next_wanted;
+    if (reanchored) keyframes.clear();
     std::vector<float> intensity;
     PyramidPtr scene = std::make_shared<Pyramid>(
         BuildPyramid(frame, model_ ? &intensity : nullptr, /*as_scene=*/!model_));

@@ -60,17 +60,27 @@ struct TrackerConfig {
   double keyframe_rotation_rad = 0.15;   // or turned this much,
   double keyframe_min_inlier_ratio = 0.5;  // or fewer of its samples found a match
   // Tracking-loss detection and recovery. Off = the paper: any converged ICP counts as tracked.
-  // On: a registration is accepted only when healthy, i.e. converged with at least
-  // loss_min_inlier_ratio of the model samples paired, a residual RMS within
-  // loss_max_rms_sigmas of the noise model's sigma, and at most loss_max_degenerate_directions
-  // unconstrained directions; otherwise the frame is re-aligned to the recent keyframes.
+  // On: a registration is accepted only when healthy by geometry, i.e. converged (or continued,
+  // below) with at least loss_min_inlier_ratio of the model samples paired and at most
+  // loss_max_degenerate_directions unconstrained directions, and with a residual in proportion
+  // to the sequence's own: a robust residual scale (IcpResult::residual_scale_sigmas) within
+  // loss_max_residual_jump times the typical one of the frames tracked before it
+  // (TrackerMotionState::typical_residual_scale). The noise model's sigma sets no bound: a real
+  // sensor's residuals exceed it by a factor that varies with the scene and the motion (TUM
+  // fr1/desk: 2-4x, where a fixed bound of 4 sigma called healthy alignments lost and the
+  // tracker never came back). Otherwise the frame is re-aligned to the recent keyframes and,
+  // when none is healthy, re-anchored (TrackedFrame::reanchored).
   bool recovery = false;
   double loss_min_inlier_ratio = 0.3;
-  double loss_max_rms_sigmas = 4.0;        // pairs of two noisy frames give ~1.4 sigma when right
+  double loss_max_residual_jump = 3.0;     // a wrong minimum's residuals spread far wider
   int loss_max_degenerate_directions = 3;  // a single plane (3 free) is still a registration
   int recovery_keyframes = 4;              // recent keyframes kept for re-alignment
   double recovery_max_distance_scale = 4;  // wider pairing distance at coarse recovery levels
   double recovery_turn_rad = 0.2;          // turned starts tried when re-aligning (and twice it)
+  // The ICP iterations one frame may spend on re-alignments (recovery, wide starts), on top of
+  // its first alignment and continuation: bounds a frame's cost (at 320x240 ~0.1 ms each). 800
+  // still tries every wide start once (24 alignments of ~30 iterations).
+  int frame_iteration_budget = 800;
   // An alignment that ran out of iterations while its pairs are healthy (as above) is usually
   // still sliding along a weakly constrained direction: continue it once from where it stopped
   // before the frame counts as lost. Off = the paper. Measured (bench/speed_limits.cpp
@@ -128,13 +138,17 @@ struct TrackedFrame {
   int index = 0;  // 0-based frame number
   int64_t t_capture_ns = 0;
   Eigen::Isometry3d T_world_sensor = Eigen::Isometry3d::Identity();
-  bool tracked = false;    // false: ICP failed (or was unhealthy); the pose is the prediction
-  bool keyframe = false;   // became the reference for the frames after it
-  bool lost = false;       // recovery on: the normal alignment failed the health check
-  bool recovered = false;  // lost, then re-aligned to a recent keyframe (tracked again)
-  bool continued = false;  // ran out of iterations with healthy pairs and was aligned again from
-                           // where it stopped (TrackerConfig::continue_unconverged)
-  IcpResult icp;           // finest-level result (iterations summed over levels and attempts)
+  bool tracked = false;     // false: ICP failed (or was unhealthy); the pose is the prediction
+  bool keyframe = false;    // became the reference for the frames after it
+  bool lost = false;        // recovery on: the normal alignment failed the health check
+  bool recovered = false;   // lost, then re-aligned to a recent keyframe (tracked again)
+  bool continued = false;   // ran out of iterations with healthy pairs and was aligned again from
+                            // where it stopped (TrackerConfig::continue_unconverged)
+  bool reanchored = false;  // lost and not recovered: the frame became the reference at the best
+                            // estimate of its pose (the most paired alignment, else the
+                            // prediction), with the map (model) started anew from it, so that the
+                            // next frame tracks again. keyframe is set; tracked is not
+  IcpResult icp;            // finest-level result (iterations summed over levels and attempts)
 };
 
 // Everything besides the two frames that the tracker carries from one frame to the next: what a
@@ -144,14 +158,17 @@ struct TrackerMotionState {
   Eigen::Isometry3d T_world_reference = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_world_last = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_last_motion = Eigen::Isometry3d::Identity();
-  bool has_reference = false;      // false until a first frame was usable
-  bool reference_is_last = false;  // the reference is the newest frame itself
-  int64_t last_interval_ns = 0;    // capture interval T_last_motion spans; 0 = unknown (the
-                                   // prior then assumes the next interval is the same)
-  bool last_tracked = true;        // the newest frame registered (false: its pose is predicted)
-  double last_inlier_ratio = 0;    // its share of paired samples (0: not tracked, or unknown)
-  int reference_index = -1;        // the reference's frame index (a keyframe, or the frame before
-                                   // the one that fell back to it); -1 while there is none
+  bool has_reference = false;         // false until a first frame was usable
+  bool reference_is_last = false;     // the reference is the newest frame itself
+  int64_t last_interval_ns = 0;       // capture interval T_last_motion spans; 0 = unknown (the
+                                      // prior then assumes the next interval is the same)
+  bool last_tracked = true;           // the newest frame registered (false: its pose is predicted)
+  double last_inlier_ratio = 0;       // its share of paired samples (0: not tracked, or unknown)
+  double typical_residual_scale = 0;  // the residual scale (IcpResult::residual_scale_sigmas)
+                                      // of the frames tracked so far, a running mean; 0 = none
+                                      // yet, and the next frame's residual is not judged
+  int reference_index = -1;  // the reference's frame index (a keyframe, or the frame before
+                             // the one that fell back to it); -1 while there is none
   // Where a restore without the full history rebuilt the map (model) and recovery's keyframes
   // from the reference and the newest frame: the frame count then (0: never; every frame since
   // the first is in the map), that reference's index, pose and whether it was the newest frame,
@@ -326,15 +343,22 @@ class Tracker {
   IcpConfig LevelIcpConfig(size_t level, double coarse_distance_scale = 1.0) const;
   // Aligns `pyramid` to the reference from T_world_start shifted along and turned about each
   // sensor axis (wide starts); replaces *best with the result that pairs most, if it pairs enough
-  // more. Returns the iterations spent.
+  // more; starts no alignment once `budget` iterations are spent. Returns the iterations spent.
   int AlignFromWideStarts(const Pyramid& pyramid, const Eigen::Isometry3d& T_world_start,
-                          IcpResult* best) const;
+                          int budget, IcpResult* best) const;
   IcpResult AlignPyramid(const Pyramid& model, const Pyramid& scene,
                          const Eigen::Isometry3d& T_scene_model_init,
                          double coarse_distance_scale = 1.0) const;
   bool Healthy(const IcpResult& result) const;
   // Healthy's tests of the pairs (inlier ratio, residual, degeneracy) without convergence.
   bool PairsHealthy(const IcpResult& result) const;
+  // Lost and not recovered: `frame` becomes the reference at T_world_sensor, alone in a new map.
+  void Reanchor(const PyramidPtr& frame, const std::vector<float>& finest_intensity,
+                const Eigen::Isometry3d& T_world_sensor, int index);
+  // Starts the map anew from one frame at T_world_sensor and renders its reference (model), or
+  // takes the frame itself as the reference (no model): the first frame's and a re-anchor's.
+  PyramidPtr AnchorReference(const PyramidPtr& frame, const std::vector<float>& finest_intensity,
+                             const Eigen::Isometry3d& T_world_sensor, int index);
   // Out of iterations while its pairs pass those tests: usually still sliding, not wrong.
   bool RanOutWithHealthyPairs(const IcpResult& result) const;
   // The constant-velocity prediction for a frame captured at t_capture_ns.
@@ -354,10 +378,11 @@ class Tracker {
   bool reference_is_last_ = false;  // the reference is the newest frame itself
   Eigen::Isometry3d T_world_last_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_last_motion_ = Eigen::Isometry3d::Identity();  // T_{i-2} -> T_{i-1}
-  int64_t t_last_ns_ = 0;         // capture time of the newest frame
-  int64_t last_interval_ns_ = 0;  // the interval T_last_motion_ spans (0 = unknown)
-  bool last_tracked_ = true;      // the newest frame registered (its pose is not a prediction)
-  double last_inlier_ratio_ = 0;  // its share of paired samples; 0 when not tracked
+  int64_t t_last_ns_ = 0;              // capture time of the newest frame
+  int64_t last_interval_ns_ = 0;       // the interval T_last_motion_ spans (0 = unknown)
+  bool last_tracked_ = true;           // the newest frame registered (its pose is not a prediction)
+  double last_inlier_ratio_ = 0;       // its share of paired samples; 0 when not tracked
+  double typical_residual_scale_ = 0;  // TrackerMotionState::typical_residual_scale
   std::vector<Keyframe> recent_keyframes_;  // recovery only: newest last, the reference among them
   // TrackerMotionState's rebuilt_*: where a restore last rebuilt the map from two frames.
   int rebuilt_at_ = 0;

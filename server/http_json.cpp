@@ -32,6 +32,8 @@ nlohmann::json HealthJson(const v1::PoseHealth& h) {
           {"rms_residual_m", h.rms_residual_m()},
           {"min_eigen_ratio", h.min_eigen_ratio()},
           {"degenerate", h.degenerate()},
+          {"lost", h.lost()},
+          {"reanchored", h.reanchored()},
           {"icp_ms", h.icp_ms()}};
 }
 
@@ -56,6 +58,8 @@ nlohmann::json StatsJson(const v1::SessionStats& s) {
           {"frames_rejected", s.frames_rejected()},
           {"frames_gapped", s.frames_gapped()},
           {"frames_refused_busy", s.frames_refused_busy()},
+          {"frames_lost", s.frames_lost()},
+          {"frames_reanchored", s.frames_reanchored()},
           {"duplicates", s.duplicates()},
           {"keyframes", s.keyframes()},
           {"mesh_pieces", s.mesh_pieces()},

@@ -114,6 +114,14 @@ std::string RenderMetrics(const MetricsSnapshot& m) {
   PerSession(&w, m, "sightline_session_frames_failed_total", "counter",
              "Frames whose ICP failed (the pose is the prediction).",
              stat([](const v1::SessionStats& s) { return s.frames_failed(); }));
+  PerSession(&w, m, "sightline_session_frames_lost_total", "counter",
+             "Frames whose first alignment failed the health check (since the server loaded the "
+             "session).",
+             stat([](const v1::SessionStats& s) { return s.frames_lost(); }));
+  PerSession(&w, m, "sightline_session_frames_reanchored_total", "counter",
+             "Lost frames that no re-alignment placed: re-anchored at the best estimate (since "
+             "the server loaded the session).",
+             stat([](const v1::SessionStats& s) { return s.frames_reanchored(); }));
   w.Family("sightline_session_frames_dropped_total", "counter",
            "Frames not registered: rejected as invalid, declared lost by the agent (gap), or "
            "refused because the session's queue was full (busy; the agent resends those).");

@@ -1,5 +1,6 @@
 #include "server/motion_state_codec.hpp"
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
@@ -11,14 +12,16 @@ namespace {
 // has_reference and reference_is_last (a byte each), then int64 last_interval_ns and the byte
 // last_tracked, then int64 rebuilt_at, int64 rebuilt_reference_index, the bytes
 // rebuilt_reference_is_last and rebuilt_last_tracked, and the matrices T_world_rebuilt_reference
-// and T_world_rebuilt_last, then the double last_inlier_ratio. Older states end after the first
-// two flags (V1), after last_tracked (V2) or after T_world_rebuilt_last (V3); what they lack
-// keeps its default (never rebuilt; the inlier ratio unknown).
+// and T_world_rebuilt_last, then the doubles last_inlier_ratio and typical_residual_scale. Older
+// states end after the first two flags (V1), after last_tracked (V2), after T_world_rebuilt_last
+// (V3) or after last_inlier_ratio (V4); what they lack keeps its default (never rebuilt; the
+// inlier ratio and the typical residual unknown).
 constexpr size_t kMotionStateV1Bytes = sizeof(int64_t) + 3 * 16 * sizeof(double) + 2;
 constexpr size_t kMotionStateV2Bytes = kMotionStateV1Bytes + sizeof(int64_t) + 1;
 constexpr size_t kMotionStateV3Bytes =
     kMotionStateV2Bytes + 2 * sizeof(int64_t) + 2 + 2 * 16 * sizeof(double);
-constexpr size_t kMotionStateBytes = kMotionStateV3Bytes + sizeof(double);
+constexpr size_t kMotionStateV4Bytes = kMotionStateV3Bytes + sizeof(double);
+constexpr size_t kMotionStateBytes = kMotionStateV4Bytes + sizeof(double);
 
 }  // namespace
 
@@ -48,12 +51,15 @@ std::string SaveMotionState(const core::TrackerMotionState& s) {
     p += 16 * sizeof(double);
   }
   std::memcpy(p, &s.last_inlier_ratio, sizeof s.last_inlier_ratio);
+  p += sizeof s.last_inlier_ratio;
+  std::memcpy(p, &s.typical_residual_scale, sizeof s.typical_residual_scale);
   return out;
 }
 
 bool LoadMotionState(const std::string& in, core::TrackerMotionState* s) {
   if (in.size() != kMotionStateV1Bytes && in.size() != kMotionStateV2Bytes &&
-      in.size() != kMotionStateV3Bytes && in.size() != kMotionStateBytes)
+      in.size() != kMotionStateV3Bytes && in.size() != kMotionStateV4Bytes &&
+      in.size() != kMotionStateBytes)
     return false;
   const char* p = in.data();
   int64_t frames = 0;
@@ -90,11 +96,18 @@ bool LoadMotionState(const std::string& in, core::TrackerMotionState* s) {
       p += 16 * sizeof(double);
     }
   }
-  if (in.size() >= kMotionStateBytes) {
+  if (in.size() >= kMotionStateV4Bytes) {
     double ratio = 0;
     std::memcpy(&ratio, p, sizeof ratio);
+    p += sizeof ratio;
     if (!(ratio >= 0 && ratio <= 1)) return false;  // also NaN: no share this server wrote
     s->last_inlier_ratio = ratio;
+  }
+  if (in.size() >= kMotionStateBytes) {
+    double scale = 0;
+    std::memcpy(&scale, p, sizeof scale);
+    if (!(scale >= 0 && std::isfinite(scale))) return false;  // no scale this server wrote
+    s->typical_residual_scale = scale;
   }
   return true;
 }

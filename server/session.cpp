@@ -525,6 +525,8 @@ void Session::ProcessFrame(IngestItem& item) {
       else
         stats_.set_frames_failed(stats_.frames_failed() + 1);
       if (pose.health().keyframe()) stats_.set_keyframes(stats_.keyframes() + 1);
+      if (pose.health().lost()) stats_.set_frames_lost(stats_.frames_lost() + 1);
+      if (pose.health().reanchored()) stats_.set_frames_reanchored(stats_.frames_reanchored() + 1);
       if (has_mesh) {
         stats_.set_mesh_pieces(stats_.mesh_pieces() + 1);
         stats_.set_mesh_triangles(stats_.mesh_triangles() + triangles);

@@ -172,10 +172,12 @@ struct FrameStats {
   bool lost;
   bool recovered;
   bool continued;
+  bool reanchored;
   int iterations;
   int inliers;
   double rms_residual_m;
   double rms_residual_sigmas;
+  double residual_scale_sigmas;
   int degenerate_directions;
   double min_eigen_ratio;
   double ms;
@@ -232,14 +234,16 @@ bool WriteStatsJson(const std::string& path, const std::vector<FrameStats>& per_
     const FrameStats& f = per_frame[i];
     std::fprintf(out,
                  "    {\"t_s\": %s, \"tracked\": %s, \"keyframe\": %s, \"lost\": %s, "
-                 "\"recovered\": %s, \"continued\": %s, \"iterations\": %d, \"inliers\": %d, "
-                 "\"rms_residual_m\": %s, \"rms_residual_sigmas\": %s, "
-                 "\"degenerate_directions\": %d, \"min_eigen_ratio\": %s, \"ms\": %s}%s\n",
+                 "\"recovered\": %s, \"continued\": %s, \"reanchored\": %s, \"iterations\": %d, "
+                 "\"inliers\": %d, \"rms_residual_m\": %s, \"rms_residual_sigmas\": %s, "
+                 "\"residual_scale_sigmas\": %s, \"degenerate_directions\": %d, "
+                 "\"min_eigen_ratio\": %s, \"ms\": %s}%s\n",
                  time_s(f.t_s).c_str(), f.tracked ? "true" : "false", f.keyframe ? "true" : "false",
                  f.lost ? "true" : "false", f.recovered ? "true" : "false",
-                 f.continued ? "true" : "false", f.iterations, f.inliers,
-                 number(f.rms_residual_m).c_str(), number(f.rms_residual_sigmas).c_str(),
-                 f.degenerate_directions, number(f.min_eigen_ratio).c_str(), number(f.ms).c_str(),
+                 f.continued ? "true" : "false", f.reanchored ? "true" : "false", f.iterations,
+                 f.inliers, number(f.rms_residual_m).c_str(), number(f.rms_residual_sigmas).c_str(),
+                 number(f.residual_scale_sigmas).c_str(), f.degenerate_directions,
+                 number(f.min_eigen_ratio).c_str(), number(f.ms).c_str(),
                  i + 1 < per_frame.size() ? "," : "");
   }
   std::fprintf(out, "  ]\n}\n");
@@ -401,7 +405,7 @@ int RunTrack(std::span<const std::string> args) {
   if (refine_passes > 0) refinement.reserve(frames);
   const float max_jump_m = static_cast<float>(config.surface.continuity.noise_margin_m);
   int tracked = 0, failed = 0, degenerate = 0, aligned = 0, meshed = 0, lost = 0, recovered = 0,
-      continued = 0;
+      continued = 0, reanchored = 0;
   std::vector<int> unreadable;  // frames skipped because they could not be read
   long long iterations = 0;
   double track_ms = 0;
@@ -434,13 +438,15 @@ int RunTrack(std::span<const std::string> args) {
     const double frame_cpu_ms = next->prepare_cpu_ms + ThreadCpuMs() - cpu_start_ms;
     track_ms += frame_ms;
     per_frame.push_back({reader.TimestampsS()[i], frame.tracked, frame.keyframe, frame.lost,
-                         frame.recovered, frame.continued, frame.icp.iterations, frame.icp.inliers,
-                         frame.icp.rms_residual_m, frame.icp.rms_residual_sigmas,
+                         frame.recovered, frame.continued, frame.reanchored, frame.icp.iterations,
+                         frame.icp.inliers, frame.icp.rms_residual_m, frame.icp.rms_residual_sigmas,
+                         frame.icp.residual_scale_sigmas,
                          frame.icp.degeneracy.degenerate_directions,
                          frame.icp.degeneracy.min_eigen_ratio, frame_ms, frame_cpu_ms});
     lost += frame.lost ? 1 : 0;
     recovered += frame.recovered ? 1 : 0;
     continued += frame.continued ? 1 : 0;
+    reanchored += frame.reanchored ? 1 : 0;
 
     if (frame.tracked) ++tracked;
     if (i > 0) {
@@ -546,9 +552,9 @@ int RunTrack(std::span<const std::string> args) {
   if (!unreadable.empty())
     skipped_note = ", " + std::to_string(unreadable.size()) + " unreadable (skipped)";
   std::printf(
-      "track: %d frames, %d tracked, %d failed, %d degenerate, %d lost (%d recovered), "
-      "%d continued, %.1f mean iterations, %.1f ms/frame%s\n",
-      read, tracked, failed, degenerate, lost, recovered, continued,
+      "track: %d frames, %d tracked, %d failed, %d degenerate, %d lost (%d recovered, %d "
+      "re-anchored), %d continued, %.1f mean iterations, %.1f ms/frame%s\n",
+      read, tracked, failed, degenerate, lost, recovered, reanchored, continued,
       aligned > 0 ? static_cast<double>(iterations) / aligned : 0.0, track_ms / read,
       skipped_note.c_str());
   if (threads == 2)
@@ -570,8 +576,10 @@ int RunTrack(std::span<const std::string> args) {
     char counts[256];
     std::snprintf(counts, sizeof counts,
                   "\"method\": \"%s\", \"frames\": %d, \"tracked\": %d, \"failed\": %d, "
-                  "\"degenerate\": %d, \"lost\": %d, \"recovered\": %d, \"continued\": %d",
-                  method.c_str(), read, tracked, failed, degenerate, lost, recovered, continued);
+                  "\"degenerate\": %d, \"lost\": %d, \"recovered\": %d, \"reanchored\": %d, "
+                  "\"continued\": %d",
+                  method.c_str(), read, tracked, failed, degenerate, lost, recovered, reanchored,
+                  continued);
     std::string unreadable_json = ", \"unreadable_frames\": [";
     for (size_t k = 0; k < unreadable.size(); ++k)
       unreadable_json += (k ? ", " : "") + std::to_string(unreadable[k]);

@@ -240,6 +240,8 @@ v1::Pose ToPose(const core::TrackedFrame& frame, uint64_t epoch, uint64_t seq, d
   health->set_min_eigen_ratio(frame.icp.degeneracy.min_eigen_ratio);
   health->set_degenerate(frame.icp.degeneracy.degenerate);
   health->set_icp_ms(icp_ms);
+  health->set_lost(frame.lost);
+  health->set_reanchored(frame.reanchored);
   health->set_samples(static_cast<uint32_t>(frame.icp.samples));
   if (with_information)
     for (int r = 0; r < 6; ++r)

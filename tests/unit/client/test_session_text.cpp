@@ -59,9 +59,9 @@ TEST(FieldLines, ListsEveryLeafFieldWithDottedKeys) {
   EXPECT_EQ(by_key["created_unix_ns"], "0");
   // Every field of the messages involved, counted from types.proto: Session 10 (3 of them
   // messages), SensorDescription 3 (2 messages), Camera 7, NoiseModel 11, TrackerParameters 11,
-  // SessionStats 18 (1 message: last_health, a PoseHealth of 10):
-  // 7 + 1 + 7 + 11 + 11 + 17 + 10 leaves.
-  EXPECT_EQ(lines.size(), 64u);
+  // SessionStats 20 (1 message: last_health, a PoseHealth of 12):
+  // 7 + 1 + 7 + 11 + 11 + 19 + 12 leaves.
+  EXPECT_EQ(lines.size(), 68u);
   // Declaration order: id first, tenant (after stats) last.
   EXPECT_EQ(lines.front().first, "id");
   EXPECT_EQ(lines.back().first, "tenant");

@@ -317,6 +317,111 @@ TEST(LineOfSight, PixelCoordinatesBeyondIntsRangeFindNoMatch) {
   EXPECT_FALSE(IntersectLineOfSight(scene, Eigen::Vector3f(0.1f, 0.1f, 1.0f)));
 }
 
+// The sensor's noise model with every sigma scaled by `factor` (a model that is wrong).
+NoiseModel ScaledSigma(NoiseModel noise, double factor) {
+  std::vector<double> ys = noise.sigma_of_intensity.ys();
+  for (double& y : ys) y *= factor;
+  noise.sigma_of_intensity = CubicSpline(noise.sigma_of_intensity.xs(), ys);
+  return noise;
+}
+
+TEST(Tracker, AHealthyAlignmentWithResidualsAboveTheNoiseModelIsTracked) {
+  // A real sensor's residuals exceed its noise model by a factor of its own (TUM fr1/desk: 2-4x,
+  // where a fixed bound of 4 model sigmas called every frame from 112 on lost, for good). Here
+  // the tracker is told a sigma 10x smaller than the simulator's: the residuals are many model
+  // sigmas, and every frame still tracks, judged against the sequence's own residual level.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const Trajectory truth = sim::LateralTrajectory(/*step_m=*/0.02, /*frames=*/12);
+  sim::Dp200Config sensor;
+  sim::Dp200Simulator dp200(sensor);
+  Tracker tracker(sensor.camera, ScaledSigma(sensor.noise, 0.1), DefaultTrackerConfig());
+  const Eigen::Isometry3d T_first = truth.front().T_world_sensor;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    RangeImage frame =
+        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image;
+    frame.t_capture_ns = static_cast<int64_t>(std::llround(truth[i].t_s * 1e9));
+    const TrackedFrame f = tracker.Track(frame);
+    EXPECT_TRUE(f.tracked) << "frame " << i;
+    EXPECT_FALSE(f.lost) << "frame " << i;
+    if (i > 0) {
+      EXPECT_GT(f.icp.rms_residual_sigmas, 4) << "frame " << i;  // the old bound
+    }
+    const Eigen::Vector3d true_t = (T_first.inverse() * truth[i].T_world_sensor).translation();
+    EXPECT_LT((f.T_world_sensor.translation() - true_t).norm(), 0.02) << "frame " << i;
+  }
+}
+
+TEST(Tracker, AFrameNoAlignmentPlacesReanchorsAndTheNextFramesTrack) {
+  // A kidnapped sensor: from frame 6 on it sees another place (a wall 3 m ahead, where the room
+  // had surfaces within 1-2 m) and moves on towards it. Frame 6 pairs nothing the tracker holds
+  // (no pair within the ICP's 10 cm, from any start recovery tries): it is lost and re-anchored (a
+  // new reference and map at the best estimate), and the frames after it track against it,
+  // with their motion relative to it right. Without the re-anchor every later frame was lost
+  // against the room's keyframes. Each frame's re-alignments stay within the budget.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const sim::Scene far_wall = sim::FlatWall(/*distance_m=*/3.0);
+  const Trajectory truth = sim::ForwardTrajectory(/*step_m=*/0.02, /*frames=*/12);
+  sim::Dp200Config sensor;
+  sim::Dp200Simulator dp200(sensor);
+  const TrackerConfig config = DefaultTrackerConfig();
+  Tracker tracker(sensor.camera, sensor.noise, config);
+  std::vector<TrackedFrame> frames;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    RangeImage frame =
+        CorrectRange(dp200.Capture(i < 6 ? room : far_wall, truth[i].T_world_sensor), sensor.noise)
+            .image;
+    frame.t_capture_ns = static_cast<int64_t>(std::llround(truth[i].t_s * 1e9));
+    frames.push_back(tracker.Track(frame));
+    // First alignment and continuation (each at most 30 + 2 x 15 iterations), the budget, and
+    // the one alignment that may start just under it.
+    EXPECT_LE(frames.back().icp.iterations, 2 * 60 + config.frame_iteration_budget + 60);
+  }
+  for (int i = 0; i < 6; ++i) EXPECT_TRUE(frames[i].tracked) << "frame " << i;
+  EXPECT_TRUE(frames[6].lost);
+  EXPECT_TRUE(frames[6].reanchored);
+  EXPECT_TRUE(frames[6].keyframe);
+  EXPECT_FALSE(frames[6].tracked);
+  for (size_t i = 7; i < truth.size(); ++i) {
+    EXPECT_TRUE(frames[i].tracked) << "frame " << i;
+    EXPECT_FALSE(frames[i].lost) << "frame " << i;
+    const Eigen::Isometry3d true_motion =
+        truth[6].T_world_sensor.inverse() * truth[i].T_world_sensor;
+    const Eigen::Isometry3d motion = frames[6].T_world_sensor.inverse() * frames[i].T_world_sensor;
+    EXPECT_LT((motion.translation() - true_motion.translation()).norm(), 0.01) << "frame " << i;
+  }
+}
+
+TEST(Tracker, TimestampsThatJumpOrGoBackAndNearlyEmptyFramesNeitherCrashNorStick) {
+  // Bad input from a real link: a capture time that goes backwards (frame 4), one that jumps
+  // 100 s ahead (frame 7), a frame with a handful of valid pixels (frame 9), one with none
+  // (frame 10). Each is tracked or reported lost, and the frames after them track again.
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const Trajectory truth = sim::LateralTrajectory(/*step_m=*/0.01, /*frames=*/15);
+  sim::Dp200Config sensor;
+  sim::Dp200Simulator dp200(sensor);
+  Tracker tracker(sensor.camera, sensor.noise, DefaultTrackerConfig());
+  for (size_t i = 0; i < truth.size(); ++i) {
+    RangeImage frame =
+        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image;
+    frame.t_capture_ns = static_cast<int64_t>(std::llround(truth[i].t_s * 1e9));
+    if (i == 4) frame.t_capture_ns -= 2'000'000'000;
+    if (i >= 7) frame.t_capture_ns += 100'000'000'000;
+    if (i == 9)
+      for (size_t k = 0; k < frame.range_m.size(); ++k)
+        if (k % 409 != 0) frame.range_m[k] = kInvalidRange;  // 10 of 4096 left
+    if (i == 10) std::fill(frame.range_m.begin(), frame.range_m.end(), kInvalidRange);
+    const TrackedFrame f = tracker.Track(frame);
+    EXPECT_TRUE(f.T_world_sensor.matrix().allFinite()) << "frame " << i;
+    if (i == 9 || i == 10) {
+      EXPECT_FALSE(f.tracked) << "frame " << i;
+      EXPECT_TRUE(f.lost) << "frame " << i;
+    }
+    if (i >= 12) {
+      EXPECT_TRUE(f.tracked) << "frame " << i;
+    }
+  }
+}
+
 TEST(Tracker, DroppedFramesSequenceRecovers) {
   // The robot run with six frames lost by the link while the robot starts its first turn (truth
   // frames 40-45): the next frame arrives 21 deg turned, against a prior that says "standing".

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "server/motion_state_codec.hpp"
 
@@ -26,6 +27,7 @@ core::TrackerMotionState SomeState() {
   s.T_world_rebuilt_reference = core::MakePose({-0.1, 0.2, 0.7}, {0.03, 0, 0.01});
   s.T_world_rebuilt_last = core::MakePose({0.2, 0.1, 0.9}, {0, -0.02, 0.01});
   s.last_inlier_ratio = 0.8125;
+  s.typical_residual_scale = 2.375;
   return s;
 }
 
@@ -48,14 +50,19 @@ TEST(MotionStateCodec, EveryFieldRoundTrips) {
   EXPECT_TRUE(out.T_world_rebuilt_reference.matrix() == in.T_world_rebuilt_reference.matrix());
   EXPECT_TRUE(out.T_world_rebuilt_last.matrix() == in.T_world_rebuilt_last.matrix());
   EXPECT_EQ(out.last_inlier_ratio, in.last_inlier_ratio);
+  EXPECT_EQ(out.typical_residual_scale, in.typical_residual_scale);
 }
 
 // Blobs of earlier servers: V1 ended after the two flags (394 bytes), V2 after last_tracked
-// (403 bytes), V3 after T_world_rebuilt_last (677 bytes). Their prefixes are what they stored;
-// the rest keeps the defaults.
+// (403 bytes), V3 after T_world_rebuilt_last (677 bytes), V4 after last_inlier_ratio (685).
+// Their prefixes are what they stored; the rest keeps the defaults.
 TEST(MotionStateCodec, OlderBlobsLoadWithDefaultsForWhatTheyLack) {
   const std::string full = SaveMotionState(SomeState());
-  ASSERT_EQ(full.size(), 685u);
+  ASSERT_EQ(full.size(), 693u);
+  core::TrackerMotionState v4;
+  ASSERT_TRUE(LoadMotionState(full.substr(0, 685), &v4));
+  EXPECT_EQ(v4.last_inlier_ratio, 0.8125);
+  EXPECT_EQ(v4.typical_residual_scale, 0);
   core::TrackerMotionState v3;
   ASSERT_TRUE(LoadMotionState(full.substr(0, 677), &v3));
   EXPECT_EQ(v3.rebuilt_at, 12);
@@ -80,8 +87,9 @@ TEST(MotionStateCodec, OlderBlobsLoadWithDefaultsForWhatTheyLack) {
 TEST(MotionStateCodec, BlobsNoServerWroteAreRefused) {
   const std::string full = SaveMotionState(SomeState());
   core::TrackerMotionState out;
-  for (const size_t size : {size_t{0}, size_t{393}, size_t{395}, size_t{402}, size_t{404},
-                            size_t{420}, size_t{676}, size_t{678}, size_t{684}, size_t{686}}) {
+  for (const size_t size :
+       {size_t{0}, size_t{393}, size_t{395}, size_t{402}, size_t{404}, size_t{420}, size_t{676},
+        size_t{678}, size_t{684}, size_t{686}, size_t{692}, size_t{694}}) {
     std::string blob = full;
     blob.resize(size, '\0');
     EXPECT_FALSE(LoadMotionState(blob, &out)) << size << " bytes";
@@ -99,6 +107,12 @@ TEST(MotionStateCodec, BlobsNoServerWroteAreRefused) {
     core::TrackerMotionState bad = SomeState();
     bad.last_inlier_ratio = ratio;
     EXPECT_FALSE(LoadMotionState(SaveMotionState(bad), &out)) << ratio;
+  }
+  // A typical residual scale that is negative or not finite.
+  for (const double scale : {-1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    core::TrackerMotionState bad = SomeState();
+    bad.typical_residual_scale = scale;
+    EXPECT_FALSE(LoadMotionState(SaveMotionState(bad), &out)) << scale;
   }
 }
 
