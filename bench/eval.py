@@ -3,7 +3,8 @@
 project has, one table, and docs/results.md + docs/results.json generated from it.
 
 Sequences: the real ones in ../shared/data (7-Scenes redkitchen 0-299, TUM fr1/desk, ICL-NUIM
-office kt0; each skipped with a note when absent) and simulated ones written by `sightline
+office kt0; each skipped with a note when absent), each also at every 2nd frame (twice the motion
+per frame), and simulated ones written by `sightline
 simulate` (the DP200 robot run, sideways steps and a corridor at 64x64; a Kinect-class camera's
 robot run at 640x480). Each run is single-threaded (`--threads 1`) and pinned to CPU 0 where
 taskset exists. Per run: frames, lost, ATE, RPE per 1 s, and each frame's registration time
@@ -53,6 +54,26 @@ SIMULATED = [
     ("sim-dp200-corridor", ["--scene", "corridor", "--trajectory", "forward", "--seed", "3"]),
     ("sim-kinect-robot-run", ["--sensor", "kinect", "--scene", "room", "--trajectory", "robot-run"]),
 ]
+
+
+def every_nth(name, folder, sensor, n, work):
+    """`folder`'s frames, every n-th (n times the motion per frame): an index folder naming the
+    shared PNGs by absolute path, with the same ground truth and camera files."""
+    out = os.path.join(work, f"{name}-every-{n}")
+    os.makedirs(out, exist_ok=True)
+    k = 0
+    with open(os.path.join(folder, "depth.txt")) as src, open(os.path.join(out, "depth.txt"), "w") as dst:
+        for line in src:
+            if line.startswith("#") or not line.strip():
+                continue
+            if k % n == 0:
+                stamp, path = line.split()[:2]
+                dst.write(f"{stamp} {os.path.join(folder, path)}\n")
+            k += 1
+    for extra in ("groundtruth.txt", "sensor.json", "camera-intrinsics.txt"):
+        if os.path.exists(os.path.join(folder, extra)):
+            shutil.copy(os.path.join(folder, extra), out)
+    return (f"{name}-every-{n}", out, sensor)
 
 
 def quantile(values, q):
@@ -171,12 +192,18 @@ def main():
     sequences = []
     try:
         for name, folder, sensor in real_sequences():
-            if only and name not in only:
+            if only and name not in only and f"{name}-every-2" not in only:
                 continue
             if not os.path.isdir(folder):
                 print(f"eval: {folder} absent: {name} skipped", file=sys.stderr)
                 continue
             sequences.append((name, folder, sensor))
+        # Faster motion on the same real frames: every 2nd (15 Hz), a second sequence each.
+        for name, folder, sensor in list(sequences):
+            if not only or f"{name}-every-2" in only:
+                sequences.append(every_nth(name, folder, sensor, 2, work))
+        if only:
+            sequences = [q for q in sequences if q[0] in only]
         for name, sim_args in SIMULATED:
             if only and name not in only:
                 continue

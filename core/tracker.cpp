@@ -268,6 +268,23 @@ IcpResult Tracker::AlignPyramid(const Pyramid& model, const Pyramid& scene,
   }
   IcpResult fine = AlignLineOfSight(model[0], scene[0], T, finest_icp_);
   fine.iterations += coarse_iterations;
+  if (finest_icp_.freeze_degenerate && fine.degeneracy.degenerate && fine.converged) {
+    // The freeze judges from block-averaged geometry, which a 320x240 depth frame's fine
+    // structure can still constrain: solved free from the frozen pose, the residual then falls
+    // clearly, where along a truly free direction it falls by ~k/N (k directions, N pairs) and
+    // by the pairs that sliding gains or loses at the image border (a 64x64 wall: 1-2 %). TUM
+    // fr1/desk 29.8 -> 3.9 cm ATE, every other sequence of the suite unchanged
+    // (docs/benchmarks.md, 2026-12-25).
+    constexpr double kMaxResidualRatioToUnfreeze = 0.98;
+    IcpConfig free = finest_icp_;
+    free.freeze_degenerate = false;
+    IcpResult unfrozen = AlignLineOfSight(model[0], scene[0], fine.T_scene_model, free);
+    unfrozen.iterations += fine.iterations;
+    if (unfrozen.converged && unfrozen.inliers >= fine.inliers &&
+        unfrozen.rms_residual_m <= kMaxResidualRatioToUnfreeze * fine.rms_residual_m)
+      return unfrozen;
+    fine.iterations = unfrozen.iterations;
+  }
   return fine;
 }
 

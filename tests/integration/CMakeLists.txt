@@ -4,7 +4,9 @@ foreach(src ${tests})
   get_filename_component(name ${src} NAME_WE)
   add_test(NAME integration.${name}
            COMMAND bash ${src} $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})
-  set_tests_properties(integration.${name} PROPERTIES LABELS integration TIMEOUT 600)
+  # Exit 77: skipped (real data absent), reported as such rather than as a pass.
+  set_tests_properties(integration.${name} PROPERTIES LABELS integration TIMEOUT 600
+                       SKIP_RETURN_CODE 77)
 endforeach()
 
 # Service tests in C++: a real sightline-server process on loopback, driven over gRPC.

@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Real data: 300 frames of 7-Scenes redkitchen (640x480 Kinect depth), tracked and evaluated.
 # No accuracy bound (the numbers are reported); requires every frame processed and a finite ATE.
-# Skipped when the data set is absent.
+# Skipped (exit 77) when the data set is absent.
 # Usage: bash test_7scenes.sh <path-to-sightline> <project-root>
 set -euo pipefail
 SL=$1
 DATA="$2/../shared/data/7scenes-redkitchen-300"
 if [ ! -f "$DATA/depth.txt" ]; then
   echo "SKIP: 7-Scenes data absent"
-  exit 0
+  exit 77
 fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
