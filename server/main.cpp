@@ -171,6 +171,11 @@ int main(int argc, char** argv) {
                  error.c_str());
     return 1;
   }
+  for (const SessionRegistry::Quarantined& q : registry->quarantined())
+    std::fprintf(stderr,
+                 "sightline-server: session '%s' (tenant '%s') quarantined, not served: %s; "
+                 "serving the others\n",
+                 q.name.c_str(), q.tenant.c_str(), q.reason.c_str());
   auto pool = std::make_unique<QueryPool>(config.query_threads, config.max_queued_queries);
   registry->set_max_open_per_tenant(config.max_open_sessions_per_tenant);
   std::shared_ptr<grpc::ServerCredentials> credentials = MakeServerCredentials(config, &error);

@@ -12,6 +12,7 @@ namespace {
 constexpr int kNotFound = 5;
 constexpr int kAlreadyExists = 6;
 constexpr int kResourceExhausted = 8;
+constexpr int kFailedPrecondition = 9;
 constexpr int kInternal = 13;
 
 int64_t NowUnixNs() {
@@ -45,13 +46,24 @@ std::string SessionRegistry::Load() {
   if (!error.empty()) return error;
   std::lock_guard lock(mutex_);
   for (SessionRow& row : rows) {
+    std::string problem;
+    error = store_->CheckInvariants(row.id, &problem);
     SessionCounts counts;
-    error = store_->LoadCounts(row.id, &counts);
-    if (!error.empty()) return "session '" + row.name + "': " + error;
+    if (error.empty() && problem.empty()) error = store_->LoadCounts(row.id, &counts);
+    // One session's damaged rows (or rows its reads fail on) must not keep the rest offline.
+    if (!error.empty() || !problem.empty()) {
+      quarantined_.push_back({row.name, row.tenant, !problem.empty() ? problem : error});
+      continue;
+    }
     const std::string name = row.name;
     sessions_[name] = std::make_shared<Session>(std::move(row), counts, store_, hub_, limits_);
   }
   return "";
+}
+
+std::vector<SessionRegistry::Quarantined> SessionRegistry::quarantined() const {
+  std::lock_guard lock(mutex_);
+  return quarantined_;
 }
 
 RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request,
@@ -61,6 +73,13 @@ RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request,
     return {check.code, check.message, nullptr};
 
   std::lock_guard lock(mutex_);
+  for (const Quarantined& q : quarantined_)
+    if (q.name == request.name())
+      return {kFailedPrecondition,
+              "session '" + q.name + "' is quarantined: its stored state is damaged (" +
+                  (q.tenant == tenant ? q.reason : std::string("see the server's log")) +
+                  "); repair or remove it in the database",
+              nullptr};
   auto it = sessions_.find(request.name());
   if (it != sessions_.end()) {
     const std::shared_ptr<Session>& existing = it->second;

@@ -24,8 +24,17 @@ struct RegistryResult {
 class SessionRegistry {
  public:
   SessionRegistry(Store* store, PoseHub* hub, const SessionLimits& limits);
-  // Loads every stored session. "" on success.
+  // Loads every stored session. "" on success. A session whose stored state breaks the store's
+  // invariants (Store::CheckInvariants) or cannot be read is quarantined instead: not served, its
+  // name refused for new sessions with FAILED_PRECONDITION, and listed by quarantined(); the
+  // others load as usual. Only a storage failure of the whole store is an error.
   std::string Load();
+  struct Quarantined {
+    std::string name;
+    std::string tenant;
+    std::string reason;
+  };
+  std::vector<Quarantined> quarantined() const;
 
   // A session of `tenant`, owned by `owner` (the creating principal's subject). Names are one
   // namespace across tenants: a name another tenant uses gives ALREADY_EXISTS, and only open
@@ -47,6 +56,7 @@ class SessionRegistry {
   int max_open_per_tenant_ = 10;
   mutable std::mutex mutex_;  // guards sessions_ and serialises Create/Close
   std::map<std::string, std::shared_ptr<Session>> sessions_;
+  std::vector<Quarantined> quarantined_;  // guarded by mutex_; set by Load() only
 };
 
 }  // namespace sightline::server

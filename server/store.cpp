@@ -3,6 +3,7 @@
 #include <cstring>
 #include <future>
 
+#include "server/request_checks.hpp"
 #include "server/schema.hpp"
 
 namespace sightline::server {
@@ -455,6 +456,38 @@ std::string Store::LoadResumeState(int64_t session_id, SessionRow* row) const {
   row->tracker_state = q.Blob(0);
   row->reference_frame_index = q.IsNull(1) ? -1 : q.Int(1);
   row->last_frame_index = q.IsNull(2) ? -1 : q.Int(2);
+  return "";
+}
+
+std::string Store::CheckInvariants(int64_t session_id, std::string* problem) const {
+  std::string error;
+  std::unique_ptr<Db> db = Reader(&error);
+  if (!db) return error;
+  problem->clear();
+  // Each query yields one text row describing the first violation it finds, or none.
+  static constexpr const char* kChecks[] = {
+      "SELECT 'frame epoch ' || epoch || ' seq ' || seq || ' is outside 1..' || ?2 FROM frames "
+      "WHERE session_id = ?1 AND (seq < 1 OR seq > ?2 OR epoch < 1) LIMIT 1",
+      "SELECT 'pose epoch ' || epoch || ' seq ' || seq || ' is outside 1..' || ?2 FROM poses "
+      "WHERE session_id = ?1 AND (seq < 1 OR seq > ?2 OR epoch < 1) LIMIT 1",
+      "SELECT 'gap epoch ' || epoch || ' ' || from_seq || '..' || to_seq || ' is outside 1..' || "
+      "?2 || ' or ends before it starts' FROM gaps WHERE session_id = ?1 AND (from_seq < 1 OR "
+      "to_seq > ?2 OR to_seq < from_seq OR epoch < 1) LIMIT 1",
+      "SELECT 'gaps ' || a.from_seq || '..' || a.to_seq || ' and ' || b.from_seq || '..' || "
+      "b.to_seq || ' of epoch ' || a.epoch || ' overlap' FROM gaps a JOIN gaps b ON "
+      "a.session_id = b.session_id AND a.epoch = b.epoch AND a.rowid < b.rowid AND "
+      "a.from_seq <= b.to_seq AND b.from_seq <= a.to_seq WHERE a.session_id = ?1 LIMIT 1",
+  };
+  for (const char* sql : kChecks) {
+    Statement q = db->Prepare(sql);
+    q.Bind(1, session_id).Bind(2, static_cast<int64_t>(kMaxSeq));
+    const int rc = q.Step();
+    if (rc == SQLITE_ROW) {
+      *problem = q.Text(0);
+      return "";
+    }
+    if (rc != SQLITE_DONE) return db->LastError();
+  }
   return "";
 }
 

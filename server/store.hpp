@@ -143,6 +143,11 @@ class Store {
   // The resume columns of one session (tracker_state, reference and last frame index) into *row.
   std::string LoadResumeState(int64_t session_id, SessionRow* row) const;
   std::string LoadCounts(int64_t session_id, SessionCounts* out) const;
+  // The session's stored invariants: every epoch and seq in the range ingest accepts (1..2^53-1;
+  // a server before that check stored seqs above INT64_MAX as negative numbers), every gap with
+  // from_seq <= to_seq, and no two gaps of one epoch overlapping. *problem names the first one
+  // broken, or is empty. Returns a storage error, or "".
+  std::string CheckInvariants(int64_t session_id, std::string* problem) const;
   std::string LoadFrame(int64_t session_id, int64_t frame_index, FrameRecord* out) const;
   // A registered frame with what the tracker gave it: what a restart fuses into the map again.
   struct TrackedRecord {

@@ -671,5 +671,60 @@ TEST(Service, AResumeWithoutReadableFramesRestartsAtTheLastPoseNotTheOrigin) {
   EXPECT_GT(last.norm(), 0.05) << "the run moved too little to tell the origin from the last pose";
 }
 
+// Issue 32, finding 2: a server before the seq checks stored a seq above INT64_MAX as a negative
+// number, and the next start refused to run at all ("integer overflow"). Such a database now
+// starts: the damaged session is quarantined (not served, its name refused with the reason), the
+// others are served and take frames, and nothing stored is changed.
+TEST(Service, ADamagedSessionIsQuarantinedAndTheOthersAreServed) {
+  ServerProcess server;
+  CreateSession(server.Channel().get(), "g2");
+  CreateSession(server.Channel().get(), "healthy");
+  StreamRobotRun(server.Channel(), "g2", 3);
+  StreamRobotRun(server.Channel(), "healthy", 3);
+  server.Stop(SIGTERM);
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(server.db().c_str(), &db), SQLITE_OK);
+    // What the old server wrote for seq 2^63 + 4 and its own gap 4..2^63 + 3; the second gap
+    // overflowed SUM() at start-up.
+    const char* damage =
+        "INSERT INTO gaps (session_id, epoch, from_seq, to_seq, declared_by, recorded_unix_ns) "
+        "SELECT id, 1, 4, -9223372036854775805, 'server', 0 FROM sessions WHERE name = 'g2';"
+        "INSERT INTO gaps (session_id, epoch, from_seq, to_seq, declared_by, recorded_unix_ns) "
+        "SELECT id, 1, 2, 9223372036854775807, 'agent', 0 FROM sessions WHERE name = 'g2';"
+        "INSERT INTO gaps (session_id, epoch, from_seq, to_seq, declared_by, recorded_unix_ns) "
+        "SELECT id, 2, 2, 9223372036854775807, 'agent', 0 FROM sessions WHERE name = 'g2';";
+    char* message = nullptr;
+    ASSERT_EQ(sqlite3_exec(db, damage, nullptr, nullptr, &message), SQLITE_OK)
+        << (message ? message : "");
+    sqlite3_close(db);
+  }
+  const int frames_before = Count(server.db(), "SELECT COUNT(*) FROM frames");
+  server.Restart();
+  ASSERT_TRUE(server.running());
+  // The healthy session is served and takes its next frame.
+  {
+    Ingest ingest(server.Channel(), "healthy", 1);
+    const v1::IngestResponse r = ingest.Send(wire::EncodeFrame(RobotRun().frames[3], 4));
+    ASSERT_TRUE(r.has_ack()) << r.DebugString();
+    EXPECT_EQ(r.ack().committed_through(), 4u);
+    EXPECT_TRUE(ingest.Close().ok());
+  }
+  // The damaged one is not served, and its name says why.
+  auto stub = v1::Sessions::NewStub(server.Channel());
+  v1::GetSessionRequest get;
+  get.set_name("g2");
+  v1::Session session;
+  EXPECT_EQ(stub->Get(Context().get(), get, &session).error_code(), grpc::StatusCode::NOT_FOUND);
+  grpc::Status status;
+  CreateSession(server.Channel().get(), "g2", &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(status.error_message().find("quarantined"), std::string::npos)
+      << status.error_message();
+  EXPECT_NE(status.error_message().find("gap epoch 1 4..-9223372036854775805"), std::string::npos)
+      << status.error_message();
+  EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM frames"), frames_before + 1);
+}
+
 }  // namespace
 }  // namespace sightline::testing
