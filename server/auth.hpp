@@ -112,6 +112,8 @@ struct AuthenticatorConfig {
   std::string db_path;                      // the server's database (its tokens table)
   bool no_auth = false;                     // development: every call is admin of tenant "default"
   std::chrono::milliseconds refresh{1000};  // the token table is re-read this often
+  bool allow_untenanted_client_certs = false;  // mTLS: accept certificates without a
+                                               // spiffe://TENANT/ SAN (token tenant unchecked)
 };
 
 // The server's view of the tokens table: a copy in memory (reactions never touch SQLite),
@@ -135,6 +137,7 @@ class Authenticator {
   void Unwatch(uint64_t handle);
 
   bool no_auth() const { return config_.no_auth; }
+  bool allow_untenanted_client_certs() const { return config_.allow_untenanted_client_certs; }
   // Re-reads the tokens table now and fires the watches it invalidates. "" on success.
   std::string Refresh();
 

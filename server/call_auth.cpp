@@ -11,17 +11,20 @@
 
 namespace sightline::server {
 
-std::string PeerCertTenant(const grpc::ServerContextBase& context) {
+PeerCertificate PeerCert(const grpc::ServerContextBase& context) {
+  PeerCertificate cert;
   const std::shared_ptr<const grpc::AuthContext> auth = context.auth_context();
-  if (!auth) return "";
+  if (!auth) return cert;
+  cert.presented = !auth->FindPropertyValues(GRPC_X509_PEM_CERT_PROPERTY_NAME).empty();
   constexpr std::string_view kSpiffe = "spiffe://";
   for (const grpc::string_ref& value : auth->FindPropertyValues(GRPC_X509_SAN_PROPERTY_NAME)) {
     const std::string_view san(value.data(), value.size());
     if (san.substr(0, kSpiffe.size()) != kSpiffe) continue;
     const std::string_view rest = san.substr(kSpiffe.size());
-    return std::string(rest.substr(0, rest.find('/')));
+    cert.tenant = std::string(rest.substr(0, rest.find('/')));
+    break;
   }
-  return "";
+  return cert;
 }
 
 AuthResult AuthenticateCall(const Authenticator& auth, const grpc::ServerContextBase& context,
@@ -50,8 +53,17 @@ AuthResult AuthenticateCall(const Authenticator& auth, const grpc::ServerContext
     result = first.try_emplace(context.peer(), result).first->second;
   }
   if (!result.status.ok() || auth.no_auth()) return result;
-  const std::string cert_tenant = PeerCertTenant(context);
-  if (!cert_tenant.empty() && cert_tenant != result.principal.tenant) {
+  const PeerCertificate cert = PeerCert(context);
+  // Fails closed: a certificate that binds no tenant would let any certificate the CA ever
+  // issued carry any tenant's token.
+  if (cert.presented && cert.tenant.empty() && !auth.allow_untenanted_client_certs()) {
+    result.status = {grpc::StatusCode::PERMISSION_DENIED,
+                     "the client certificate binds no tenant (no SAN URI spiffe://TENANT/NAME); "
+                     "the server refuses such certificates unless started with "
+                     "--allow-untenanted-client-certs"};
+    return result;
+  }
+  if (!cert.tenant.empty() && cert.tenant != result.principal.tenant) {
     result.status = {grpc::StatusCode::PERMISSION_DENIED,
                      "the token's tenant is not the tenant of the client certificate"};
     return result;

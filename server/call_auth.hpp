@@ -15,9 +15,12 @@
 
 namespace sightline::server {
 
-// The tenant named by the peer's client certificate (SAN URI spiffe://TENANT/ROBOT); "" when
-// the peer presented none (plaintext, or TLS without a client certificate).
-std::string PeerCertTenant(const grpc::ServerContextBase& context);
+// The peer's client certificate as the tenant check sees it.
+struct PeerCertificate {
+  bool presented = false;  // false: plaintext, or TLS without a client certificate
+  std::string tenant;      // from its SAN URI spiffe://TENANT/NAME; "" when it names none
+};
+PeerCertificate PeerCert(const grpc::ServerContextBase& context);
 
 // The call's principal: Authenticate on its `authorization` value, then bound to the peer's
 // certificate: a token of another tenant than the certificate's is PERMISSION_DENIED. When

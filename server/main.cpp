@@ -59,9 +59,11 @@ Security (docs/security.md): TLS is required, and every call needs a bearer toke
 ("authorization: Bearer TOKEN", made with `sightline-server tokens create`).
   --tls-cert FILE            PEM certificate chain of the server (required unless plaintext)
   --tls-key FILE             PEM private key of --tls-cert
-  --tls-client-ca FILE       PEM CA: clients must present a certificate it signed (mutual TLS);
-                             a certificate's SAN URI spiffe://TENANT/NAME binds its tokens to
-                             TENANT
+  --tls-client-ca FILE       PEM CA: clients must present a certificate it signed (mutual TLS)
+                             whose SAN URI spiffe://TENANT/NAME binds its tokens to TENANT; a
+                             certificate without one is refused (PERMISSION_DENIED)
+  --allow-untenanted-client-certs   with --tls-client-ca: also accept certificates that bind
+                             no tenant (their tokens may then be any tenant's)
   --insecure-plaintext       no TLS; refused unless --listen is a loopback address
   --no-auth                  no tokens: every call is admin of tenant "default"; only with
                              --insecure-plaintext
@@ -116,7 +118,8 @@ int main(int argc, char** argv) {
     if (eq != std::string::npos) {
       value = key.substr(eq + 1);
       key = key.substr(0, eq);
-    } else if (key == "insecure-plaintext" || key == "no-auth") {
+    } else if (key == "insecure-plaintext" || key == "no-auth" ||
+               key == "allow-untenanted-client-certs") {
       value = "true";  // switches
     } else {
       if (i + 1 >= argc) return Usage("--" + key + " needs a value");
@@ -183,6 +186,7 @@ int main(int argc, char** argv) {
   AuthenticatorConfig auth_config;
   auth_config.db_path = config.db;
   auth_config.no_auth = config.no_auth;
+  auth_config.allow_untenanted_client_certs = config.allow_untenanted_client_certs;
   auth_config.refresh = std::chrono::milliseconds(config.token_refresh_ms);
   std::unique_ptr<Authenticator> auth = Authenticator::Open(auth_config, &error);
   if (!auth) {

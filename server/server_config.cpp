@@ -60,6 +60,8 @@ std::string ApplySetting(const std::string& key, const std::string& value, Serve
   if (key == "tls-cert") return c->tls_cert = value, "";
   if (key == "tls-key") return c->tls_key = value, "";
   if (key == "tls-client-ca") return c->tls_client_ca = value, "";
+  if (key == "allow-untenanted-client-certs")
+    return SetBool(key, value, &c->allow_untenanted_client_certs);
   if (key == "insecure-plaintext") return SetBool(key, value, &c->insecure_plaintext);
   if (key == "no-auth") return SetBool(key, value, &c->no_auth);
   if (key == "token-refresh-ms") return SetInt(key, value, 100, 60000, &c->token_refresh_ms);
@@ -107,6 +109,9 @@ std::string ValidateConfig(const ServerConfig& config) {
       return "--tls-cert FILE and --tls-key FILE are required (TLS is on by default; for "
              "development on a loopback address only: --insecure-plaintext)";
   }
+  if (config.allow_untenanted_client_certs && config.tls_client_ca.empty())
+    return "--allow-untenanted-client-certs needs --tls-client-ca (it relaxes the client "
+           "certificates' tenant check)";
   if (!config.http.empty()) {
     const size_t c = config.http.rfind(':');
     if (c == std::string::npos || c == 0 || c + 1 == config.http.size() ||

@@ -24,14 +24,17 @@ struct ServerConfig {
   int subscriber_stall_ms = 30000;  // a pose subscriber that reads nothing this long is
                                     // cancelled
   // Transport security and authentication (docs/security.md).
-  std::string tls_cert;             // PEM server certificate chain (required unless plaintext)
-  std::string tls_key;              // PEM private key of tls_cert
-  std::string tls_client_ca;        // PEM CA: when set, clients must present a certificate
-                                    // it signed (mutual TLS)
-  bool insecure_plaintext = false;  // development only, and only on a loopback address
-  bool no_auth = false;             // development only, with insecure_plaintext: every call is
-                                    // admin of tenant "default"
-  int token_refresh_ms = 1000;      // the tokens table is re-read this often (revocations)
+  std::string tls_cert;       // PEM server certificate chain (required unless plaintext)
+  std::string tls_key;        // PEM private key of tls_cert
+  std::string tls_client_ca;  // PEM CA: when set, clients must present a certificate
+                              // it signed (mutual TLS) that binds a tenant
+  bool allow_untenanted_client_certs = false;  // with tls_client_ca: also certificates without
+                                               // a spiffe://TENANT/NAME SAN (tokens then
+                                               // unbound to any tenant)
+  bool insecure_plaintext = false;             // development only, and only on a loopback address
+  bool no_auth = false;         // development only, with insecure_plaintext: every call is
+                                // admin of tenant "default"
+  int token_refresh_ms = 1000;  // the tokens table is re-read this often (revocations)
   int max_open_sessions_per_tenant = 10;  // beyond: Sessions.Create gives RESOURCE_EXHAUSTED
   int rate_limit_calls = 50;    // calls and stream starts per token per second (burst 2x); 0 = off
   int rate_limit_frames = 100;  // ingest frames per token per second (burst 2x), by delaying

@@ -88,6 +88,16 @@ Env& E() {
               "-keyout rogue.key -out rogue.pem 2>/dev/null",
           &rc);
     if (rc != 0) std::abort();
+    // Signed by the server's CA, but with no spiffe://TENANT/NAME SAN: it binds no tenant.
+    Shell("cd " + e->certs +
+              " && openssl genpkey -algorithm EC -pkeyopt ec_paramgen_curve:P-256 "
+              "-out client-untenanted.key 2>/dev/null && openssl req -new -key "
+              "client-untenanted.key -subj /CN=untenanted -out untenanted.csr && printf "
+              "'basicConstraints=CA:FALSE\\nextendedKeyUsage=clientAuth\\n' > untenanted.ext && "
+              "openssl x509 -req -in untenanted.csr -CA ca.pem -CAkey ca.key -CAcreateserial "
+              "-days 30 -sha256 -extfile untenanted.ext -out client-untenanted.pem 2>/dev/null",
+          &rc);
+    if (rc != 0) std::abort();
     return e;
   }();
   return *env;
@@ -515,6 +525,33 @@ TEST_F(Security, IdentityBindingTokenTenantMustMatchCertificate) {
   EXPECT_TRUE(Hello(a_cert.get(), "robotA1", "a-1").ok());
   EXPECT_TRUE(Hello(b_cert.get(), "robotB1", "b-1").ok());
   EXPECT_TRUE(List(a_cert.get(), "viewerA", &response).ok());
+}
+
+// Issue 32, finding 3: a certificate from the right CA that binds no tenant once skipped the
+// tenant check, so it carried any tenant's token. It is refused, whatever the token, unless the
+// server is started with --allow-untenanted-client-certs.
+TEST_F(Security, MutualTlsFailsClosedOnACertificateThatBindsNoTenant) {
+  v1::ListSessionsResponse response;
+  {
+    Server server(TlsArgs(/*mutual=*/true));
+    auto untenanted = TlsChannel(server.address(), "client-untenanted");
+    for (const char* who : {"viewerA", "robotA1", "robotB1"}) {
+      const grpc::Status status = List(untenanted.get(), who, &response);
+      EXPECT_EQ(status.error_code(), grpc::StatusCode::PERMISSION_DENIED) << who;
+      EXPECT_NE(status.error_message().find("binds no tenant"), std::string::npos)
+          << status.error_message();
+    }
+    EXPECT_EQ(Hello(untenanted.get(), "robotB1", "b-1").error_code(),
+              grpc::StatusCode::PERMISSION_DENIED);
+    // Control: a certificate that binds the token's tenant gets through on the same server.
+    auto bound = TlsChannel(server.address(), "client-tenant-a-robot-1");
+    EXPECT_TRUE(List(bound.get(), "viewerA", &response).ok());
+  }
+  std::vector<std::string> relaxed = TlsArgs(/*mutual=*/true);
+  relaxed.push_back("--allow-untenanted-client-certs");
+  Server server(relaxed);
+  auto untenanted = TlsChannel(server.address(), "client-untenanted");
+  EXPECT_TRUE(List(untenanted.get(), "viewerA", &response).ok());
 }
 
 // E4: revoking a token ends its live streams with UNAUTHENTICATED within ~5 s, and the next

@@ -69,6 +69,14 @@ SequenceRun TrackSequence(const sim::Scene& scene, const Trajectory& truth,
   return run;
 }
 
+// The range-corrected DP200 frame of `scene` at `pose`, stamped with its time.
+RangeImage CaptureAt(sim::Dp200Simulator& dp200, const sim::Scene& scene, const StampedPose& pose,
+                     const NoiseModel& noise) {
+  RangeImage frame = CorrectRange(dp200.Capture(scene, pose.T_world_sensor), noise).image;
+  frame.t_capture_ns = static_cast<int64_t>(std::llround(pose.t_s * 1e9));
+  return frame;
+}
+
 double Ate(const SequenceRun& run) {
   const TrajectoryEvaluation eval = EvaluateTrajectory(run.truth, run.estimate);
   EXPECT_TRUE(eval.ok()) << eval.error;
@@ -259,9 +267,7 @@ TEST(Tracker, AFrameWithoutValidPixelsIsLostNotTracked) {
   sim::Dp200Simulator dp200(sensor);
   Tracker tracker(sensor.camera, sensor.noise, DefaultTrackerConfig());
   for (size_t i = 0; i < truth.size(); ++i) {
-    RangeImage frame =
-        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image;
-    frame.t_capture_ns = static_cast<int64_t>(std::llround(truth[i].t_s * 1e9));
+    RangeImage frame = CaptureAt(dp200, room, truth[i], sensor.noise);
     const bool blind = i == 3 || i == 4;
     if (blind) std::fill(frame.range_m.begin(), frame.range_m.end(), kInvalidRange);
     const TrackedFrame f = tracker.Track(frame);
@@ -337,9 +343,7 @@ TEST(Tracker, AHealthyAlignmentWithResidualsAboveTheNoiseModelIsTracked) {
   Tracker tracker(sensor.camera, ScaledSigma(sensor.noise, 0.1), DefaultTrackerConfig());
   const Eigen::Isometry3d T_first = truth.front().T_world_sensor;
   for (size_t i = 0; i < truth.size(); ++i) {
-    RangeImage frame =
-        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image;
-    frame.t_capture_ns = static_cast<int64_t>(std::llround(truth[i].t_s * 1e9));
+    RangeImage frame = CaptureAt(dp200, room, truth[i], sensor.noise);
     const TrackedFrame f = tracker.Track(frame);
     EXPECT_TRUE(f.tracked) << "frame " << i;
     EXPECT_FALSE(f.lost) << "frame " << i;
@@ -367,11 +371,8 @@ TEST(Tracker, AFrameNoAlignmentPlacesReanchorsAndTheNextFramesTrack) {
   Tracker tracker(sensor.camera, sensor.noise, config);
   std::vector<TrackedFrame> frames;
   for (size_t i = 0; i < truth.size(); ++i) {
-    RangeImage frame =
-        CorrectRange(dp200.Capture(i < 6 ? room : far_wall, truth[i].T_world_sensor), sensor.noise)
-            .image;
-    frame.t_capture_ns = static_cast<int64_t>(std::llround(truth[i].t_s * 1e9));
-    frames.push_back(tracker.Track(frame));
+    frames.push_back(
+        tracker.Track(CaptureAt(dp200, i < 6 ? room : far_wall, truth[i], sensor.noise)));
     // First alignment and continuation (each at most 30 + 2 x 15 iterations), the budget, and
     // the one alignment that may start just under it.
     EXPECT_LE(frames.back().icp.iterations, 2 * 60 + config.frame_iteration_budget + 60);
@@ -401,9 +402,7 @@ TEST(Tracker, TimestampsThatJumpOrGoBackAndNearlyEmptyFramesNeitherCrashNorStick
   sim::Dp200Simulator dp200(sensor);
   Tracker tracker(sensor.camera, sensor.noise, DefaultTrackerConfig());
   for (size_t i = 0; i < truth.size(); ++i) {
-    RangeImage frame =
-        CorrectRange(dp200.Capture(room, truth[i].T_world_sensor), sensor.noise).image;
-    frame.t_capture_ns = static_cast<int64_t>(std::llround(truth[i].t_s * 1e9));
+    RangeImage frame = CaptureAt(dp200, room, truth[i], sensor.noise);
     if (i == 4) frame.t_capture_ns -= 2'000'000'000;
     if (i >= 7) frame.t_capture_ns += 100'000'000'000;
     if (i == 9)
