@@ -358,14 +358,6 @@ Tracker::PyramidPtr Tracker::AnchorReference(const PyramidPtr& frame,
   return scene;
 }
 
-void Tracker::Reanchor(const PyramidPtr& frame, const std::vector<float>& finest_intensity,
-                       const Eigen::Isometry3d& T_world_sensor, int index) {
-  // The older keyframes and the map placed the frame nowhere healthy; a frame at a wrong pose
-  // fused into them would spoil what the next frames align to. A new map from this frame alone
-  // lets them track again, relative to the best estimate.
-  AnchorReference(frame, finest_intensity, T_world_sensor, index);
-}
-
 Eigen::Isometry3d Tracker::Predict(int64_t t_capture_ns) const {
   // The paper starts at the previous pose; the motion prior adds the last motion, scaled to the
   // new capture interval when that differs clearly from the last one (dropped frames).
@@ -385,7 +377,6 @@ PreparedFrame Tracker::Prepare(const RangeImage& frame) const {
   if (!camera_problem_.empty()) return prepared;  // Track() reports it untracked
   prepared.pyramid_ = std::make_shared<Pyramid>(
       BuildPyramid(frame, config_.model ? &prepared.finest_intensity_ : nullptr));
-  prepared.t_capture_ns_ = frame.t_capture_ns;
   return prepared;
 }
 
@@ -547,8 +538,11 @@ TrackedFrame Tracker::Track(PreparedFrame prepared) {
   T_world_last_ = out.T_world_sensor;
 
   if (out.reanchored) {
+    // The map and the older keyframes placed the frame nowhere healthy; fused into them at a
+    // wrong pose it would spoil what the next frames align to. Alone in a new map, it lets them
+    // track again, relative to the best estimate.
     out.keyframe = true;
-    Reanchor(pyramid, prepared.finest_intensity_, out.T_world_sensor, out.index);
+    AnchorReference(pyramid, prepared.finest_intensity_, out.T_world_sensor, out.index);
   }
   if (out.tracked && model_) Fuse(pyramid, out.T_world_sensor);
   if (out.tracked) {

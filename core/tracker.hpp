@@ -352,9 +352,6 @@ class Tracker {
   bool Healthy(const IcpResult& result) const;
   // Healthy's tests of the pairs (inlier ratio, residual, degeneracy) without convergence.
   bool PairsHealthy(const IcpResult& result) const;
-  // Lost and not recovered: `frame` becomes the reference at T_world_sensor, alone in a new map.
-  void Reanchor(const PyramidPtr& frame, const std::vector<float>& finest_intensity,
-                const Eigen::Isometry3d& T_world_sensor, int index);
   // Starts the map anew from one frame at T_world_sensor and renders its reference (model), or
   // takes the frame itself as the reference (no model): the first frame's and a re-anchor's.
   PyramidPtr AnchorReference(const PyramidPtr& frame, const std::vector<float>& finest_intensity,

@@ -1,6 +1,7 @@
 #include "server/http_gateway.hpp"
 
 #include <httplib.h>
+#include <sys/socket.h>
 
 #include <charconv>
 #include <cmath>
@@ -237,6 +238,12 @@ int HttpGateway::Start(const std::string& host, int port, std::string* error) {
   http_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   http_->set_payload_max_length(64 * 1024);  // only the sign-in takes a body, a few bytes
   http_->set_keep_alive_timeout(5);
+  // httplib sets SO_REUSEPORT, so a second server on the port would share it silently; only
+  // SO_REUSEADDR (a restart may bind while old connections sit in TIME_WAIT).
+  http_->set_socket_options([](int sock) {
+    const int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
   Routes();
   const int bound = port == 0 ? http_->bind_to_any_port(host) : port;
   if (bound <= 0 || (port != 0 && !http_->bind_to_port(host, port))) {

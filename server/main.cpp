@@ -12,6 +12,7 @@
 #include <string>
 
 #include "io/frame_memory.hpp"
+#include "server/database_lock.hpp"
 #include "server/http_gateway.hpp"
 #include "server/ingest_service.hpp"
 #include "server/maps_service.hpp"
@@ -161,6 +162,11 @@ int main(int argc, char** argv) {
   const bool default_keepalive = test_switch("SIGHTLINE_TEST_DEFAULT_KEEPALIVE") == "1";
   test_switch("SIGHTLINE_TEST_NO_DEDUPE");
   std::string error;
+  const std::unique_ptr<DatabaseLock> db_lock = DatabaseLock::Acquire(config.db, &error);
+  if (!db_lock) {
+    std::fprintf(stderr, "sightline-server: %s\n", error.c_str());
+    return 1;
+  }
   std::unique_ptr<Store> store = Store::Open(config.db, store_config, &error);
   if (!store) {
     std::fprintf(stderr, "sightline-server: %s\n", error.c_str());
@@ -211,6 +217,9 @@ int main(int argc, char** argv) {
   int port = 0;
   // TLS (or loopback plaintext, checked by ValidateConfig); keepalive per reliability §0.
   builder.AddListeningPort(config.listen, credentials, &port);
+  // gRPC sets SO_REUSEPORT by default: a second server on the same port would then share it
+  // silently, each taking some of the connections.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.SetMaxReceiveMessageSize(config.max_receive_mb * 1024 * 1024);
   if (!default_keepalive) {
     builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 10000);

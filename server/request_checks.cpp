@@ -20,6 +20,11 @@ RequestCheck CheckHello(const v1::Hello& hello) {
 RequestCheck CheckFrame(const v1::Frame& frame) {
   if (frame.seq() == 0 || frame.seq() > kMaxSeq)
     return Invalid("frame seq must be 1.." + std::to_string(kMaxSeq));
+  if (frame.capture_time_ns() < 0)
+    return Invalid("frame " + std::to_string(frame.seq()) +
+                   ": capture_time_ns must be >= 0 (ns since the Unix epoch or the sensor's "
+                   "start), got " +
+                   std::to_string(frame.capture_time_ns()));
   return {};
 }
 

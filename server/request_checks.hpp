@@ -31,8 +31,10 @@ inline constexpr uint64_t kMaxBootEpoch = uint64_t{INT64_MAX};
 // Ingest.Stream, per message kind. A frame's payload is checked later by wire::DecodeFrame
 // against the session's camera; here only what needs no session.
 RequestCheck CheckHello(const v1::Hello& hello);  // 1 <= boot_epoch <= kMaxBootEpoch
-RequestCheck CheckFrame(const v1::Frame& frame);  // 1 <= seq <= kMaxSeq
-RequestCheck CheckGap(const v1::Gap& gap);        // 1 <= from_seq <= to_seq <= kMaxSeq
+// 1 <= seq <= kMaxSeq, capture_time_ns >= 0 (a negative time was stored, then left out of every
+// export, which reads from time 0)
+RequestCheck CheckFrame(const v1::Frame& frame);
+RequestCheck CheckGap(const v1::Gap& gap);  // 1 <= from_seq <= to_seq <= kMaxSeq
 // The kind is set and its check passes.
 RequestCheck CheckIngestRequest(const v1::IngestRequest& request);
 

@@ -41,6 +41,7 @@ class ServerProcess {
   const std::string& db() const { return db_; }
   int port() const { return port_; }
   bool running() const { return pid_ > 0; }
+  pid_t pid() const { return pid_; }
 
   // Sends `signal` and waits; returns the exit status (128 + signal when killed).
   int Stop(int signal = SIGTERM) {

@@ -726,5 +726,40 @@ TEST(Service, ADamagedSessionIsQuarantinedAndTheOthersAreServed) {
   EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM frames"), frames_before + 1);
 }
 
+// Runs `command` (stderr included) under a 10 s timeout; returns its exit status and output.
+std::pair<int, std::string> RunBriefly(const std::string& command) {
+  FILE* pipe = popen(("timeout 10 " + command + " 2>&1").c_str(), "r");
+  std::string output;
+  char buffer[512];
+  while (pipe && std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
+  const int status = pipe ? pclose(pipe) : -1;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+// Issue 32, finding 6: a second server on the same database (or port) ran beside the first,
+// with two in-memory views of every session. It now fails at once with a clear message.
+TEST(Service, OneServerPerDatabaseAndPerPort) {
+  ServerProcess server;
+  const std::string binary = SIGHTLINE_SERVER_BINARY;
+  const auto [db_status, db_output] = RunBriefly(
+      binary + " --listen 127.0.0.1:0 --insecure-plaintext --no-auth --db " + server.db());
+  EXPECT_EQ(db_status, 1) << db_output;  // 124: it ran until the timeout
+  EXPECT_NE(db_output.find("is in use by another sightline-server (PID " +
+                           std::to_string(server.pid()) + ","),
+            std::string::npos)
+      << db_output;
+  const std::string other_db = server.db() + "-other";
+  const auto [port_status, port_output] =
+      RunBriefly(binary + " --insecure-plaintext --no-auth --db " + other_db +
+                 " --listen 127.0.0.1:" + std::to_string(server.port()));
+  EXPECT_EQ(port_status, 1) << port_output;
+  EXPECT_NE(port_output.find("cannot listen"), std::string::npos) << port_output;
+  // The first server is untouched, and a kill -9 leaves no stale lock.
+  EXPECT_TRUE(server.running());
+  server.Stop(SIGKILL);
+  server.Restart();
+  CreateSession(server.Channel().get(), "after-restart");
+}
+
 }  // namespace
 }  // namespace sightline::testing

@@ -248,6 +248,44 @@ TEST(Tracker, RestoredWithItsHistoryContinuesBitIdentically) {
     }
 }
 
+// A re-anchor (a frame no alignment places becomes the reference, alone in a new map) is told
+// by the stored flags alone (keyframe, not tracked): a restore after it replays the map and the
+// keyframes from there and continues bit-identically. A snapshot taken after it lacks the
+// keyframes from before it that the restore still asks for, so every frame is replayed (exact,
+// only slower: re-anchors are rare).
+TEST(Tracker, RestoredAfterAReanchorContinuesBitIdentically) {
+  // 6 frames of the room, then a kidnap to a wall 3 m ahead (Tracker.AFrameNoAlignmentPlaces...).
+  const sim::Scene room = sim::FurnishedRoom(/*seed=*/7);
+  const sim::Scene far_wall = sim::FlatWall(/*distance_m=*/3.0);
+  const Trajectory truth = sim::ForwardTrajectory(/*step_m=*/0.02, /*frames=*/16);
+  sim::Dp200Config sensor;
+  sim::Dp200Simulator dp200(sensor);
+  std::vector<RangeImage> frames;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    frames.push_back(
+        CorrectRange(dp200.Capture(i < 6 ? room : far_wall, truth[i].T_world_sensor), sensor.noise)
+            .image);
+    frames.back().t_capture_ns = static_cast<int64_t>(std::llround(truth[i].t_s * 1e9));
+  }
+  const TrackerConfig config = DefaultTrackerConfig();
+  {
+    Tracker probe(sensor.camera, sensor.noise, config);
+    for (int i = 0; i < 7; ++i) {
+      const TrackedFrame f = probe.Track(frames[static_cast<size_t>(i)]);
+      ASSERT_EQ(f.reanchored, i == 6) << "frame " << i << ": the sequence must re-anchor at 6";
+    }
+  }
+  for (const auto& [stop_after, snapshot_after] :
+       {std::pair{7, 0}, std::pair{10, 0}, std::pair{12, 9}}) {
+    SCOPED_TRACE(::testing::Message() << "stop " << stop_after << ", snapshot " << snapshot_after);
+    const RestoreRun run = StopAndRestore(config, frames, stop_after, /*with_history=*/true,
+                                          /*unreadable_frame=*/-1, snapshot_after);
+    EXPECT_TRUE(run.restored_exactly);
+    EXPECT_TRUE(run.exact) << 1000 * run.max_difference_m << " mm";
+    EXPECT_EQ(run.restored_from_snapshot, 0);
+  }
+}
+
 // With a snapshot of the map and the newest keyframes' renders (what the service stores every N
 // frames) a restore fuses only the frames since it and loads none before, and still continues
 // bit-identically. A snapshot that lacks a keyframe the restore needs, or whose map is damaged,

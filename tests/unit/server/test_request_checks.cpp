@@ -80,6 +80,18 @@ TEST(RequestChecks, SeqsBeyondTheStoresRangeAreRefused) {
   }
 }
 
+TEST(RequestChecks, NegativeCaptureTimesAreRefused) {
+  // Issue 32, finding 6: such poses were stored, and then missing from every export.
+  v1::Frame frame;
+  frame.set_seq(1);
+  frame.set_capture_time_ns(0);
+  EXPECT_TRUE(CheckFrame(frame).ok());
+  frame.set_capture_time_ns(-1);
+  EXPECT_EQ(CheckFrame(frame).code, kInvalidArgument);
+  frame.set_capture_time_ns(INT64_MIN);
+  EXPECT_EQ(CheckFrame(frame).code, kInvalidArgument);
+}
+
 TEST(RequestChecks, GapsBeyondTheStoresRangeAreRefused) {
   v1::Gap gap;
   gap.set_from_seq(2);
