@@ -43,6 +43,10 @@ class Stats:
     queue_depth: int
     first_capture_time_ns: int
     last_capture_time_ns: int
+    icp_iterations_total: int
+    frames_refused_busy: int
+    frames_lost: int  # first alignment failed the health check (since the server loaded it)
+    frames_reanchored: int  # lost, and placed by no re-alignment: re-anchored
 
     @classmethod
     def from_proto(cls, m):
