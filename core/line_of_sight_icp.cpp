@@ -556,6 +556,10 @@ IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
   return result;
 }
 
+double InlierRatio(const IcpResult& result) {
+  return static_cast<double>(result.inliers) / std::max(1, result.samples);
+}
+
 bool PairsHealthy(const IcpResult& r, int min_inliers, double min_inlier_ratio,
                   double max_residual_scale_sigmas, int max_degenerate_directions) {
   return r.inliers >= min_inliers && r.inliers >= min_inlier_ratio * r.samples &&

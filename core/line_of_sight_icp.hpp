@@ -88,6 +88,9 @@ int ModelSampleStride(int width, int height, const IcpConfig& config);
 IcpResult AlignLineOfSight(const SurfaceFrame& model, const SurfaceFrame& scene,
                            const Eigen::Isometry3d& T_scene_model_init, const IcpConfig& config);
 
+// The share of a result's samples that paired (0 without samples).
+double InlierRatio(const IcpResult& result);
+
 // Whether a result's pairs look like a registration (convergence aside): at least min_inliers
 // pairs and min_inlier_ratio of the samples, a robust residual scale of at most
 // max_residual_scale_sigmas (IcpResult::residual_scale_sigmas; infinity: any), and at most
