@@ -2,8 +2,8 @@
 # Sightline against its peers on the same frames, alternating runs (issue 5, docs/benchmarks.md):
 #   - Sightline's default tracker (frame-to-model), the same refined against the map of all
 #     frames (`--refine 6`, "refined"), with each pair's sigma the range sigma as it is, not
-#     projected across the surface (`--incidence-sigma 1`, "range-sigma": the default until
-#     2026-12-24, the same as the default on the DP200), the default without the map
+#     projected across the surface (tuning incidence_sigma_from_noise false, "range-sigma": the
+#     default until 2026-12-24, the same as the default on the DP200), the default without the map
 #     (`--no-model`) and the paper's variant (`sightline track`);
 #   - a projective point-to-plane ICP from PCL 1.13 parts (bench/peer_pcl.cpp; needs libpcl-dev);
 #   - Open3D's point-to-plane ICP (bench/peer_open3d_sequence.py; needs python3-open3d). It reads
@@ -117,11 +117,15 @@ for entry in "${DATASETS[@]}"; do
           # no-model: the default tracker aligning to raw keyframes, without the TSDF map;
           # refined: the default, then 6 passes against the map of all frames (--refine 6), its
           # ms/frame the tracking median plus the refinement's time divided by the frames;
-          # range-sigma: the default with each pair's sigma not projected (--incidence-sigma 1)
+          # range-sigma: the default with each pair's sigma not projected (a --config file)
           method_flags=(--method "$tracker")
           [ "$tracker" = no-model ] && method_flags=(--method default --no-model)
           [ "$tracker" = refined ] && method_flags=(--method default --refine 6)
-          [ "$tracker" = range-sigma ] && method_flags=(--method default --incidence-sigma 1)
+          if [ "$tracker" = range-sigma ]; then
+            echo '{"tuning": {"incidence_sigma_from_noise": false, "min_incidence_cos": 1}}' \
+              >"$WORK/range-sigma.json"
+            method_flags=(--config "$WORK/range-sigma.json")
+          fi
           "${PIN[@]}" "$SL" track "$folder" "${sensor_flag[@]}" "${method_flags[@]}" -o "$out" \
             --stats-json "$out.json" >/dev/null 2>&1
           ms=$(/usr/bin/python3 -c 'import json,sys; s = json.load(open(sys.argv[1])); print(s["registration_ms"]["median"] + s.get("refine", {}).get("ms", 0) / s["frames"])' "$out.json") ;;

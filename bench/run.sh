@@ -55,9 +55,8 @@ elif ! /usr/bin/python3 -c "import open3d" 2>/dev/null; then
   echo "skipped: needs python3-open3d (apt-get install -y python3-open3d)"
 else
   SEQ_DIR=$(mktemp -d)
-  # The default tracker, the paper's, and the best configuration before issue 5's additions.
-  for flags in "--method default" "--method paper" \
-    "--method paper --pyramid 3 --max-samples 8000 --weighting inv-var"; do
+  # The default tracker and the paper's.
+  for flags in "--method default" "--method paper"; do
     echo "-- sightline track $flags"
     # shellcheck disable=SC2086
     "${PIN[@]}" "$SL" track "$DATA" --sensor 7scenes -o "$SEQ_DIR/sightline.tum" $flags \

@@ -34,7 +34,7 @@ core::TriangleMesh SmallMesh() {
 void CreateSession(const uint8_t* data, size_t size) {
   v1::CreateSessionRequest request;
   if (!request.ParseFromArray(data, static_cast<int>(size))) return;
-  core::TrackerConfig tracker;
+  core::PipelineConfig tracker;
   const server::RequestCheck check = server::CheckCreateSession(request, &tracker);
   if (!check.ok()) {
     FUZZ_CHECK(check.code == 3 && !check.message.empty());
@@ -49,7 +49,7 @@ void CreateSession(const uint8_t* data, size_t size) {
   // The registry stores Resolved(tracker); a restarted server reads it back through FromProto.
   v1::CreateSessionRequest stored = request;
   *stored.mutable_tracker() = wire::Resolved(request.tracker());
-  core::TrackerConfig reread;
+  core::PipelineConfig reread;
   FUZZ_CHECK(server::CheckCreateSession(stored, &reread).ok());
 }
 

@@ -7,9 +7,9 @@
 #include <string>
 #include <thread>
 
+#include "core/frame_filter.hpp"
 #include "proto/wire/convert.hpp"
 #include "proto/wire/frame_codec.hpp"
-#include "robot_agent/filter_pipeline.hpp"
 #include "robot_agent/frame_source.hpp"
 #include "robot_agent/spool.hpp"
 #include "robot_agent/uplink.hpp"
@@ -120,8 +120,7 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
   uplink_config.session = options.session;
   uplink_config.security = options.security;
   uplink_config.sensor = sensor;
-  uplink_config.tracker.set_method(options.method);
-  if (options.model) uplink_config.tracker.set_model(*options.model);
+  uplink_config.tracker = options.tracker;
   uplink_config.retention = options.retention;
   uplink_config.log = LogLine;
   uplink_config.ack_ledger = &ack_ledger;
@@ -142,7 +141,7 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
   CaptureCounts capture;
   std::string capture_error;  // written by the capture thread before `done`
   std::thread capturer([&] {
-    FilterPipeline filter(options.filter, source.Sensor().noise);
+    core::FrameFilter filter(options.filter, source.Sensor().noise);
     const auto period = options.rate_hz > 0
                             ? std::chrono::duration_cast<Clock::duration>(
                                   std::chrono::duration<double>(1.0 / options.rate_hz))
@@ -156,7 +155,7 @@ int RunAgent(const AgentOptions& options, const std::atomic<bool>& stop_requeste
         capture_error = frame.error;
         break;
       }
-      const FilterResult filtered = filter.Apply(*frame.image);
+      const core::FrameFilterResult filtered = filter.Apply(*frame.image);
       const SpoolAppendResult appended =
           spool.Append(wire::EncodeFrame(filtered.image, /*seq=*/0, /*compress=*/true));
       ++capture.captured;

@@ -3,7 +3,9 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <map>
+#include <sstream>
 #include <vector>
 
 #include "proto/wire/convert.hpp"
@@ -40,6 +42,9 @@ constexpr FlagSpec kFlags[] = {
     {"no-window", nullptr, "keep pixels outside the noise model's valid intensity window"},
     {"no-bias", nullptr, "do not subtract the noise model's range bias"},
     {"method", "M", "default | paper: the session's tracker (default: the server's)"},
+    {"tracker-config", "FILE",
+     "the session's tracker parameters from a JSON file, as `sightline track --config` reads "
+     "(docs/tracker-config.md); instead of --method"},
     {"no-model", nullptr,
      "the session aligns to raw keyframes, without the TSDF map the default tracks against"},
     {"model", nullptr, "frame-to-model even with --method paper"},
@@ -93,7 +98,8 @@ std::string AgentUsage() {
       "usage: sightline-agent --server HOST:PORT --session NAME --source sim|replay:DIR|usb\n"
       "                       [--sensor FILE|PRESET] [--frames N] [--rate HZ|max] [--spool DIR]\n"
       "                       [--spool-max-mb N] [--median XxYxT] [--no-window] [--no-bias]\n"
-      "                       [--method default|paper] [--[no-]model] [--retention "
+      "                       [--method default|paper | --tracker-config FILE] [--[no-]model] "
+      "[--retention "
       "all|keyframes|none]\n"
       "                       [--modulation-mhz F] [--shutter-us N] [--cmr N]   (usb)\n"
       "Captures range frames, filters them (validity window, bias correction, optional median),\n"
@@ -280,19 +286,31 @@ AgentFlagsResult ParseAgentFlags(std::span<const std::string> args, const std::s
   }
   options.filter.validity_window = !values.count("no-window");
   options.filter.bias_correction = !values.count("no-bias");
+  if (values.count("method") && values.count("tracker-config"))
+    return fail("--tracker-config FILE names its own method; --method contradicts it");
   if (values.count("method")) {
     const std::string& method = values["method"];
     if (method == "default")
-      options.method = v1::TRACKING_METHOD_UNSPECIFIED;
+      options.tracker.set_method(v1::TRACKING_METHOD_UNSPECIFIED);
     else if (method == "paper")
-      options.method = v1::TRACKING_METHOD_PAPER;
+      options.tracker.set_method(v1::TRACKING_METHOD_PAPER);
     else
       return fail("--method: expected default or paper, got '" + method + "'");
   }
+  if (values.count("tracker-config")) {
+    const std::string& path = values["tracker-config"];
+    std::ifstream in(path);
+    if (!in) return fail("--tracker-config " + path + ": cannot read it");
+    std::stringstream text;
+    text << in.rdbuf();
+    if (const std::string error = wire::TrackerParametersFromJson(text.str(), &options.tracker);
+        !error.empty())
+      return fail("--tracker-config " + path + ": " + error);
+  }
   if (values.count("model") && values.count("no-model"))
     return fail("--model and --no-model contradict each other");
-  if (values.count("model")) options.model = true;
-  if (values.count("no-model")) options.model = false;
+  if (values.count("model")) options.tracker.set_model(true);
+  if (values.count("no-model")) options.tracker.set_model(false);
   if (values.count("retention")) {
     const std::string& retention = values["retention"];
     if (retention == "all")

@@ -7,8 +7,8 @@
 #include <span>
 #include <string>
 
+#include "core/frame_filter.hpp"
 #include "proto/wire/channel_security.hpp"
-#include "robot_agent/filter_pipeline.hpp"
 #include "robot_agent/usb/dp200_protocol.hpp"
 #include "sightline/v1/types.pb.h"
 
@@ -24,10 +24,11 @@ struct AgentOptions {
   double rate_hz = 0;                 // capture pacing; 0 = as fast as the source gives frames
   std::string spool_dir;              // resolved: --spool or the per-session default
   uint64_t spool_max_bytes = 256ull << 20;
-  FilterConfig filter;
-  v1::TrackingMethod method = v1::TRACKING_METHOD_UNSPECIFIED;
-  std::optional<bool> model;  // --[no-]model: TrackerParameters.model; unset: the method's default
-  usb::Dp200Settings dp200;   // usb: --modulation-mhz, --shutter-us, --cmr
+  core::FrameFilterConfig filter;
+  // --method, or --tracker-config FILE, then --[no-]model: the session's tracker parameters
+  // (unset: the server's default).
+  v1::TrackerParameters tracker;
+  usb::Dp200Settings dp200;  // usb: --modulation-mhz, --shutter-us, --cmr
   v1::FrameRetention retention = v1::FRAME_RETENTION_UNSPECIFIED;  // the server's default: all
   std::string ack_ledger;  // --ack-ledger FILE: one "session epoch seq" line per acked frame
 };

@@ -48,7 +48,7 @@ RequestCheck CheckIngestRequest(const v1::IngestRequest& request) {
 }
 
 RequestCheck CheckCreateSession(const v1::CreateSessionRequest& request,
-                                core::TrackerConfig* tracker) {
+                                core::PipelineConfig* tracker) {
   std::string error = wire::ValidateSessionName(request.name());
   if (error.empty()) error = wire::ValidateSensor(request.sensor());
   core::CameraModel camera;

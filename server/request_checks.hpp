@@ -8,7 +8,7 @@
 #include <optional>
 #include <string>
 
-#include "core/tracker.hpp"
+#include "core/tracking_pipeline.hpp"
 #include "sightline/v1/ingest.pb.h"
 #include "sightline/v1/maps.pb.h"
 #include "sightline/v1/sessions.pb.h"
@@ -38,10 +38,10 @@ RequestCheck CheckGap(const v1::Gap& gap);  // 1 <= from_seq <= to_seq <= kMaxSe
 // The kind is set and its check passes.
 RequestCheck CheckIngestRequest(const v1::IngestRequest& request);
 
-// Sessions.Create: name, sensor, tracker parameters and retention; on success `tracker` holds the
-// configuration the parameters give.
+// Sessions.Create: name, sensor, tracker parameters and retention; on success `tracker` holds
+// the pipeline configuration the parameters give.
 RequestCheck CheckCreateSession(const v1::CreateSessionRequest& request,
-                                core::TrackerConfig* tracker);
+                                core::PipelineConfig* tracker);
 
 // Maps.GetMesh: what a valid request asks for.
 struct MeshQuery {

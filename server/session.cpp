@@ -6,7 +6,6 @@
 #include <cstdlib>
 #include <future>
 
-#include "core/range_meshing.hpp"
 #include "proto/wire/convert.hpp"
 #include "proto/wire/frame_codec.hpp"
 #include "server/map_snapshot_codec.hpp"
@@ -91,7 +90,7 @@ Session::Session(SessionRow row, const SessionCounts& counts, Store* store, Pose
   // is reported by Restore() on the first frame.
   wire::FromProto(row_.sensor.camera(), &camera_);
   wire::FromProto(row_.sensor.noise(), &noise_);
-  wire::FromProto(row_.tracker, camera_, &tracker_config_);
+  wire::FromProto(row_.tracker, camera_, &pipeline_config_);
   stats_.set_frames_registered(counts.frames_registered);
   stats_.set_frames_failed(counts.frames_failed);
   stats_.set_frames_received(counts.frames_registered + counts.frames_failed);
@@ -212,7 +211,8 @@ void Session::Restore() {
   store_->AfterCommitted([&drained](const std::string&) { drained.set_value(); });
   drained.get_future().wait();
   needs_restore_ = false;  // failures reported while draining are covered by this restore
-  tracker_ = std::make_unique<core::Tracker>(camera_, noise_, tracker_config_);
+  pipeline_ = std::make_unique<core::TrackingPipeline>(camera_, noise_, pipeline_config_);
+  core::Tracker* tracker = &pipeline_->tracker();
   SessionCounts counts;
   if (store_->LoadResumeState(row_.id, &row_).empty() &&
       store_->LoadCounts(row_.id, &counts).empty()) {
@@ -242,8 +242,8 @@ void Session::Restore() {
     state = core::TrackerMotionState{};
     state.frames = static_cast<int>(next_frame_index_);
     state.T_world_last.matrix() = record.T_world_sensor;
-    tracker_->Restore(state, core::RangeImage(camera_.width, camera_.height),
-                      core::RangeImage(camera_.width, camera_.height));
+    tracker->Restore(state, core::RangeImage(camera_.width, camera_.height),
+                     core::RangeImage(camera_.width, camera_.height));
     return;
   }
   state.reference_index = static_cast<int>(row_.reference_frame_index);  // its own column
@@ -307,7 +307,7 @@ void Session::Restore() {
   // it fits; a damaged one is said and passed over, every frame fused again).
   MapSnapshotRecord stored_snapshot;
   core::TrackerMapSnapshot snapshot;
-  if (tracker_config_.model && frames_ok) {
+  if (pipeline_config_.tracker.model && frames_ok) {
     std::string snapshot_error = store_->LoadMapSnapshot(row_.id, &stored_snapshot);
     if (snapshot_error.empty() && stored_snapshot.frames > 0) {
       snapshot_error = DecodeMapSnapshot(stored_snapshot.data, &snapshot);
@@ -322,10 +322,10 @@ void Session::Restore() {
                    "frame is fused again\n",
                    row_.name.c_str(), snapshot_error.c_str());
   }
-  const bool needs_history = tracker_config_.model || tracker_config_.recovery;
+  const bool needs_history = pipeline_config_.tracker.model || pipeline_config_.tracker.recovery;
   const auto t0 = std::chrono::steady_clock::now();
   const bool exact =
-      tracker_->Restore(state, reference_image, last_image, frames_ok ? &history : nullptr);
+      tracker->Restore(state, reference_image, last_image, frames_ok ? &history : nullptr);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (needs_history && frames_ok && exact && state.rebuilt_at > 0) {
@@ -333,18 +333,19 @@ void Session::Restore() {
                  "sightline-server: session '%s': tracker restored from frames %d-%d in %.1f s "
                  "(%s from frame %d on, where an earlier restart rebuilt it from two frames)\n",
                  row_.name.c_str(), state.rebuilt_at, state.frames - 1, seconds,
-                 tracker_config_.model ? "map fused again" : "keyframes rebuilt", state.rebuilt_at);
-  } else if (needs_history && frames_ok && exact && tracker_->restored_from_snapshot() > 0) {
+                 pipeline_config_.tracker.model ? "map fused again" : "keyframes rebuilt",
+                 state.rebuilt_at);
+  } else if (needs_history && frames_ok && exact && tracker->restored_from_snapshot() > 0) {
     std::fprintf(stderr,
                  "sightline-server: session '%s': tracker restored from its map snapshot of "
                  "frames 0-%d and the %d frames since in %.1f s\n",
-                 row_.name.c_str(), tracker_->restored_from_snapshot() - 1,
-                 state.frames - tracker_->restored_from_snapshot(), seconds);
+                 row_.name.c_str(), tracker->restored_from_snapshot() - 1,
+                 state.frames - tracker->restored_from_snapshot(), seconds);
   } else if (needs_history && frames_ok && exact) {
     std::fprintf(stderr,
                  "sightline-server: session '%s': tracker restored from %d frames in %.1f s%s\n",
                  row_.name.c_str(), state.frames, seconds,
-                 tracker_config_.model ? " (map fused again)" : "");
+                 pipeline_config_.tracker.model ? " (map fused again)" : "");
   } else if (needs_history && frames_ok) {
     std::fprintf(
         stderr,
@@ -352,7 +353,7 @@ void Session::Restore() {
         "(%s); %s\n",
         row_.name.c_str(),
         history_error.empty() ? "it does not lead to the stored state" : history_error.c_str(),
-        tracker_config_.model
+        pipeline_config_.tracker.model
             ? "the map restarts from the reference and the newest frame, so the poses "
               "continue close to, not exactly as, an uninterrupted run's"
             : "recovery restarts from the current keyframe alone");
@@ -464,7 +465,8 @@ void Session::ProcessDuplicate(IngestItem& item, const FrameRecord& stored) {
 
 void Session::ProcessFrame(IngestItem& item) {
   const auto t0 = std::chrono::steady_clock::now();
-  const core::TrackedFrame tracked = tracker_->Track(item.image);
+  const core::TrackingPipeline::Step step = pipeline_->Track(item.image);
+  const core::TrackedFrame& tracked = step.frame;
   const double icp_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   const int64_t frame_index = next_frame_index_++;
@@ -475,15 +477,11 @@ void Session::ProcessFrame(IngestItem& item) {
   commit.frame_index = frame_index;
   commit.pose = wire::ToPose(tracked, item.epoch, commit.frame.seq, icp_ms, true);
   commit.T_world_sensor = tracked.T_world_sensor.matrix();
-  const v1::TrackerParameters& p = row_.tracker;
-  const bool meshable = tracked.tracked && (!tracker_config_.keyframes || tracked.keyframe);
-  if (meshable && keyframes_since_mesh_++ % std::max<uint32_t>(1, p.mesh_every()) == 0) {
-    const core::TriangleMesh mesh =
-        core::MeshRangeImageInWorld(item.image, camera_, noise_, tracked.T_world_sensor,
-                                    static_cast<int>(p.mesh_width()), tracker_config_.surface);
+  if (step.mesh_due) {
+    const core::TriangleMesh mesh = pipeline_->Mesh(item.image, tracked.T_world_sensor);
     if (!mesh.triangles.empty()) commit.mesh = ToPiece(mesh);
   }
-  const core::TrackerMotionState state = tracker_->MotionState();
+  const core::TrackerMotionState state = pipeline_->tracker().MotionState();
   commit.tracker_state = SaveMotionState(state);
   const int64_t previous_reference = reference_frame_index_;
   // The newest keyframe, or the frame before one that fell back to it (frame indices are the
@@ -547,13 +545,13 @@ void Session::ProcessFrame(IngestItem& item) {
   });
   // After the frame's own commit in the store's queue, so a snapshot never covers a frame that
   // is not stored.
-  if (map_snapshot_every_ > 0 && tracker_config_.model &&
+  if (map_snapshot_every_ > 0 && pipeline_config_.tracker.model &&
       (frame_index + 1) % map_snapshot_every_ == 0)
     SubmitMapSnapshot();
 }
 
 void Session::SubmitMapSnapshot() {
-  std::optional<core::TrackerMapSnapshot> snapshot = tracker_->MapSnapshot();
+  std::optional<core::TrackerMapSnapshot> snapshot = pipeline_->tracker().MapSnapshot();
   if (!snapshot) return;  // no map, or one rebuilt from two frames (Tracker::MapSnapshot)
   MapSnapshotRecord record;
   record.session_id = row_.id;

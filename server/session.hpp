@@ -15,7 +15,7 @@
 #include <thread>
 #include <vector>
 
-#include "core/tracker.hpp"
+#include "core/tracking_pipeline.hpp"
 #include "server/pose_hub.hpp"
 #include "server/store.hpp"
 #include "sightline/v1/ingest.pb.h"
@@ -104,13 +104,12 @@ class Session {
   // Worker-thread state.
   core::CameraModel camera_;
   core::NoiseModel noise_;
-  core::TrackerConfig tracker_config_;
-  std::unique_ptr<core::Tracker> tracker_;
+  core::PipelineConfig pipeline_config_;
+  std::unique_ptr<core::TrackingPipeline> pipeline_;
   std::map<uint64_t, uint64_t> accepted_through_;  // per epoch: highest seq taken into the pipeline
   int64_t next_frame_index_ = 0;
   int64_t reference_frame_index_ = -1;
   bool last_was_keyframe_ = false;
-  int keyframes_since_mesh_ = 0;
   struct Recent {
     FrameRecord record;
     v1::Pose pose;

@@ -68,7 +68,7 @@ std::vector<SessionRegistry::Quarantined> SessionRegistry::quarantined() const {
 
 RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request,
                                        const std::string& tenant, const std::string& owner) {
-  core::TrackerConfig config;
+  core::PipelineConfig config;
   if (const RequestCheck check = CheckCreateSession(request, &config); !check.ok())
     return {check.code, check.message, nullptr};
 

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <limits>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -19,141 +20,106 @@
 #include "core/map_refinement.hpp"
 #include "core/median_filter.hpp"
 #include "core/ply_writer.hpp"
-#include "core/range_correction.hpp"
-#include "core/range_meshing.hpp"
-#include "core/tracker.hpp"
+#include "core/tracking_pipeline.hpp"
 #include "core/trajectory_metrics.hpp"
 #include "core/tum_format.hpp"
 #include "io/dataset.hpp"
 #include "io/sensor_file.hpp"
+#include "proto/wire/tracker_parameters.hpp"
 
 namespace sightline::cli {
 namespace {
 
 constexpr FlagSpec kTrackFlags[] = {
     {"o", "FILE", "output TUM trajectory (required)"},
-    {"mesh", "FILE", "also write a PLY mesh map of every --mesh-every'th tracked frame"},
-    {"mesh-every", "N", "mesh every N-th tracked frame (default 5)"},
-    {"mesh-width", "W",
-     "mesh each frame halved until at most W pixels wide (default 160; "
-     "0 = full resolution)"},
+    {"mesh", "FILE",
+     "also write a PLY mesh map: the mesh policy's frames (every keyframe by default; the "
+     "config's mesh_every and mesh_width)"},
     {"ascii-ply", "", "write the mesh as ASCII PLY (default binary little-endian)"},
     {"sensor", "FILE|NAME",
      "sensor.json path or preset (tum | 7scenes; a preset takes DATASET_DIR/camera-intrinsics.txt "
      "when there is one); default DATASET_DIR's sensor.json"},
     {"method", "M",
-     "default | paper: the measured best tracker (pyramid 3, motion prior, keyframes, inv-var, "
-     "huber, degeneracy freeze, recovery, continued unconverged alignments, wide starts, "
-     "frame-to-model, a budget of 19200 sensor "
-     "pixels, at most 320 px wide) or the paper's (1 level, previous pose, previous frame, "
-     "inv-sigma, every pixel); the flags below change either"},
-    {"weighting", "W", "none | inv-sigma | inv-var"},
-    {"kernel", "K", "robust kernel on top of the weights: none | huber | tukey | cauchy"},
-    {"kernel-scale", "S", "kernel threshold in noise sigmas of each pixel (default 3)"},
-    {"incidence-sigma", "C|auto",
-     "a pair's sigma is the range sigma times the |cos| of the angle between its normal and "
-     "line of sight, at least C (0.05-1; 1 = the range sigma as it is); auto (the default) = "
-     "cos 80 deg (the steepest surface kept) for depth-only noise models (tum, 7scenes: a depth "
-     "camera's axial noise), 1 for intensity (time-of-flight) models, whose simulated runs "
-     "tracked worse with it; the paper's variant: 1"},
-    {"aligned-normals", "PX|auto",
-     "tangent baseline of the normals a new frame's errors are measured along at the finest "
-     "level: auto (the default) = per frame, the narrowest up to the scenes' whose normals' "
-     "noise, judged from the frame's pixel-to-pixel range noise, stays within 0.1 rad (3 px "
-     "for 7-Scenes' Kinect frames at 320 px, the scenes' for the DP200); PX = that many "
-     "pixels; 0 = the scenes' width / 32 (the paper's variant)"},
+     "default | paper: the measured best tracker (coarse-to-fine, motion prior, keyframes, "
+     "loss recovery, frame-to-model; docs/tracker-config.md) or the paper's (one level, "
+     "previous pose, previous frame, every pixel)"},
+    {"config", "FILE",
+     "every tracker parameter from a JSON file, the schema a server session stores "
+     "(TrackerParameters; docs/tracker-config.md): parameters it leaves out are its method's. "
+     "Instead of --method"},
+    {"print-config", "",
+     "print the tracker parameters this run would use as such a file (--method or --config "
+     "applied) and exit; DATASET_DIR may then be left out"},
+    {"model", "", "frame-to-model: track against a TSDF map (the default's choice)"},
+    {"no-model", "", "no map: align to raw keyframes (the paper: to raw frames)"},
     {"median", "XxYxT", "spatio-temporal median filter, odd sizes, e.g. 3x3x3 (default off)"},
-    {"pyramid", "L", "coarse-to-fine levels, 1 = full resolution only as the paper"},
-    {"max-width", "W", "track the image halved until at most W px wide (0 = full resolution)"},
-    {"motion-prior", "", "start each frame at a constant-velocity prediction"},
-    {"no-motion-prior", "", "start each frame at the previous pose (the paper)"},
-    {"keyframes", "", "align to the last keyframe instead of the previous frame"},
-    {"no-keyframes", "", "align to the previous frame (the paper)"},
-    {"keyframe-distance", "M",
-     "new keyframe after moving this far from the last, m (default 0.15)"},
-    {"keyframe-angle", "DEG", "or after turning this much, degrees (default 8.6 = 0.15 rad)"},
-    {"freeze-degenerate", "", "directions the geometry does not constrain keep the prior"},
-    {"no-freeze-degenerate", "", "solve all six directions (the paper)"},
-    {"recovery", "", "detect tracking loss and re-align to recent keyframes"},
-    {"no-recovery", "", "accept any converged ICP (the paper)"},
-    {"continue-unconverged", "",
-     "an alignment that ran out of iterations with healthy pairs is continued once before the "
-     "frame counts as lost"},
-    {"no-continue-unconverged", "", "such a frame goes straight to recovery (or fails)"},
-    {"wide-starts", "",
-     "when no motion is known yet or a frame pairs under half its samples, align it again from "
-     "starts 10 and 20 cm along and 0.15 and 0.3 rad about each axis and keep the one that pairs "
-     "clearly more"},
-    {"no-wide-starts", "", "one alignment from the start pose (the paper)"},
-    {"model", "",
-     "frame-to-model: fuse tracked frames into a TSDF map and align to the map rendered at the "
-     "reference pose (the default, except with --method paper)"},
-    {"no-model", "", "align to raw keyframes, without a map (the paper: to raw frames)"},
-    {"voxel", "M", "the map's voxel size, m (default 0.015)"},
-    {"truncation", "M", "the map's truncation distance, m (default 0.06)"},
-    {"stride", "N", "use every N-th model pixel in u and v (default 1)"},
-    {"max-samples", "N",
-     "the ICP's sample budget in sensor pixels: the stride widens until the finest level uses "
-     "at most ~N, a pixel of a frame halved for --max-width counting as the 4 it averages "
-     "(0 = every pixel). The default's 19200: every pixel of 160x120, 4800 of 640x480 tracked "
-     "at 320x240"},
     {"max-frames", "N", "track only the first N frames (default all)"},
     {"strict", "",
      "stop at the first frame that cannot be read (default: skip it with a warning and go on)"},
     {"refine", "N",
      "after tracking, N passes of refinement against the map of all frames: each fuses every "
      "tracked frame at its current pose into a fresh map and re-aligns each frame to it "
-     "(default 0 = off; 6 was best on 7-Scenes, while on 64x64 simulated runs passes after "
-     "the first can make it worse). Keeps every frame at the tracked width in memory "
+     "(default 0 = off). Keeps every frame at the tracked width in memory "
      "(~0.3 MB per 320x240 frame, twice that with intensity)"},
-    {"stats-json", "FILE", "also write a JSON summary: counts, ms/frame (median, p95), per frame"},
+    {"stats-json", "FILE",
+     "also write a JSON summary: counts, ms/frame (median, p95, max), per frame"},
     {"threads", "N",
      "1 | 2: with 2, the next frame is corrected, filtered and prepared on a second thread while "
-     "this one registers, and --model fuses each frame into the map while the next registers "
-     "and renders each keyframe's reference on both threads (the same results; default 1)"},
+     "this one registers, and the map fuses each frame while the next registers (the same "
+     "results; default 1)"},
 };
 
 void PrintTrackUsage(std::FILE* out) {
   std::fprintf(
       out,
-      "usage: sightline track DATASET_DIR -o TRAJECTORY.tum [--mesh MAP.ply] "
-      "[--mesh-every N] [--mesh-width W] [--ascii-ply]\n"
-      "                       [--sensor FILE|tum|7scenes] [--method default|paper] "
-      "[--weighting none|inv-sigma|inv-var]\n"
-      "                       [--kernel none|huber|tukey|cauchy] [--kernel-scale S] "
-      "[--incidence-sigma C|auto] [--aligned-normals PX|auto] "
-      "[--median XxYxT] [--pyramid L] [--max-width W]\n"
-      "                       [--[no-]motion-prior] [--[no-]keyframes] "
-      "[--[no-]freeze-degenerate] [--[no-]recovery] [--[no-]continue-unconverged]\n"
-      "                       [--[no-]wide-starts] "
-      "[--keyframe-distance M] [--keyframe-angle DEG] [--[no-]model] "
-      "[--voxel M] [--truncation M]\n"
-      "                       [--stride N] [--max-samples N] [--max-frames N] [--strict] "
-      "[--threads 1|2] "
-      "[--refine N] [--stats-json FILE]\n"
+      "usage: sightline track DATASET_DIR -o TRAJECTORY.tum [--mesh MAP.ply] [--ascii-ply]\n"
+      "                       [--sensor FILE|tum|7scenes] [--method default|paper | --config "
+      "FILE] [--print-config]\n"
+      "                       [--[no-]model] [--median XxYxT] [--max-frames N] [--strict] "
+      "[--threads 1|2] [--refine N] [--stats-json FILE]\n"
       "Tracks a dataset folder (depth.txt + 16-bit PNGs, optional intensity.txt, "
       "groundtruth.txt, sensor.json,\ncamera-intrinsics.txt; or 7-Scenes' frame-NNNNNN.depth.png "
-      "+ .pose.txt) with line-of-sight ICP: per frame range\n"
-      "correction (validity window + bias, intensity noise models\nonly), the "
-      "optional median filter, then registration (and with --refine N, N passes against the "
-      "map of all\nframes). With ground truth "
-      "the output\nstarts at ground truth's first pose and ATE/RPE are printed.\n\n%s",
+      "+ .pose.txt) with line-of-sight ICP, the steps a\nserver session runs: per frame range "
+      "correction (validity window + bias, intensity noise models only), the\noptional median "
+      "filter, registration and the mesh policy (and with --refine N, N passes against the map "
+      "of\nall frames). With ground truth the output starts at ground truth's first pose and "
+      "ATE/RPE are printed.\n\n%s",
       FormatFlagHelp(kTrackFlags).c_str());
 }
 
-std::optional<core::Weighting> ParseWeighting(std::string_view text) {
-  if (text == "none") return core::Weighting::kNone;
-  if (text == "inv-sigma") return core::Weighting::kInverseSigma;
-  if (text == "inv-var") return core::Weighting::kInverseVariance;
-  return std::nullopt;
+// A parameter error, with the file it came from.
+std::string ConfigError(const ParsedFlags& flags, const std::string& error) {
+  return flags.Has("config") ? "--config " + flags.values.find("config")->second + ": " + error
+                             : error;
 }
 
-std::optional<core::RobustKernel> ParseKernel(std::string_view text) {
-  if (text == "none") return core::RobustKernel::kNone;
-  if (text == "huber") return core::RobustKernel::kHuber;
-  if (text == "tukey") return core::RobustKernel::kTukey;
-  if (text == "cauchy") return core::RobustKernel::kCauchy;
-  return std::nullopt;
+// The tracker parameters the flags ask for (--method or --config, then --[no-]model); empty
+// when usable, else what is wrong.
+std::string TrackerParametersOf(const ParsedFlags& flags, v1::TrackerParameters* out) {
+  v1::TrackerParameters parameters;
+  if (flags.Has("config")) {
+    if (flags.Has("method")) return "--config FILE names its own method; --method contradicts it";
+    const std::string& path = flags.values.find("config")->second;
+    std::ifstream in(path);
+    if (!in) return "--config " + path + ": cannot read it";
+    std::stringstream text;
+    text << in.rdbuf();
+    const std::string error = wire::TrackerParametersFromJson(text.str(), &parameters);
+    if (!error.empty()) return "--config " + path + ": " + error;
+  } else {
+    const std::string method =
+        flags.Has("method") ? flags.values.find("method")->second : "default";
+    if (method != "default" && method != "paper")
+      return "--method: expected default | paper, got '" + method + "'";
+    parameters.set_method(method == "paper" ? v1::TRACKING_METHOD_PAPER
+                                            : v1::TRACKING_METHOD_UNSPECIFIED);
+  }
+  if (flags.Has("model") && flags.Has("no-model"))
+    return "--model and --no-model contradict each other";
+  if (flags.Has("model")) parameters.set_model(true);
+  if (flags.Has("no-model")) parameters.set_model(false);
+  *out = parameters;
+  return "";
 }
 
 // Ground truth's pose nearest in time to t_s (the trajectory is sorted; non-empty).
@@ -262,6 +228,18 @@ int RunTrack(std::span<const std::string> args) {
   }
   const CommandErrors report{"track"};
   if (!flags.ok()) return report.Usage(flags.error);
+  v1::TrackerParameters parameters;
+  if (const std::string error = TrackerParametersOf(flags, &parameters); !error.empty())
+    return report.Usage(error);
+  if (flags.Has("print-config")) {
+    if (flags.positional.size() > 1) return report.Usage("--print-config takes no DATASET_DIR");
+    core::PipelineConfig config;
+    if (const std::string error = wire::FromProto(parameters, core::CameraModel{}, &config);
+        !error.empty())
+      return report.Usage(ConfigError(flags, error));
+    std::printf("%s\n", wire::TrackerParametersToJson(wire::ToProto(config)).c_str());
+    return kExitOk;
+  }
   if (flags.positional.size() != 1)
     return report.Usage("expected one DATASET_DIR, got " + std::to_string(flags.positional.size()) +
                         " arguments (see --help)");
@@ -269,100 +247,15 @@ int RunTrack(std::span<const std::string> args) {
   const std::string& dataset_dir = flags.positional[0];
   const std::string& trajectory_path = flags.values.find("o")->second;
   const std::string mesh_path = flags.Has("mesh") ? flags.values.find("mesh")->second : "";
-
-  const std::string method = flags.Has("method") ? flags.values.find("method")->second : "default";
-  if (method != "default" && method != "paper")
-    return report.Usage("--method: expected default | paper, got '" + method + "'");
-  core::TrackerConfig config =
-      method == "paper" ? core::PaperTrackerConfig() : core::DefaultTrackerConfig();
-  int mesh_every = 5, mesh_width = 160, max_frames = 0, threads = 1, refine_passes = 0;
-  for (const std::string& error :
-       {GetInt(flags, "mesh-every", 5, 1, kNoMax, &mesh_every),
-        GetInt(flags, "mesh-width", 160, 0, kNoMax, &mesh_width),
-        GetInt(flags, "pyramid", config.pyramid_levels, 1, 8, &config.pyramid_levels),
-        GetInt(flags, "max-width", config.max_width_px, 0, kNoMax, &config.max_width_px),
-        GetInt(flags, "stride", config.icp.model_stride, 1, kNoMax, &config.icp.model_stride),
-        GetInt(flags, "max-frames", 0, 1, kNoMax, &max_frames),
-        GetInt(flags, "max-samples", config.icp.max_samples, 0, kNoMax, &config.icp.max_samples),
-        GetInt(flags, "threads", 1, 1, 2, &threads),
-        GetInt(flags, "refine", 0, 0, 100, &refine_passes)})
+  const std::string method = parameters.method() == v1::TRACKING_METHOD_PAPER    ? "paper"
+                             : parameters.method() == v1::TRACKING_METHOD_CUSTOM ? "custom"
+                                                                                 : "default";
+  int max_frames = 0, threads = 1, refine_passes = 0;
+  for (const std::string& error : {GetInt(flags, "max-frames", 0, 1, kNoMax, &max_frames),
+                                   GetInt(flags, "threads", 1, 1, 2, &threads),
+                                   GetInt(flags, "refine", 0, 0, 100, &refine_passes)})
     if (!error.empty()) return report.Usage(error);
-  for (const auto& [name, field] :
-       {std::pair{"motion-prior", &config.constant_velocity},
-        std::pair{"keyframes", &config.keyframes},
-        std::pair{"freeze-degenerate", &config.icp.freeze_degenerate},
-        std::pair{"recovery", &config.recovery},
-        std::pair{"continue-unconverged", &config.continue_unconverged},
-        std::pair{"wide-starts", &config.wide_starts}, std::pair{"model", &config.model}}) {
-    const std::string off = std::string("no-") + name;
-    if (flags.Has(name) && flags.Has(off))
-      return report.Usage(std::string("--") + name + " and --" + off + " contradict each other");
-    if (flags.Has(name)) *field = true;
-    if (flags.Has(off)) *field = false;
-  }
-  if (flags.Has("kernel")) {
-    const std::string& text = flags.values.find("kernel")->second;
-    const std::optional<core::RobustKernel> kernel = ParseKernel(text);
-    if (!kernel)
-      return report.Usage("--kernel: expected none | huber | tukey | cauchy, got '" + text + "'");
-    config.icp.kernel = *kernel;
-  }
-  const FlagNumber keyframe_m =
-      GetDouble(flags, "keyframe-distance", config.keyframe_translation_m);
-  const FlagNumber keyframe_deg =
-      GetDouble(flags, "keyframe-angle", config.keyframe_rotation_rad * 180 / M_PI);
-  for (const FlagNumber* n : {&keyframe_m, &keyframe_deg})
-    if (!n->ok()) return report.Usage(n->error);
-  if (!(keyframe_m.value > 0) || !(keyframe_deg.value > 0))
-    return report.Usage("--keyframe-distance and --keyframe-angle must be positive");
-  config.keyframe_translation_m = keyframe_m.value;
-  config.keyframe_rotation_rad = keyframe_deg.value * M_PI / 180;
-  if ((flags.Has("voxel") || flags.Has("truncation")) && !config.model)
-    return report.Usage("--voxel and --truncation set the map of --model, which is off here");
-  const FlagNumber voxel_m = GetDouble(flags, "voxel", config.tsdf.voxel_m);
-  const FlagNumber truncation_m = GetDouble(flags, "truncation", config.tsdf.truncation_m);
-  for (const FlagNumber* n : {&voxel_m, &truncation_m})
-    if (!n->ok()) return report.Usage(n->error);
-  if (!(voxel_m.value >= 0.002 && voxel_m.value <= 0.5))
-    return report.Usage("--voxel must be within 0.002-0.5 m");
-  if (!(truncation_m.value >= 2 * voxel_m.value && truncation_m.value <= 2))
-    return report.Usage("--truncation must be at least twice --voxel and at most 2 m");
-  config.tsdf.voxel_m = voxel_m.value;
-  config.tsdf.truncation_m = truncation_m.value;
-  const FlagNumber kernel_scale = GetDouble(flags, "kernel-scale", config.icp.kernel_scale_sigmas);
-  if (!kernel_scale.ok()) return report.Usage(kernel_scale.error);
-  if (!(kernel_scale.value > 0)) return report.Usage("--kernel-scale must be positive");
-  config.icp.kernel_scale_sigmas = kernel_scale.value;
-  if (flags.Has("aligned-normals")) {
-    const std::string& text = flags.values.find("aligned-normals")->second;
-    if (text == "auto") {
-      config.aligned_normal_radius_px = core::kAlignedNormalsFromNoise;
-    } else {
-      const std::string error =
-          GetInt(flags, "aligned-normals", 0, 0, 64, &config.aligned_normal_radius_px);
-      if (!error.empty()) return report.Usage(error + " (or auto)");
-    }
-  }
-  if (flags.Has("incidence-sigma")) {
-    if (flags.values.find("incidence-sigma")->second == "auto") {
-      config.incidence_sigma_from_noise = true;
-    } else {
-      const FlagNumber incidence = GetDouble(flags, "incidence-sigma", 1);
-      if (!incidence.ok()) return report.Usage(incidence.error + " (or auto)");
-      if (!(incidence.value >= 0.05 && incidence.value <= 1))
-        return report.Usage("--incidence-sigma must be within 0.05-1 (or auto)");
-      config.incidence_sigma_from_noise = false;
-      config.icp.min_incidence_cos = incidence.value;
-    }
-  }
-  if (flags.Has("weighting")) {
-    const std::string& text = flags.values.find("weighting")->second;
-    const std::optional<core::Weighting> weighting = ParseWeighting(text);
-    if (!weighting)
-      return report.Usage("--weighting: expected none | inv-sigma | inv-var, got '" + text + "'");
-    config.icp.weighting = *weighting;
-  }
-  std::optional<core::SpatioTemporalMedianFilter> median;
+  core::FrameFilterConfig filter;
   if (flags.Has("median")) {
     const std::string& text = flags.values.find("median")->second;
     const std::optional<core::MedianConfig> median_config = core::ParseMedianConfig(text);
@@ -370,7 +263,7 @@ int RunTrack(std::span<const std::string> args) {
       return report.Usage("--median: expected XxYxT (three positive integers), got '" + text + "'");
     const std::string invalid = median_config->Validate();
     if (!invalid.empty()) return report.Usage("--median " + text + ": " + invalid);
-    median.emplace(*median_config);
+    filter.median = *median_config;
   }
 
   io::DatasetOpenResult opened = io::OpenDataset(
@@ -379,6 +272,12 @@ int RunTrack(std::span<const std::string> args) {
   for (const std::string& note : opened.notes) std::fprintf(stderr, "track: %s\n", note.c_str());
   const io::DatasetReader& reader = *opened.reader;
   const io::SensorDescription& sensor_used = reader.Sensor();
+  core::PipelineConfig pipeline_config;
+  if (const std::string error = wire::FromProto(parameters, sensor_used.camera, &pipeline_config);
+      !error.empty())
+    return report.Usage(ConfigError(flags, error));
+  pipeline_config.filter = filter;
+  const core::TrackerConfig& config = pipeline_config.tracker;
   const int frames =
       max_frames > 0 ? std::min(max_frames, reader.FrameCount()) : reader.FrameCount();
   if (frames == 0) return report.Failure(dataset_dir + ": no frames in depth.txt");
@@ -389,11 +288,12 @@ int RunTrack(std::span<const std::string> args) {
   Eigen::Isometry3d T_world_first = Eigen::Isometry3d::Identity();
   const bool strict = flags.Has("strict");
 
-  core::Tracker tracker(sensor_used.camera, sensor_used.noise, config);
+  core::TrackingPipeline pipeline(sensor_used.camera, sensor_used.noise, pipeline_config);
+  core::Tracker& tracker = pipeline.tracker();
   tracker.FuseInBackground(threads == 2);
   if (tracker.levels() < config.pyramid_levels)
     std::fprintf(stderr,
-                 "track: --pyramid %d: using %d level(s), the coarsest of 32x24 px or more\n",
+                 "track: pyramid_levels %d: using %d level(s), the coarsest of 32x24 px or more\n",
                  config.pyramid_levels, tracker.levels());
   core::Trajectory estimate;
   estimate.reserve(frames);
@@ -412,11 +312,11 @@ int RunTrack(std::span<const std::string> args) {
   std::vector<FrameStats> per_frame;
   per_frame.reserve(frames);
   const int progress_every = std::max(1, frames / 10);
-  FramePipeline pipeline(reader, frames, sensor_used.noise, std::move(median), tracker,
-                         /*background=*/threads == 2);
+  FramePipeline frames_in(reader, frames, sensor_used.noise, pipeline_config.filter, tracker,
+                          /*background=*/threads == 2);
   const auto run_start = std::chrono::steady_clock::now();
   for (int i = 0; i < frames; ++i) {
-    std::optional<PipelineFrame> next = pipeline.Next();
+    std::optional<PipelineFrame> next = frames_in.Next();
     if (!next) return report.Failure("frame " + std::to_string(i) + " missing (nothing written)");
     if (!next->error.empty()) {
       const std::string where = "frame " + std::to_string(i) + " of " + std::to_string(frames);
@@ -433,7 +333,8 @@ int RunTrack(std::span<const std::string> args) {
     // Per frame: correction, filter and preparation (on whichever thread) plus registration.
     const auto start = std::chrono::steady_clock::now();
     const double cpu_start_ms = ThreadCpuMs();
-    const core::TrackedFrame frame = tracker.Track(std::move(next->prepared));
+    const core::TrackingPipeline::Step step = pipeline.Track(std::move(next->prepared));
+    const core::TrackedFrame& frame = step.frame;
     const double frame_ms = next->prepare_ms + MsSince(start);
     const double frame_cpu_ms = next->prepare_cpu_ms + ThreadCpuMs() - cpu_start_ms;
     track_ms += frame_ms;
@@ -457,12 +358,10 @@ int RunTrack(std::span<const std::string> args) {
     }
     const Eigen::Isometry3d T_world_sensor = T_world_first * frame.T_world_sensor;
     estimate.push_back({reader.TimestampsS()[i], T_world_sensor});
-    if (!mesh_path.empty() && frame.tracked && (tracked - 1) % mesh_every == 0) {
+    if (!mesh_path.empty() && step.mesh_due) {
       // With --refine the pose is not final yet: meshed in the sensor frame, placed later.
-      core::TriangleMesh piece = core::MeshRangeImageInWorld(
-          image, sensor_used.camera, sensor_used.noise,
-          refine_passes > 0 ? Eigen::Isometry3d::Identity() : T_world_sensor, mesh_width,
-          config.surface);
+      core::TriangleMesh piece =
+          pipeline.Mesh(image, refine_passes > 0 ? Eigen::Isometry3d::Identity() : T_world_sensor);
       if (refine_passes > 0)
         sensor_meshes.emplace_back(static_cast<int>(estimate.size()) - 1, std::move(piece));
       else

@@ -3,19 +3,13 @@
 #include <chrono>
 
 #include "clients/cli/thread_clock.hpp"
-#include "core/range_correction.hpp"
 
 namespace sightline::cli {
 
 FramePipeline::FramePipeline(const io::DatasetReader& reader, int frames,
-                             const core::NoiseModel& noise,
-                             std::optional<core::SpatioTemporalMedianFilter> median,
+                             const core::NoiseModel& noise, const core::FrameFilterConfig& filter,
                              const core::Tracker& tracker, bool background)
-    : reader_(reader),
-      frames_(frames),
-      noise_(noise),
-      median_(std::move(median)),
-      tracker_(tracker) {
+    : reader_(reader), frames_(frames), filter_(filter, noise), tracker_(tracker) {
   if (background) worker_ = std::thread([this] { RunBackground(); });
 }
 
@@ -38,8 +32,7 @@ PipelineFrame FramePipeline::Produce(int index) {
   }
   const auto start = std::chrono::steady_clock::now();
   const double cpu_start_ms = ThreadCpuMs();
-  out.image = core::CorrectRange(loaded.image, noise_).image;
-  if (median_) out.image = median_->Push(out.image);
+  out.image = filter_.Apply(loaded.image).image;
   out.prepared = tracker_.Prepare(out.image);
   out.prepare_ms = MsSince(start);
   out.prepare_cpu_ms = ThreadCpuMs() - cpu_start_ms;

@@ -1,6 +1,7 @@
 #pragma once
-// The per-frame work of `sightline track` before registration: load a dataset frame, correct its
-// range (paper §2.2), median-filter it (§2.3, optional) and prepare it for the tracker
+// The per-frame work of `sightline track` before registration: load a dataset frame, filter it
+// (core::FrameFilter: range correction, paper §2.2, and the optional median, §2.3, as the agent
+// does on the robot) and prepare it for the tracker
 // (core::Tracker::Prepare: pyramid, normals, sigma). Frames come out in order. With
 // `background`, this runs on a second thread one frame ahead of the caller, so that preparing
 // frame i+1 overlaps registering frame i (the second core); every step is a pure function of the
@@ -12,14 +13,14 @@
 #include <string>
 #include <thread>
 
-#include "core/median_filter.hpp"
+#include "core/frame_filter.hpp"
 #include "core/tracker.hpp"
 #include "io/dataset.hpp"
 
 namespace sightline::cli {
 
 struct PipelineFrame {
-  core::RangeImage image;  // range-corrected (and filtered): what is meshed
+  core::RangeImage image;  // filtered: what is meshed
   core::PreparedFrame prepared;
   double prepare_ms = 0;      // wall time of correction, filter and preparation (loading excluded)
   double prepare_cpu_ms = 0;  // the preparing thread's CPU time for it
@@ -29,8 +30,8 @@ struct PipelineFrame {
 class FramePipeline {
  public:
   FramePipeline(const io::DatasetReader& reader, int frames, const core::NoiseModel& noise,
-                std::optional<core::SpatioTemporalMedianFilter> median,
-                const core::Tracker& tracker, bool background);
+                const core::FrameFilterConfig& filter, const core::Tracker& tracker,
+                bool background);
   ~FramePipeline();
   FramePipeline(const FramePipeline&) = delete;
   FramePipeline& operator=(const FramePipeline&) = delete;
@@ -46,8 +47,7 @@ class FramePipeline {
   static constexpr size_t kAhead = 2;  // frames prepared ahead at most (each up to ~10 MB)
   const io::DatasetReader& reader_;
   const int frames_;
-  const core::NoiseModel& noise_;
-  std::optional<core::SpatioTemporalMedianFilter> median_;
+  core::FrameFilter filter_;
   const core::Tracker& tracker_;
   int next_ = 0;  // foreground: the next frame to produce
   // Background only.

@@ -5,6 +5,7 @@
 #include "core/camera_model.hpp"
 #include "core/noise_model.hpp"
 #include "core/tracker.hpp"
+#include "proto/wire/tracker_parameters.hpp"
 #include "sightline/v1/types.pb.h"
 
 namespace sightline::wire {
@@ -16,16 +17,6 @@ v1::NoiseModel ToProto(const core::NoiseModel& noise);
 std::string FromProto(const v1::Camera& in, core::CameraModel* out);
 std::string FromProto(const v1::NoiseModel& in, core::NoiseModel* out);
 std::string ValidateSensor(const v1::SensorDescription& sensor);
-
-// The tracker configuration a session's parameters ask for, for a sensor of `camera` size.
-// TRACKING_METHOD_UNSPECIFIED gives the service default (DefaultTrackerParameters); PAPER the
-// paper's tracker. A legacy max_samples (sample_budget 0) keeps its per-tracked-level meaning.
-std::string FromProto(const v1::TrackerParameters& in, const core::CameraModel& camera,
-                      core::TrackerConfig* out);
-// The service default, spelled out (what a session with method UNSPECIFIED runs).
-v1::TrackerParameters DefaultTrackerParameters();
-// The same parameters with every default made explicit, as stored and reported.
-v1::TrackerParameters Resolved(const v1::TrackerParameters& in);
 
 // A tracked frame as a pose message (information matrix included when asked).
 v1::Pose ToPose(const core::TrackedFrame& frame, uint64_t epoch, uint64_t seq, double icp_ms,

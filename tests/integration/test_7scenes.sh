@@ -15,11 +15,10 @@ trap 'rm -rf "$tmp"' EXIT
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-# The default tracker (its pyramid and sample budget spelled out): ~3 ms/frame tracking on one
-# core (docs/benchmarks.md); the map at --mesh-width 160 is ~1 M vertices.
-echo "== track 7-Scenes redkitchen (300 frames) --sensor 7scenes --pyramid 3 --max-samples 19200"
-"$SL" track "$DATA" --sensor 7scenes -o "$tmp/t.tum" --pyramid 3 --max-samples 19200 \
-  --mesh "$tmp/map.ply" 2>"$tmp/track.err" | tee "$tmp/track.out"
+# The default tracker: ~3 ms/frame tracking on one core (docs/results.md); the map of every
+# keyframe at mesh_width 160 is ~1 M vertices.
+echo "== track 7-Scenes redkitchen (300 frames) --sensor 7scenes"
+"$SL" track "$DATA" --sensor 7scenes -o "$tmp/t.tum" --mesh "$tmp/map.ply" 2>"$tmp/track.err" | tee "$tmp/track.out"
 cat "$tmp/track.err" >&2
 echo "== evaluate"
 "$SL" evaluate "$DATA/groundtruth.txt" "$tmp/t.tum" | tee "$tmp/eval.out"

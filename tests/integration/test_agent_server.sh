@@ -187,6 +187,18 @@ failed=$(sed -n 's/^stats\.frames_failed *: *//p' "$tmp/run6.show")
 echo "check: every --no-model frame registered (frames_failed: $failed)"
 [ "$failed" = 0 ] || fail "run6: $failed frames failed"
 
+echo "== agent --tracker-config: an offline run's file becomes the session's parameters"
+"$SL" track --print-config --method paper >"$tmp/paper.json" || fail "track --print-config"
+sed 's/"recovery_keyframes": [0-9]*/"recovery_keyframes": 2/' "$tmp/paper.json" >"$tmp/tuned.json"
+agent run7 --frames 20 --tracker-config "$tmp/tuned.json" || fail "agent --tracker-config exited $?"
+expect_exactly_once run7 20
+"$SL" sessions show run7 --server "127.0.0.1:$PORT" >"$tmp/run7.show" || fail "sessions show run7"
+grep -Eq '^tracker\.tuning\.recovery_keyframes *: *2$' "$tmp/run7.show" ||
+  fail "run7: the stored tuning lacks recovery_keyframes 2"
+grep -Eq '^tracker\.pyramid_levels *: *1$' "$tmp/run7.show" ||
+  fail "run7: the stored parameters are not the paper's file's (pyramid_levels)"
+echo "check: the session stores the file's parameters (recovery_keyframes 2, the paper's one level)"
+
 # Runs the command, expecting exit 2 and exactly one non-empty line on stderr.
 expect_usage_error() {
   local what=$1
@@ -203,6 +215,9 @@ expect_usage_error "bad --source" "$AGENT" --server 127.0.0.1:1 --session a --so
 expect_usage_error "bad --median" "$AGENT" --server 127.0.0.1:1 --session a --source sim \
   --median 3x2x1
 expect_usage_error "bad --rate" "$AGENT" --server 127.0.0.1:1 --session a --source sim --rate 0
+echo '{"tuning": {"recovery_keyframe": 2}}' >"$tmp/misspelt.json"
+expect_usage_error "a misspelt --tracker-config" "$AGENT" --server 127.0.0.1:1 --session a \
+  --source sim --tracker-config "$tmp/misspelt.json"
 expect_usage_error "--model with --no-model" "$AGENT" --server 127.0.0.1:1 --session a --source sim \
   --model --no-model
 

@@ -29,6 +29,19 @@ awk -v a="$ate" -v b="$ATE_BOUND_M" 'BEGIN {exit !(a == a + 0 && a < b)}' ||
 echo "== track again with --threads 2 (preparation on a second thread): the same trajectory"
 "$SL" track "$tmp/run" -o "$tmp/t2.tum" --threads 2 >/dev/null 2>&1
 cmp "$tmp/t.tum" "$tmp/t2.tum" || fail "--threads 2 changed the trajectory"
+echo "== --print-config writes every parameter; --config of it runs the same tracker"
+"$SL" track --print-config >"$tmp/default.json"
+grep -q '"frame_iteration_budget"' "$tmp/default.json" || fail "--print-config lacks a tuning field"
+"$SL" track --print-config --config "$tmp/default.json" >"$tmp/default2.json"
+cmp "$tmp/default.json" "$tmp/default2.json" || fail "--config of --print-config's file changed it"
+"$SL" track "$tmp/run" -o "$tmp/c.tum" --config "$tmp/default.json" >/dev/null 2>&1
+cmp "$tmp/t.tum" "$tmp/c.tum" || fail "--config of the default's file changed the trajectory"
+# One parameter changed in the file changes the run (the file is read, not ignored).
+sed 's/"recovery_turn_rad": [0-9.e-]*/"recovery_turn_rad": 0/; s/"wide_starts": true/"wide_starts": false/; s/"pyramid_levels": 3/"pyramid_levels": 1/' \
+  "$tmp/default.json" >"$tmp/one-level.json"
+"$SL" track "$tmp/run" -o "$tmp/c1.tum" --config "$tmp/one-level.json" >/dev/null 2>&1
+! cmp -s "$tmp/t.tum" "$tmp/c1.tum" || fail "a --config with one pyramid level tracked the same"
+echo "check: --config round-trips --print-config, and its parameters take effect"
 # The temporal median filter keeps history: it must run in order on the second thread too.
 "$SL" track "$tmp/run" -o "$tmp/m1.tum" --median 3x3x3 >/dev/null 2>&1
 "$SL" track "$tmp/run" -o "$tmp/m2.tum" --median 3x3x3 --threads 2 >/dev/null 2>&1
@@ -139,29 +152,37 @@ expect_one_line_error() {
 }
 expect_one_line_error "unknown command" "$SL" frobnicate
 expect_one_line_error "missing dataset dir" "$SL" track "$tmp/no-such-dir" -o "$tmp/x.tum"
-expect_one_line_error "bad --weighting" "$SL" track "$tmp/run" -o "$tmp/x.tum" --weighting huber
+expect_one_line_error "a tuning flag (now a --config parameter)" "$SL" track "$tmp/run" \
+  -o "$tmp/x.tum" --weighting huber
 expect_one_line_error "bad --median 3x2x1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --median 3x2x1
 expect_one_line_error "bad --threads 3" "$SL" track "$tmp/run" -o "$tmp/x.tum" --threads 3
 expect_one_line_error "bad --refine -1" "$SL" track "$tmp/run" -o "$tmp/x.tum" --refine -1
-expect_one_line_error "bad --incidence-sigma 0" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
-  --incidence-sigma 0
-expect_one_line_error "bad --incidence-sigma steep" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
-  --incidence-sigma steep
 expect_one_line_error "bad simulate --sensor" "$SL" simulate "$tmp/x" --scene room \
   --trajectory lateral --sensor lidar
 expect_one_line_error "simulate --exposure for the kinect" "$SL" simulate "$tmp/x" --scene room \
   --trajectory lateral --sensor kinect --exposure 2
-expect_one_line_error "bad --aligned-normals wide" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
-  --aligned-normals wide
-expect_one_line_error "bad --aligned-normals 65" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
-  --aligned-normals 65
-expect_one_line_error "bad --voxel 0" "$SL" track "$tmp/run" -o "$tmp/x.tum" --voxel 0
-expect_one_line_error "--truncation under 2 voxels" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
-  --model --voxel 0.02 --truncation 0.03
+# --config FILE: the session schema's JSON (docs/tracker-config.md); every mistake is one line.
+echo '{"pyramid_level": 3}' >"$tmp/misspelt.json"
+expect_one_line_error "--config with a misspelt parameter" "$SL" track "$tmp/run" \
+  -o "$tmp/x.tum" --config "$tmp/misspelt.json"
+echo '{"tuning": {"aligned_normal_radius_px": 65}}' >"$tmp/range.json"
+expect_one_line_error "--config with a parameter out of range" "$SL" track "$tmp/run" \
+  -o "$tmp/x.tum" --config "$tmp/range.json"
+echo '{"tuning": {"voxel_m": 0.02, "truncation_m": 0.03}}' >"$tmp/trunc.json"
+expect_one_line_error "--config: truncation under 2 voxels" "$SL" track "$tmp/run" \
+  -o "$tmp/x.tum" --config "$tmp/trunc.json"
+echo '{"tuning": {"voxel_m": "fine"}}' >"$tmp/type.json"
+expect_one_line_error "--config: a word for a number" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
+  --config "$tmp/type.json"
+echo '{"tuning": ' >"$tmp/cut.json"
+expect_one_line_error "--config: cut short" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
+  --config "$tmp/cut.json"
+expect_one_line_error "--config FILE missing" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
+  --config "$tmp/no-such.json"
+expect_one_line_error "--config and --method" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
+  --config "$tmp/trunc.json" --method paper
 expect_one_line_error "--model and --no-model" "$SL" track "$tmp/run" -o "$tmp/x.tum" --model \
   --no-model
-expect_one_line_error "--voxel with --no-model" "$SL" track "$tmp/run" -o "$tmp/x.tum" \
-  --no-model --voxel 0.01
 [ ! -e "$tmp/x.tum" ] || fail "a failed track wrote $tmp/x.tum"
 
 echo "PASS: tour"

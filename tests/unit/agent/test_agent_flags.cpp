@@ -1,6 +1,7 @@
 // sightline-agent's command line: required flags, one-line errors, defaults.
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -36,7 +37,7 @@ TEST(AgentFlags, DefaultsOfAMinimalCommandLine) {
   EXPECT_TRUE(o.filter.validity_window);
   EXPECT_TRUE(o.filter.bias_correction);
   EXPECT_FALSE(o.filter.median);
-  EXPECT_EQ(o.method, v1::TRACKING_METHOD_UNSPECIFIED);
+  EXPECT_EQ(o.tracker.method(), v1::TRACKING_METHOD_UNSPECIFIED);
   EXPECT_EQ(ParseAgentFlags(kMinimal, "/state", "/home/robot").options.spool_dir,
             "/state/sightline/agent/run-1");
 }
@@ -53,11 +54,31 @@ TEST(AgentFlags, EveryFlag) {
   EXPECT_EQ(o.spool_max_bytes, 64ull << 20);
   ASSERT_TRUE(o.filter.median);
   EXPECT_EQ(o.filter.median->size_t, 3);
-  EXPECT_EQ(o.method, v1::TRACKING_METHOD_PAPER);
+  EXPECT_EQ(o.tracker.method(), v1::TRACKING_METHOD_PAPER);
   EXPECT_EQ(o.retention, v1::FRAME_RETENTION_KEYFRAMES);
   EXPECT_FALSE(o.filter.bias_correction);
   EXPECT_TRUE(o.filter.validity_window);
   EXPECT_EQ(Parse(With({"--rate", "max"})).options.rate_hz, 0);
+}
+
+TEST(AgentFlags, TrackerConfigFileSetsTheSessionsParameters) {
+  const std::string dir = ::testing::TempDir();
+  const std::string good = dir + "/agent-tracker.json", bad = dir + "/agent-tracker-bad.json";
+  std::ofstream(good) << R"({"tuning": {"recovery_keyframes": 2}, "model": false})";
+  std::ofstream(bad) << R"({"tuning": {"recovery_keyframe": 2}})";
+  const AgentFlagsResult parsed = Parse(With({"--tracker-config", good}));
+  ASSERT_TRUE(parsed.ok()) << parsed.error;
+  EXPECT_EQ(parsed.options.tracker.tuning().recovery_keyframes(), 2u);
+  EXPECT_FALSE(parsed.options.tracker.model());
+  // --[no-]model still applies on top of the file.
+  EXPECT_TRUE(Parse(With({"--tracker-config", good, "--model"})).options.tracker.model());
+  for (const std::vector<std::string>& args :
+       {With({"--tracker-config", bad}), With({"--tracker-config", dir + "/none.json"}),
+        With({"--tracker-config", good, "--method", "paper"})}) {
+    const AgentFlagsResult r = Parse(args);
+    EXPECT_FALSE(r.ok()) << args.back();
+    EXPECT_NE(r.error.find("tracker-config"), std::string::npos) << r.error;
+  }
 }
 
 TEST(AgentFlags, BadFlagsGiveOneLineErrors) {

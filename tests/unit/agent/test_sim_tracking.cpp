@@ -8,10 +8,10 @@
 
 #include <cstdio>
 
+#include "core/frame_filter.hpp"
 #include "core/sim/sim_trajectories.hpp"
 #include "core/tracker.hpp"
 #include "core/trajectory_metrics.hpp"
-#include "robot_agent/filter_pipeline.hpp"
 #include "robot_agent/sim_source.hpp"
 
 namespace sightline::agent {
@@ -19,7 +19,7 @@ namespace {
 
 double AteOfTheAgentsRobotRun(const core::TrackerConfig& config, int frames) {
   SimSource source(frames, 0, /*ping_pong=*/false);
-  FilterPipeline filter(FilterConfig{}, source.Sensor().noise);
+  core::FrameFilter filter(core::FrameFilterConfig{}, source.Sensor().noise);
   core::Tracker tracker(source.Sensor().camera, source.Sensor().noise, config);
   core::Trajectory truth = core::sim::RobotRunTrajectory();
   truth.resize(static_cast<size_t>(frames));

@@ -58,10 +58,10 @@ TEST(FieldLines, ListsEveryLeafFieldWithDottedKeys) {
   EXPECT_EQ(by_key["stats.last_capture_time_ns"], "1765660000500000000 (2025-12-13T21:06:40.500Z)");
   EXPECT_EQ(by_key["created_unix_ns"], "0");
   // Every field of the messages involved, counted from types.proto: Session 10 (3 of them
-  // messages), SensorDescription 3 (2 messages), Camera 7, NoiseModel 11, TrackerParameters 11,
-  // SessionStats 20 (1 message: last_health, a PoseHealth of 12):
-  // 7 + 1 + 7 + 11 + 11 + 19 + 12 leaves.
-  EXPECT_EQ(lines.size(), 68u);
+  // messages), SensorDescription 3 (2 messages), Camera 7, NoiseModel 11, TrackerParameters 12
+  // (1 message: tuning, a TrackerTuning of 46), SessionStats 20 (1 message: last_health, a
+  // PoseHealth of 12): 7 + 1 + 7 + 11 + 11 + 46 + 19 + 12 leaves.
+  EXPECT_EQ(lines.size(), 114u);
   // Declaration order: id first, tenant (after stats) last.
   EXPECT_EQ(lines.front().first, "id");
   EXPECT_EQ(lines.back().first, "tenant");

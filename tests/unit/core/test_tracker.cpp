@@ -180,7 +180,8 @@ TEST(Tracker, EachPairsSigmaAcrossTheSurfaceFollowsTheNoiseModel) {
   EXPECT_NEAR(MapRefinementConfigFor(config, vga, KinectDepthNoise()).icp.min_incidence_cos,
               steepest, 1e-12);
   EXPECT_EQ(FinestIcpConfig(PaperTrackerConfig(), vga, KinectDepthNoise()).min_incidence_cos, 1.0);
-  TrackerConfig fixed = config;  // `--incidence-sigma 0.5`
+  TrackerConfig fixed =
+      config;  // tuning {incidence_sigma_from_noise: false, min_incidence_cos: 0.5}
   fixed.incidence_sigma_from_noise = false;
   fixed.icp.min_incidence_cos = 0.5;
   EXPECT_EQ(FinestIcpConfig(fixed, vga, KinectDepthNoise()).min_incidence_cos, 0.5);

@@ -3,6 +3,7 @@
 // range still pass.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdint>
 
 #include "core/noise_model.hpp"
@@ -27,14 +28,36 @@ v1::CreateSessionRequest KinectSession() {
 RequestCheck CreateWith(void (*edit)(v1::Camera*)) {
   v1::CreateSessionRequest request = KinectSession();
   edit(request.mutable_sensor()->mutable_camera());
-  core::TrackerConfig config;
+  core::PipelineConfig config;
   return CheckCreateSession(request, &config);
 }
 
 TEST(RequestChecks, ValidSessionPasses) {
-  core::TrackerConfig config;
+  core::PipelineConfig config;
   const RequestCheck check = CheckCreateSession(KinectSession(), &config);
   EXPECT_TRUE(check.ok()) << check.message;
+}
+
+TEST(RequestChecks, TrackerTuningIsTakenWithinItsRangesOnly) {
+  // What a tenant could ask of the server's CPU and memory through a session's parameters.
+  v1::CreateSessionRequest request = KinectSession();
+  request.mutable_tracker()->mutable_tuning()->set_recovery_keyframes(2);
+  core::PipelineConfig config;
+  ASSERT_TRUE(CheckCreateSession(request, &config).ok());
+  EXPECT_EQ(config.tracker.recovery_keyframes, 2);
+  for (auto edit : std::initializer_list<void (*)(v1::TrackerTuning*)>{
+           [](v1::TrackerTuning* t) { t->set_max_blocks(1u << 30); },
+           [](v1::TrackerTuning* t) { t->set_frame_iteration_budget(1u << 31); },
+           [](v1::TrackerTuning* t) { t->set_recovery_keyframes(100000); },
+           [](v1::TrackerTuning* t) { t->set_voxel_m(0); },
+           [](v1::TrackerTuning* t) { t->set_max_distance_m(std::nan("")); },
+           [](v1::TrackerTuning* t) { t->set_kernel(static_cast<v1::RobustKernel>(7)); }}) {
+    v1::CreateSessionRequest bad = KinectSession();
+    edit(bad.mutable_tracker()->mutable_tuning());
+    const RequestCheck check = CheckCreateSession(bad, &config);
+    EXPECT_EQ(check.code, kInvalidArgument) << bad.tracker().tuning().DebugString();
+    EXPECT_NE(check.message.find("tracker.tuning."), std::string::npos) << check.message;
+  }
 }
 
 TEST(RequestChecks, AbsurdIntrinsicsAreRefused) {

@@ -98,14 +98,15 @@ TEST(Convert, NoiseModelAndCameraSurviveTheWire) {
 }
 
 TEST(Convert, PaperAndDefaultTrackerParametersResolve) {
-  core::TrackerConfig config;
+  core::PipelineConfig pipeline;
+  core::TrackerConfig& config = pipeline.tracker;
   v1::TrackerParameters paper;
   paper.set_method(v1::TRACKING_METHOD_PAPER);
-  ASSERT_EQ(FromProto(paper, core::CameraModel{}, &config), "");
+  ASSERT_EQ(FromProto(paper, core::CameraModel{}, &pipeline), "");
   EXPECT_EQ(config.pyramid_levels, 1);
   EXPECT_FALSE(config.constant_velocity);
   EXPECT_FALSE(config.keyframes);
-  ASSERT_EQ(FromProto(v1::TrackerParameters{}, core::CameraModel{}, &config),
+  ASSERT_EQ(FromProto(v1::TrackerParameters{}, core::CameraModel{}, &pipeline),
             "");  // the service default
   EXPECT_EQ(config.pyramid_levels, 3);
   EXPECT_TRUE(config.constant_velocity);
@@ -115,7 +116,7 @@ TEST(Convert, PaperAndDefaultTrackerParametersResolve) {
   no_model.set_model(false);
   EXPECT_TRUE(Resolved(no_model).has_model());
   EXPECT_FALSE(Resolved(no_model).model());
-  ASSERT_EQ(FromProto(no_model, core::CameraModel{}, &config), "");
+  ASSERT_EQ(FromProto(no_model, core::CameraModel{}, &pipeline), "");
   EXPECT_FALSE(config.model);
   EXPECT_TRUE(config.keyframes);
   // The paper's method and a custom one have no map unless asked for.
@@ -123,7 +124,7 @@ TEST(Convert, PaperAndDefaultTrackerParametersResolve) {
     v1::TrackerParameters unset;
     unset.set_method(method);
     EXPECT_TRUE(Resolved(unset).has_model()) << method;  // every default explicit
-    ASSERT_EQ(FromProto(unset, core::CameraModel{}, &config), "");
+    ASSERT_EQ(FromProto(unset, core::CameraModel{}, &pipeline), "");
     EXPECT_FALSE(config.model) << method;
   }
   // Frame-to-model when asked for is kept whatever the method.
@@ -133,13 +134,13 @@ TEST(Convert, PaperAndDefaultTrackerParametersResolve) {
     with_model.set_method(method);
     with_model.set_model(true);
     EXPECT_TRUE(Resolved(with_model).model()) << method;
-    ASSERT_EQ(FromProto(with_model, core::CameraModel{}, &config), "");
+    ASSERT_EQ(FromProto(with_model, core::CameraModel{}, &pipeline), "");
     EXPECT_TRUE(config.model) << method;
   }
   v1::TrackerParameters bad;
   bad.set_method(v1::TRACKING_METHOD_CUSTOM);
   bad.set_pyramid_levels(20);
-  EXPECT_NE(FromProto(bad, core::CameraModel{}, &config), "");
+  EXPECT_NE(FromProto(bad, core::CameraModel{}, &pipeline), "");
   EXPECT_EQ(ValidateSessionName("robot-1.run_2"), "");
   EXPECT_NE(ValidateSessionName("-x"), "");
   EXPECT_NE(ValidateSessionName("a b"), "");
@@ -150,11 +151,12 @@ TEST(Convert, TheSampleBudgetCountsSensorPixelsAndStoredSessionsKeepTheirs) {
   core::CameraModel vga;  // a 640x480 sensor, tracked at 320x240 (one halving) by default
   vga.width = 640;
   vga.height = 480;
-  core::TrackerConfig config;
+  core::PipelineConfig pipeline;
+  core::TrackerConfig& config = pipeline.tracker;
   const v1::TrackerParameters defaults = Resolved(v1::TrackerParameters{});
   EXPECT_EQ(defaults.sample_budget(), 19200u);
   EXPECT_EQ(defaults.max_samples(), 0u);
-  ASSERT_EQ(FromProto(v1::TrackerParameters{}, vga, &config), "");
+  ASSERT_EQ(FromProto(v1::TrackerParameters{}, vga, &pipeline), "");
   EXPECT_EQ(config.icp.max_samples, 19200);
   EXPECT_EQ(core::FinestIcpConfig(config, vga, core::KinectDepthNoise()).max_samples, 4800);
   // A session stored before sample_budget, with the then default max_samples 8000 per tracked
@@ -162,22 +164,22 @@ TEST(Convert, TheSampleBudgetCountsSensorPixelsAndStoredSessionsKeepTheirs) {
   v1::TrackerParameters stored = defaults;
   stored.set_sample_budget(0);
   stored.set_max_samples(8000);
-  ASSERT_EQ(FromProto(stored, vga, &config), "");
+  ASSERT_EQ(FromProto(stored, vga, &pipeline), "");
   EXPECT_EQ(config.icp.max_samples, 32000);
   EXPECT_EQ(core::FinestIcpConfig(config, vga, core::KinectDepthNoise()).max_samples, 8000);
   core::CameraModel qqvga;
   qqvga.width = 160;
   qqvga.height = 120;
-  ASSERT_EQ(FromProto(stored, qqvga, &config), "");
+  ASSERT_EQ(FromProto(stored, qqvga, &pipeline), "");
   EXPECT_EQ(core::FinestIcpConfig(config, qqvga, core::KinectDepthNoise()).max_samples, 8000);
   // The paper's method samples every pixel; a budget past 10 M is refused.
   v1::TrackerParameters paper;
   paper.set_method(v1::TRACKING_METHOD_PAPER);
-  ASSERT_EQ(FromProto(paper, vga, &config), "");
+  ASSERT_EQ(FromProto(paper, vga, &pipeline), "");
   EXPECT_EQ(config.icp.max_samples, 0);
   v1::TrackerParameters huge = defaults;
   huge.set_sample_budget(20'000'000);
-  EXPECT_NE(FromProto(huge, vga, &config).find("sample_budget"), std::string::npos);
+  EXPECT_NE(FromProto(huge, vga, &pipeline).find("sample_budget"), std::string::npos);
 }
 
 }  // namespace

@@ -5,18 +5,17 @@
 
 #include <cmath>
 
+#include "core/frame_filter.hpp"
 #include "core/sim/dp200_noise_model.hpp"
 #include "core/sim/dp200_simulator.hpp"
 #include "core/sim/scenes.hpp"
-#include "robot_agent/filter_pipeline.hpp"
-#include "robot_agent/sim_source.hpp"
 
-namespace sightline::agent {
+namespace sightline::core {
 namespace {
 
 core::sim::Dp200Config SimConfig() {
   core::sim::Dp200Config config;
-  config.exposure = kSimExposure;
+  config.exposure = 3.0;  // the agent's simulator's (robot_agent/sim_source.hpp)
   config.seed = 3;
   return config;
 }
@@ -33,7 +32,7 @@ std::pair<double, int> MeanDifference(const core::RangeImage& a, const core::Ran
   return {n > 0 ? sum / n : 0.0, n};
 }
 
-TEST(FilterPipeline, WindowInvalidatesTooDarkAndSaturatedPixels) {
+TEST(FrameFilter, WindowInvalidatesTooDarkAndSaturatedPixels) {
   const core::sim::Dp200Config config = SimConfig();
   core::sim::Dp200Simulator simulator(config);
   core::RangeImage raw =
@@ -53,8 +52,8 @@ TEST(FilterPipeline, WindowInvalidatesTooDarkAndSaturatedPixels) {
     }
   }
   const int valid_before = raw.ValidCount();
-  FilterPipeline filter({}, config.noise);
-  const FilterResult result = filter.Apply(raw);
+  FrameFilter filter({}, config.noise);
+  const FrameFilterResult result = filter.Apply(raw);
   EXPECT_EQ(result.too_dark, static_cast<int>(dark.size()));
   EXPECT_EQ(result.saturated, static_cast<int>(bright.size()));
   for (int i : dark) EXPECT_TRUE(std::isnan(result.image.range_m[i])) << i;
@@ -62,15 +61,15 @@ TEST(FilterPipeline, WindowInvalidatesTooDarkAndSaturatedPixels) {
   EXPECT_EQ(result.image.ValidCount(), valid_before - 20);
   EXPECT_EQ(result.corrected, valid_before - 20);
 
-  FilterConfig no_window;
+  FrameFilterConfig no_window;
   no_window.validity_window = false;
-  FilterPipeline keep(no_window, config.noise);
-  const FilterResult kept = keep.Apply(raw);
+  FrameFilter keep(no_window, config.noise);
+  const FrameFilterResult kept = keep.Apply(raw);
   EXPECT_EQ(kept.image.ValidCount(), valid_before) << "--no-window keeps them";
   EXPECT_EQ(kept.too_dark + kept.saturated, 0);
 }
 
-TEST(FilterPipeline, BiasCorrectionRemovesTheMeanError) {
+TEST(FrameFilter, BiasCorrectionRemovesTheMeanError) {
   const core::sim::Dp200Config config = SimConfig();
   core::sim::Dp200Simulator simulator(config);
   const core::sim::Scene room = core::sim::FurnishedRoom();
@@ -79,11 +78,11 @@ TEST(FilterPipeline, BiasCorrectionRemovesTheMeanError) {
       core::sim::RenderIdeal(room, config.camera, T_world_sensor, config);
   const core::RangeImage raw = simulator.Capture(room, T_world_sensor);
 
-  FilterPipeline filter({}, config.noise);
+  FrameFilter filter({}, config.noise);
   const core::RangeImage corrected = filter.Apply(raw).image;
-  FilterConfig no_bias;
+  FrameFilterConfig no_bias;
   no_bias.bias_correction = false;
-  FilterPipeline uncorrected_filter(no_bias, config.noise);
+  FrameFilter uncorrected_filter(no_bias, config.noise);
   const core::RangeImage uncorrected = uncorrected_filter.Apply(raw).image;
 
   const auto [before_m, n_before] = MeanDifference(uncorrected, truth);
@@ -101,7 +100,7 @@ TEST(FilterPipeline, BiasCorrectionRemovesTheMeanError) {
   }
 }
 
-TEST(FilterPipeline, MedianRemovesAnIsolatedSpike) {
+TEST(FrameFilter, MedianRemovesAnIsolatedSpike) {
   const core::sim::Dp200Config config = SimConfig();
   const core::RangeImage truth =
       core::sim::RenderIdeal(core::sim::FlatWall(/*distance_m=*/1.0), config.camera,
@@ -109,21 +108,21 @@ TEST(FilterPipeline, MedianRemovesAnIsolatedSpike) {
   core::RangeImage raw = truth;
   const int spike = raw.Index(32, 32);
   raw.range_m[spike] += 0.5f;
-  FilterConfig median;
+  FrameFilterConfig median;
   median.validity_window = false;
   median.bias_correction = false;
   median.median = core::ParseMedianConfig("3x3x1");
   ASSERT_EQ(median.Validate(), "");
-  FilterPipeline filter(median, config.noise);
+  FrameFilter filter(median, config.noise);
   const core::RangeImage filtered = filter.Apply(raw).image;
   // A flat wall 1 m away: the 3x3 neighbours differ from the centre by < 1 mm.
   EXPECT_NEAR(filtered.range_m[spike], truth.range_m[spike], 1e-3);
   median.median.reset();
-  FilterPipeline without(median, config.noise);
+  FrameFilter without(median, config.noise);
   EXPECT_NEAR(without.Apply(raw).image.range_m[spike], truth.range_m[spike] + 0.5, 1e-6);
 }
 
-TEST(FilterPipeline, BiasBeyondTheRangeLeavesNoReturn) {
+TEST(FrameFilter, BiasBeyondTheRangeLeavesNoReturn) {
   const core::NoiseModel noise = core::sim::Dp200NoiseModel();
   core::RangeImage raw(3, 1, /*with_intensity=*/true);
   const float intensity = 20;  // in the window, where the bias is several centimetres
@@ -131,19 +130,19 @@ TEST(FilterPipeline, BiasBeyondTheRangeLeavesNoReturn) {
   ASSERT_GT(bias_m, 0.01f);
   raw.range_m = {bias_m / 2, bias_m * 0.99f, 1.0f};
   raw.intensity = {intensity, intensity, intensity};
-  FilterPipeline filter({}, noise);
-  const FilterResult result = filter.Apply(raw);
+  FrameFilter filter({}, noise);
+  const FrameFilterResult result = filter.Apply(raw);
   EXPECT_TRUE(std::isnan(result.image.range_m[0])) << "r - bias < 0";
   EXPECT_TRUE(std::isnan(result.image.range_m[1])) << "r just below the bias";
   EXPECT_NEAR(result.image.range_m[2], 1.0f - bias_m, 1e-6);
   EXPECT_EQ(result.non_positive, 2);
 }
 
-TEST(FilterPipeline, DepthOnlyModelPassesFramesThrough) {
+TEST(FrameFilter, DepthOnlyModelPassesFramesThrough) {
   core::RangeImage raw(4, 3);
   raw.range_m = {1, 2, NAN, 4, 5, 6, 7, 8, 9, 10, 11, 12};
-  FilterPipeline filter({}, core::KinectDepthNoise());
-  const FilterResult result = filter.Apply(raw);
+  FrameFilter filter({}, core::KinectDepthNoise());
+  const FrameFilterResult result = filter.Apply(raw);
   EXPECT_EQ(result.image.ValidCount(), 11);
   EXPECT_EQ(result.corrected, 0);
   for (size_t i = 0; i < raw.range_m.size(); ++i)
@@ -153,4 +152,4 @@ TEST(FilterPipeline, DepthOnlyModelPassesFramesThrough) {
 }
 
 }  // namespace
-}  // namespace sightline::agent
+}  // namespace sightline::core

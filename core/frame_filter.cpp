@@ -1,4 +1,4 @@
-#include "robot_agent/filter_pipeline.hpp"
+#include "core/frame_filter.hpp"
 
 #include <cmath>
 #include <limits>
@@ -6,30 +6,30 @@
 
 #include "core/range_correction.hpp"
 
-namespace sightline::agent {
+namespace sightline::core {
 
-std::string FilterConfig::Validate() const {
+std::string FrameFilterConfig::Validate() const {
   if (median) return median->Validate();
   return "";
 }
 
-FilterPipeline::FilterPipeline(FilterConfig config, core::NoiseModel noise)
+FrameFilter::FrameFilter(FrameFilterConfig config, NoiseModel noise)
     : config_(std::move(config)), noise_(std::move(noise)) {
   if (config_.median) median_.emplace(*config_.median);
 }
 
-FilterResult FilterPipeline::Apply(const core::RangeImage& raw) {
-  FilterResult result;
-  const bool intensity_model = noise_.kind == core::NoiseKind::kIntensity && raw.HasIntensity();
+FrameFilterResult FrameFilter::Apply(const RangeImage& raw) {
+  FrameFilterResult result;
+  const bool intensity_model = noise_.kind == NoiseKind::kIntensity && raw.HasIntensity();
   if (intensity_model && (config_.validity_window || config_.bias_correction)) {
     // CorrectRange does both steps; a disabled step is switched off through its model part.
-    core::NoiseModel model = noise_;
+    NoiseModel model = noise_;
     if (!config_.validity_window) {
       model.min_intensity = -std::numeric_limits<double>::infinity();
       model.max_intensity = std::numeric_limits<double>::infinity();
     }
-    if (!config_.bias_correction) model.bias_of_intensity = core::CubicSpline();
-    core::RangeCorrectionResult corrected = core::CorrectRange(raw, model);
+    if (!config_.bias_correction) model.bias_of_intensity = CubicSpline();
+    RangeCorrectionResult corrected = CorrectRange(raw, model);
     result.image = std::move(corrected.image);
     result.too_dark = corrected.too_dark;
     result.saturated = corrected.saturated;
@@ -38,7 +38,7 @@ FilterResult FilterPipeline::Apply(const core::RangeImage& raw) {
     // the server would refuse, losing the whole frame for one pixel).
     for (float& r : result.image.range_m)
       if (r <= 0.0f) {
-        r = core::kInvalidRange;
+        r = kInvalidRange;
         ++result.non_positive;
       }
   } else {
@@ -48,4 +48,4 @@ FilterResult FilterPipeline::Apply(const core::RangeImage& raw) {
   return result;
 }
 
-}  // namespace sightline::agent
+}  // namespace sightline::core
