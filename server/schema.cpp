@@ -125,6 +125,14 @@ CREATE TABLE map_snapshots (
   data             BLOB NOT NULL
 );
 )sql",
+    // 4 -> 5: the rest of each pose's health (v1::PoseHealth lost, reanchored, samples), so that
+    // a restarted server reports the lost stretches and the inlier ratios it reported before.
+    // 0 for poses stored before (not known then).
+    R"sql(
+ALTER TABLE poses ADD COLUMN lost INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE poses ADD COLUMN reanchored INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE poses ADD COLUMN samples INTEGER NOT NULL DEFAULT 0;
+)sql",
 };
 
 }  // namespace

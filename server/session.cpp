@@ -97,6 +97,8 @@ Session::Session(SessionRow row, const SessionCounts& counts, Store* store, Pose
   stats_.set_frames_rejected(counts.frames_rejected);
   stats_.set_frames_gapped(counts.frames_gapped);
   stats_.set_keyframes(counts.keyframes);
+  stats_.set_frames_lost(counts.frames_lost);
+  stats_.set_frames_reanchored(counts.frames_reanchored);
   stats_.set_mesh_pieces(counts.mesh_pieces);
   stats_.set_mesh_triangles(counts.mesh_triangles);
   stats_.set_first_capture_time_ns(counts.first_capture_time_ns);

@@ -47,7 +47,8 @@ std::vector<T> UnpackVector(const std::string& bytes) {
 // How a pose lies in the poses table: this and ReadPose are the only places that know.
 constexpr const char* kPoseColumns =
     "epoch, seq, capture_time_ns, tx, ty, tz, qw, qx, qy, qz, tracked, converged, keyframe, "
-    "iterations, inliers, rms_residual_m, min_eigen_ratio, degenerate, icp_ms, information";
+    "iterations, inliers, rms_residual_m, min_eigen_ratio, degenerate, icp_ms, lost, reanchored, "
+    "samples, information";
 
 v1::Pose ReadPose(const Statement& q, int first, bool with_information) {
   v1::Pose p;
@@ -72,6 +73,9 @@ v1::Pose ReadPose(const Statement& q, int first, bool with_information) {
   h->set_min_eigen_ratio(q.Double(c++));
   h->set_degenerate(q.Int(c++) != 0);
   h->set_icp_ms(q.Double(c++));
+  h->set_lost(q.Int(c++) != 0);
+  h->set_reanchored(q.Int(c++) != 0);
+  h->set_samples(static_cast<uint32_t>(q.Int(c++)));
   if (with_information)
     for (double v : UnpackVector<double>(q.Blob(c))) p.add_information(v);
   return p;
@@ -81,7 +85,7 @@ std::string InsertPose(Db& db, int64_t frame_id, int64_t session_id, int64_t fra
                        const v1::Pose& p, const Eigen::Matrix4d& T_world_sensor) {
   Statement s = db.Prepare(
       std::string("INSERT INTO poses (frame_id, session_id, frame_index, ") + kPoseColumns +
-      ", world_sensor) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+      ", world_sensor) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
   const v1::PoseHealth& h = p.health();
   const std::vector<double> information(p.information().begin(), p.information().end());
   s.Bind(1, frame_id).Bind(2, session_id).Bind(3, frame_index);
@@ -92,9 +96,10 @@ std::string InsertPose(Db& db, int64_t frame_id, int64_t session_id, int64_t fra
   s.Bind(14, int64_t{h.tracked()}).Bind(15, int64_t{h.converged()}).Bind(16, int64_t{h.keyframe()});
   s.Bind(17, int64_t{h.iterations()}).Bind(18, int64_t{h.inliers()});
   s.Bind(19, h.rms_residual_m()).Bind(20, h.min_eigen_ratio()).Bind(21, int64_t{h.degenerate()});
-  s.Bind(22, h.icp_ms()).BindBlob(23, PackVector(information));
+  s.Bind(22, h.icp_ms()).Bind(23, int64_t{h.lost()}).Bind(24, int64_t{h.reanchored()});
+  s.Bind(25, int64_t{h.samples()}).BindBlob(26, PackVector(information));
   s.BindBlob(
-      24, std::string(reinterpret_cast<const char*>(T_world_sensor.data()), 16 * sizeof(double)));
+      27, std::string(reinterpret_cast<const char*>(T_world_sensor.data()), 16 * sizeof(double)));
   return s.Run();
 }
 
@@ -500,7 +505,8 @@ std::string Store::LoadCounts(int64_t session_id, SessionCounts* out) const {
       "SELECT COALESCE(SUM(tracked), 0), COALESCE(SUM(1 - tracked), 0), COALESCE(SUM(keyframe), "
       "0), "
       "COALESCE(MIN(capture_time_ns), 0), COALESCE(MAX(capture_time_ns), 0), "
-      "COALESCE(MAX(frame_index) + 1, 0) FROM poses WHERE session_id = ?");
+      "COALESCE(MAX(frame_index) + 1, 0), COALESCE(SUM(lost), 0), COALESCE(SUM(reanchored), 0) "
+      "FROM poses WHERE session_id = ?");
   q.Bind(1, session_id);
   if (q.Step() != SQLITE_ROW) return db->LastError();
   out->frames_registered = static_cast<uint64_t>(q.Int(0));
@@ -509,6 +515,8 @@ std::string Store::LoadCounts(int64_t session_id, SessionCounts* out) const {
   out->first_capture_time_ns = q.Int(3);
   out->last_capture_time_ns = q.Int(4);
   out->next_frame_index = q.Int(5);
+  out->frames_lost = static_cast<uint64_t>(q.Int(6));
+  out->frames_reanchored = static_cast<uint64_t>(q.Int(7));
   Statement r =
       db->Prepare("SELECT COUNT(*) FROM frames WHERE session_id = ? AND status = 'rejected'");
   r.Bind(1, session_id);

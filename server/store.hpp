@@ -46,6 +46,8 @@ struct SessionCounts {
   uint64_t frames_rejected = 0;
   uint64_t frames_gapped = 0;
   uint64_t keyframes = 0;
+  uint64_t frames_lost = 0;        // PoseHealth.lost
+  uint64_t frames_reanchored = 0;  // PoseHealth.reanchored
   uint64_t mesh_pieces = 0;
   uint64_t mesh_triangles = 0;
   int64_t first_capture_time_ns = 0;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <future>
 
@@ -151,6 +152,37 @@ TEST_F(StoreTest, ReadsTrajectoriesPosesAroundATimeAndTheInformationMatrix) {
   EXPECT_FALSE(before);
   ASSERT_TRUE(after);
   EXPECT_EQ(after->seq(), 1u);
+}
+
+// Every field of a pose's health comes back as it was stored, and the lost and re-anchored
+// frames are counted, so a restarted server reports what it reported before.
+TEST_F(StoreTest, KeepsEveryHealthFieldAndCountsLostAndReanchoredFrames) {
+  auto store = Open();
+  const int64_t s = CreateSession(*store, "a");
+  for (uint64_t seq = 1; seq <= 4; ++seq) {
+    RegisteredFrame f = Frame(s, seq, static_cast<int64_t>(seq) * 100, 0.0);
+    v1::PoseHealth* h = f.pose.mutable_health();
+    h->set_tracked(seq != 3);
+    h->set_lost(seq >= 2);
+    h->set_reanchored(seq == 3);
+    h->set_samples(static_cast<uint32_t>(1000 + seq));
+    h->set_inliers(static_cast<uint32_t>(900 + seq));
+    ASSERT_EQ(Commit(*store, std::move(f)), "");
+  }
+  std::vector<v1::Pose> poses;
+  ASSERT_EQ(store->LoadTrajectory(s, 0, INT64_MAX, false, &poses), "");
+  ASSERT_EQ(poses.size(), 4u);
+  for (const v1::Pose& p : poses) {
+    EXPECT_EQ(p.health().lost(), p.seq() >= 2) << p.seq();
+    EXPECT_EQ(p.health().reanchored(), p.seq() == 3) << p.seq();
+    EXPECT_EQ(p.health().samples(), 1000 + p.seq());
+    EXPECT_EQ(p.health().inliers(), 900 + p.seq());
+  }
+  SessionCounts counts;
+  ASSERT_EQ(store->LoadCounts(s, &counts), "");
+  EXPECT_EQ(counts.frames_lost, 3u);
+  EXPECT_EQ(counts.frames_reanchored, 1u);
+  EXPECT_EQ(counts.frames_failed, 1u);
 }
 
 TEST_F(StoreTest, FindsMeshesInABoxThroughTheRTree) {
