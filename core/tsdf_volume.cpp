@@ -319,10 +319,25 @@ std::vector<float> TsdfVolume::Render(const CameraModel& camera,
       const float fx = g.x() - ix, fy = g.y() - iy, fz = g.z() - iz;
       float c[8];
       unsigned observed = 0;
-      for (int n = 0; n < 8; ++n) {
-        const SampleStatus s = voxel_at(ix + (n & 1), iy + ((n >> 1) & 1), iz + (n >> 2), c[n]);
-        if (s == SampleStatus::kNoBlock && n == 0) return s;  // the caller may step a block
-        if (s == SampleStatus::kOk) observed |= 1u << n;
+      if ((ix & 7) != 7 && (iy & 7) != 7 && (iz & 7) != 7) {
+        // All 8 in one block (2 of 3 samples): one lookup, not one per corner, which the
+        // one-block cache lost to a neighbour's block at every border.
+        const Block* block = block_of(ix >> 3, iy >> 3, iz >> 3);
+        if (!block) return SampleStatus::kNoBlock;  // the caller may step a block
+        const int k0 = ((iz & 7) * kBlockSide + (iy & 7)) * kBlockSide + (ix & 7);
+        for (int n = 0; n < 8; ++n) {
+          const int k =
+              k0 + (n & 1) + ((n >> 1) & 1) * kBlockSide + (n >> 2) * kBlockSide * kBlockSide;
+          if (!(block->weight[k] > 0)) continue;
+          c[n] = block->tsdf[k];
+          observed |= 1u << n;
+        }
+      } else {
+        for (int n = 0; n < 8; ++n) {
+          const SampleStatus s = voxel_at(ix + (n & 1), iy + ((n >> 1) & 1), iz + (n >> 2), c[n]);
+          if (s == SampleStatus::kNoBlock && n == 0) return s;  // the caller may step a block
+          if (s == SampleStatus::kOk) observed |= 1u << n;
+        }
       }
       if (observed == 0xFF) {
         const float c00 = c[0] + fx * (c[1] - c[0]), c10 = c[2] + fx * (c[3] - c[2]);
