@@ -15,5 +15,6 @@ file(GLOB fault_scripts CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.sh)
 foreach(src ${fault_scripts})
   get_filename_component(name ${src} NAME_WE)
   add_test(NAME fault.${name} COMMAND bash ${src} ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-  set_tests_properties(fault.${name} PROPERTIES LABELS fault TIMEOUT 900 RUN_SERIAL TRUE)
+  set_tests_properties(fault.${name} PROPERTIES LABELS fault TIMEOUT 900 RUN_SERIAL TRUE
+                                                SKIP_RETURN_CODE 77)
 endforeach()

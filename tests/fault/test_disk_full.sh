@@ -6,7 +6,7 @@
 # is acknowledged that is not stored. Then the filler is deleted: ingest resumes and finishes,
 # every seq 1..N is stored exactly once, every acknowledged frame is stored, integrity ok.
 # Needs `unshare -m` and `mount -t tmpfs` (root; a container without CAP_SYS_ADMIN refuses them,
-# and then this test fails saying so).
+# and then this test is skipped, exit 77, saying so).
 # Usage: bash test_disk_full.sh <build-dir> <project-root>
 BUILD=$(cd "$1" && pwd)
 ROOT=$(cd "$2" && pwd)
@@ -14,8 +14,12 @@ source "$ROOT/tests/fault/lib.sh"
 
 FRAMES=200 DISK_MB=48 FILLER_MB=40
 mkdir -p "$tmp/disk"
+skip() {
+  echo "SKIP: $*"
+  exit 77
+}
 unshare -m true 2>"$tmp/unshare.err" ||
-  fail "unshare -m refused ($(cat "$tmp/unshare.err")): this test needs a mount namespace"
+  skip "unshare -m refused ($(cat "$tmp/unshare.err")): this test needs a mount namespace (root)"
 
 # Inside the namespace: mount, fill, run the server, free the space on request, and at the end
 # check and copy the database out (the tmpfs is invisible outside).
@@ -41,7 +45,7 @@ unshare -m bash "$tmp/inside.sh" &
 PIDS[ns]=$!
 for _ in $(seq 100); do [ -s "$tmp/mount.status" ] && break; sleep 0.1; done
 [ "$(cat "$tmp/mount.status" 2>/dev/null)" = ok ] ||
-  fail "mount -t tmpfs refused in the namespace ($(cat "$tmp/mount.err" 2>/dev/null))"
+  skip "mount -t tmpfs refused in the namespace ($(cat "$tmp/mount.err" 2>/dev/null))"
 for _ in $(seq 300); do grep -q '^listening on ' "$tmp/srv.out" 2>/dev/null && break; sleep 0.1; done
 PORT=$(sed -n 's/^listening on .*:\([0-9]*\)$/\1/p' "$tmp/srv.out")
 [ -n "$PORT" ] || fail "the server did not start on the tmpfs"

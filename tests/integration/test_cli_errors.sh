@@ -7,7 +7,8 @@
 #  3. with sightline-agent built too: 20 simulated frames go in, then the trajectory (TUM, KITTI,
 #     CSV), the mesh, a pose and live poses come out and are checked; a server killed under
 #     `watch` ends it with one line and exit 1.
-# Parts 2 and 3 say SKIPPED when their binaries are not built.
+# Parts 2 and 3 are skipped (exit 77, which ctest reports as skipped) when their binaries are not
+# built.
 # Usage: bash test_cli_errors.sh <path-to-sightline> <project-root>
 set -euo pipefail
 # The server here runs in the development mode (loopback plaintext, no tokens: docs/security.md);
@@ -150,9 +151,8 @@ for command in sessions trajectory mesh pose watch; do
 done
 
 if [ ! -x "$SERVER" ]; then
-  echo "SKIPPED: parts 2 and 3 ($SERVER is not built)"
-  echo "PASS: cli errors (part 1 only)"
-  exit 0
+  echo "SKIP: parts 2 and 3 ($SERVER is not built; part 1 passed)"
+  exit 77
 fi
 
 echo "== part 2: an empty server"
@@ -185,9 +185,8 @@ expect_error "watch nope" 1 "sightline watch: no session named 'nope'" 5000 \
 [ ! -e "$tmp/nope.tum" ] && [ ! -e "$tmp/nope.ply" ] || fail "a NOT_FOUND query wrote a file"
 
 if [ ! -x "$AGENT" ]; then
-  echo "SKIPPED: part 3 ($AGENT is not built)"
-  echo "PASS: cli errors (parts 1 and 2)"
-  exit 0
+  echo "SKIP: part 3 ($AGENT is not built; parts 1 and 2 passed)"
+  exit 77
 fi
 
 echo "== part 3: 20 simulated frames from sightline-agent"
