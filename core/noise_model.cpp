@@ -1,6 +1,7 @@
 #include "core/noise_model.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace sightline::core {
 
@@ -26,16 +27,30 @@ double NoiseModel::Bias(double intensity) const {
 }
 
 std::string NoiseModel::Validate() const {
+  // The ranges are wide for any range sensor (sigma and bias within 10 m, a calibration of a few
+  // dozen bins), and bound what a session stores and evaluates per pixel.
+  constexpr size_t kMaxKnots = 256;
+  constexpr double kMaxMetres = 10;
   if (kind == NoiseKind::kIntensity) {
     if (!sigma_of_intensity.IsValid())
       return "intensity noise model needs a sigma(I) spline with >= 2 increasing knots";
+    if (sigma_of_intensity.xs().size() > kMaxKnots || bias_of_intensity.xs().size() > kMaxKnots)
+      return "sigma(I) and bias(I) take at most 256 knots";
     for (double s : sigma_of_intensity.ys())
-      if (!(s > 0)) return "sigma(I) knots must be positive";
+      if (!(s > 0 && s <= kMaxMetres)) return "sigma(I) knots must be positive (and at most 10 m)";
+    for (double b : bias_of_intensity.ys())
+      if (!(std::abs(b) <= kMaxMetres)) return "bias(I) knots must be within [-10, 10] m";
+    if (!(std::isfinite(min_intensity) && std::isfinite(max_intensity)))
+      return "min_intensity and max_intensity must be finite";
     if (!(min_intensity < max_intensity)) return "min_intensity must be below max_intensity";
-  } else if (!(depth_sigma_a_m > 0) || depth_sigma_b_per_m < 0) {
-    return "depth noise model needs a > 0 and b >= 0";
+  } else if (!(depth_sigma_a_m > 0 && depth_sigma_a_m <= 1) ||
+             !(depth_sigma_b_per_m >= 0 && depth_sigma_b_per_m <= 1) ||
+             !(std::abs(depth_sigma_z0_m) <= 100)) {
+    return "depth noise model needs a > 0 and b >= 0 (a at most 1 m, b at most 1 per m, |z0| at "
+           "most "
+           "100 m)";
   }
-  if (!(min_sigma_m > 0)) return "min_sigma_m must be positive";
+  if (!(min_sigma_m > 0 && min_sigma_m <= 1)) return "min_sigma_m must be within (0, 1] m";
   return {};
 }
 

@@ -20,6 +20,26 @@
 #include "server/request_checks.hpp"
 
 namespace sightline::server {
+
+// httplib's parser and routes, with connections handled by HttpConnectionGate: each accepted
+// socket goes to the gate, which calls back ServeRequest once a request's head is in.
+class GatedServer : public httplib::Server {
+ public:
+  void set_gate(HttpConnectionGate* gate) { gate_ = gate; }
+  bool ServeRequest(httplib::Stream& stream, bool last, bool& closed) {
+    return process_request(stream, last, closed, nullptr);
+  }
+  // httplib listens with a backlog of 5: a burst of connections beyond it waits for SYN
+  // retransmits (1 s and more). listen() again on the bound socket sets a new one.
+  void SetBacklog(int connections) { ::listen(svr_sock_.load(), connections); }
+
+ private:
+  bool process_and_close_socket(socket_t sock) override {
+    gate_->Admit(sock);
+    return true;
+  }
+  HttpConnectionGate* gate_ = nullptr;
+};
 namespace {
 
 constexpr const char* kJson = "application/json";
@@ -216,28 +236,57 @@ HttpGateway::HttpGateway(ServiceContext context, HttpGatewayConfig config)
     : context_(context),
       config_(std::move(config)),
       tls_(!config_.tls_cert.empty() && !config_.tls_key.empty()) {
-  if (tls_)
-    http_ = std::make_unique<httplib::SSLServer>(config_.tls_cert.c_str(), config_.tls_key.c_str());
-  else
-    http_ = std::make_unique<httplib::Server>();
+  if (tls_) {
+    tls_context_ = SSL_CTX_new(TLS_server_method());
+    // The suites gRPC takes: TLS 1.2 with forward secrecy and AEAD only (no CBC, no SHA-1
+    // MACs); TLS 1.3's suites are all AEAD.
+    if (!tls_context_ || SSL_CTX_set_min_proto_version(tls_context_, TLS1_2_VERSION) != 1 ||
+        SSL_CTX_set_cipher_list(tls_context_,
+                                "ECDHE-ECDSA-AES128-GCM-SHA256:ECDHE-RSA-AES128-GCM-SHA256:"
+                                "ECDHE-ECDSA-AES256-GCM-SHA384:ECDHE-RSA-AES256-GCM-SHA384:"
+                                "ECDHE-ECDSA-CHACHA20-POLY1305:ECDHE-RSA-CHACHA20-POLY1305") != 1)
+      tls_error_ = "HTTPS: cannot set up TLS";
+    else if (SSL_CTX_use_certificate_chain_file(tls_context_, config_.tls_cert.c_str()) != 1 ||
+             SSL_CTX_use_PrivateKey_file(tls_context_, config_.tls_key.c_str(), SSL_FILETYPE_PEM) !=
+                 1 ||
+             SSL_CTX_check_private_key(tls_context_) != 1)
+      tls_error_ = "HTTPS: cannot use the certificate '" + config_.tls_cert + "' and key '" +
+                   config_.tls_key + "'";
+    if (tls_context_) {
+      SSL_CTX_set_mode(tls_context_,
+                       SSL_MODE_ENABLE_PARTIAL_WRITE | SSL_MODE_ACCEPT_MOVING_WRITE_BUFFER);
+      SSL_CTX_set_options(tls_context_, SSL_OP_NO_RENEGOTIATION);
+    }
+  }
+  auto server = std::make_unique<GatedServer>();
+  HttpConnectionLimits limits = config_.connections;
+  limits.workers = config_.threads + config_.max_event_streams;
+  gate_ = std::make_unique<HttpConnectionGate>(
+      limits, tls_error_.empty() ? tls_context_ : nullptr,
+      [server = server.get()](httplib::Stream& stream, bool last, bool& closed) {
+        return server->ServeRequest(stream, last, closed);
+      });
+  server->set_gate(gate_.get());
+  http_ = std::move(server);
 }
 
-HttpGateway::~HttpGateway() { Stop(); }
+HttpGateway::~HttpGateway() {
+  Stop();
+  if (tls_context_) SSL_CTX_free(tls_context_);
+}
 
 int HttpGateway::Start(const std::string& host, int port, std::string* error) {
-  if (!http_->is_valid()) {
-    *error = "HTTPS: cannot use the certificate '" + config_.tls_cert + "' and key '" +
-             config_.tls_key + "'";
+  if (!tls_error_.empty()) {
+    *error = tls_error_;
     return 0;
   }
   if (!config_.web_root.empty() && !http_->set_mount_point("/", config_.web_root)) {
     *error = "the web viewer's folder '" + config_.web_root + "' does not exist";
     return 0;
   }
-  const size_t threads = static_cast<size_t>(config_.threads + config_.max_event_streams);
-  http_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+  // The accept loop only hands each connection to the gate (GatedServer), at once.
+  http_->new_task_queue = [] { return new httplib::ThreadPool(1); };
   http_->set_payload_max_length(64 * 1024);  // only the sign-in takes a body, a few bytes
-  http_->set_keep_alive_timeout(5);
   // httplib sets SO_REUSEPORT, so a second server on the port would share it silently; only
   // SO_REUSEADDR (a restart may bind while old connections sit in TIME_WAIT).
   http_->set_socket_options([](int sock) {
@@ -250,6 +299,7 @@ int HttpGateway::Start(const std::string& host, int port, std::string* error) {
     *error = "cannot listen for HTTP on " + host + ":" + std::to_string(port);
     return 0;
   }
+  static_cast<GatedServer*>(http_.get())->SetBacklog(1024);
   thread_ = std::thread([this] { http_->listen_after_bind(); });
   return bound;
 }
@@ -262,6 +312,7 @@ void HttpGateway::Stop() {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
   http_->stop();
   if (thread_.joinable()) thread_.join();
+  gate_->Stop();
 }
 
 void HttpGateway::Routes() {
@@ -290,6 +341,12 @@ void HttpGateway::Routes() {
   // The viewer's sign-in: checks the token and keeps it in an HttpOnly cookie, so that the
   // page's scripts never hold it and its event streams carry it.
   http_->Post("/api/v1/login", [this, ctx](const httplib::Request& req, httplib::Response& res) {
+    const int64_t address = static_cast<int64_t>(std::hash<std::string>{}(req.remote_addr));
+    if (login_limiter_.Take(address, false, std::chrono::steady_clock::now()).count() > 0) {
+      res.set_header("Retry-After", "1");
+      return SendError(res, 429, "RESOURCE_EXHAUSTED",
+                       "too many sign-in attempts from this address; retry later");
+    }
     std::string token = req.has_param("token") ? req.get_param_value("token") : "";
     if (token.empty()) {
       const nlohmann::json body = nlohmann::json::parse(req.body, nullptr, false);
@@ -364,6 +421,10 @@ void HttpGateway::Routes() {
     if (req.has_param("t")) {
       double t = 0;
       if (!DoubleParam(req, res, "t", &t)) return;
+      // Beyond int64 nanoseconds (~292 years either side of 1970) the rounding is undefined.
+      if (!(std::abs(t) < 9.2e9))
+        return SendError(res, 400, "INVALID_ARGUMENT",
+                         "parameter 't' must be within +-9.2e9 seconds of 1970");
       t_ns = std::llround(t * 1e9);
     } else if (req.has_param("t_ns")) {
       if (!IntParam(req, res, "t_ns", 0, &t_ns)) return;

@@ -10,6 +10,8 @@
 #include <string>
 #include <thread>
 
+#include "server/http_connection_gate.hpp"
+#include "server/rate_limiter.hpp"
 #include "server/service_context.hpp"
 
 namespace httplib {
@@ -24,9 +26,10 @@ struct HttpGatewayConfig {
   std::string web_root;  // the viewer's files ("" = no viewer, the API only)
   std::string tls_cert;  // PEM files: HTTPS when both are set, else plain HTTP
   std::string tls_key;
-  int threads = 8;               // request threads, event streams excluded
-  int max_event_streams = 16;    // live pose streams at once; beyond: 503
-  int event_interval_ms = 1000;  // statistics events and keep-alive comments
+  int threads = 8;                   // request threads, event streams excluded
+  int max_event_streams = 16;        // live pose streams at once; beyond: 503
+  int event_interval_ms = 1000;      // statistics events and keep-alive comments
+  HttpConnectionLimits connections;  // workers = threads + max_event_streams
 };
 
 class HttpGateway {
@@ -54,12 +57,20 @@ class HttpGateway {
 
   ServiceContext context_;
   HttpGatewayConfig config_;
-  const bool tls_;  // HTTPS (cookies are then marked Secure)
+  const bool tls_;                  // HTTPS (cookies are then marked Secure)
+  SSL_CTX* tls_context_ = nullptr;  // HTTPS only
+  std::string tls_error_;           // why the certificate and key cannot be used
   std::unique_ptr<httplib::Server> http_;
+  std::unique_ptr<HttpConnectionGate> gate_;
   std::thread thread_;
   std::atomic<bool> stopping_{false};
   std::atomic<size_t> event_streams_{0};
   std::atomic<uint64_t> requests_{0};
+  // Sign-in attempts per client address: a token is 256 random bits, so guessing is hopeless,
+  // but each attempt costs a lookup and a log line.
+  static constexpr double kLoginsPerSecond = 2;
+  static constexpr double kLoginBurst = 20;
+  mutable RateLimiter login_limiter_{kLoginsPerSecond, kLoginBurst};
 };
 
 }  // namespace sightline::server

@@ -55,6 +55,12 @@ SQLite database FILE; clients query maps (Maps, Sessions) and watch live poses (
   --subscriber-stall-ms N    a pose subscriber that reads nothing this long is ended, and
                              its stream reset N ms later if it still reads nothing
                              (default 30000)
+  --http-head-timeout-ms N   an HTTP request's head must arrive within N ms of its first
+                             byte, else the connection is closed (default 10000)
+  --http-idle-timeout-ms N   an HTTP connection that sends no request for N ms is closed
+                             (default 5000)
+  --http-max-per-address N   HTTP connections one client address may hold; more are closed
+                             at once (default 256). Waiting connections hold no thread
 
 Security (docs/security.md): TLS is required, and every call needs a bearer token
 ("authorization: Bearer TOKEN", made with `sightline-server tokens create`).
@@ -260,6 +266,9 @@ int main(int argc, char** argv) {
     http_config.web_root = config.web_root.empty() ? DefaultWebRoot() : config.web_root;
     http_config.tls_cert = config.tls_cert;
     http_config.tls_key = config.tls_key;
+    http_config.connections.head_timeout_ms = config.http_head_timeout_ms;
+    http_config.connections.idle_timeout_ms = config.http_idle_timeout_ms;
+    http_config.connections.max_per_address = config.http_max_per_address;
     http = std::make_unique<HttpGateway>(context, http_config);
     const size_t colon = config.http.rfind(':');
     const std::string http_host = config.http.substr(0, colon);

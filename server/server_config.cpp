@@ -57,6 +57,11 @@ std::string ApplySetting(const std::string& key, const std::string& value, Serve
   if (key == "shutdown-grace-ms") return SetInt(key, value, 0, 600000, &c->shutdown_grace_ms);
   if (key == "subscriber-stall-ms")
     return SetInt(key, value, 100, 3600000, &c->subscriber_stall_ms);
+  if (key == "http-head-timeout-ms")
+    return SetInt(key, value, 100, 600000, &c->http_head_timeout_ms);
+  if (key == "http-idle-timeout-ms")
+    return SetInt(key, value, 100, 600000, &c->http_idle_timeout_ms);
+  if (key == "http-max-per-address") return SetInt(key, value, 1, 65536, &c->http_max_per_address);
   if (key == "tls-cert") return c->tls_cert = value, "";
   if (key == "tls-key") return c->tls_key = value, "";
   if (key == "tls-client-ca") return c->tls_client_ca = value, "";

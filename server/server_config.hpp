@@ -12,17 +12,20 @@ struct ServerConfig {
   std::string db;                          // SQLite database file (created when missing)
   std::string http;      // HOST:PORT of the HTTP gateway and web viewer; "" = none; port 0 = any
   std::string web_root;  // the viewer's files; "" = next to the binary (docs/http.md)
-  int max_queued_frames = 8;        // per session, waiting for its worker
-  int map_snapshot_every = 1000;    // frames between a session's map snapshots (a restart fuses
-                                    // only the frames since the newest); 0 = none
-  int query_threads = 2;            // threads for map queries and session writes
-  int max_queued_queries = 256;     // beyond: RESOURCE_EXHAUSTED
-  int max_receive_mb = 2;           // largest message accepted, after decompression
-                                    // (reliability §0; frames arrive zstd-compressed)
-  int query_budget_ms = 2000;       // a map query is interrupted after this
-  int shutdown_grace_ms = 5000;     // SIGTERM: calls still open after this are cancelled
-  int subscriber_stall_ms = 30000;  // a pose subscriber that reads nothing this long is
-                                    // cancelled
+  int max_queued_frames = 8;         // per session, waiting for its worker
+  int map_snapshot_every = 1000;     // frames between a session's map snapshots (a restart fuses
+                                     // only the frames since the newest); 0 = none
+  int query_threads = 2;             // threads for map queries and session writes
+  int max_queued_queries = 256;      // beyond: RESOURCE_EXHAUSTED
+  int max_receive_mb = 2;            // largest message accepted, after decompression
+                                     // (reliability §0; frames arrive zstd-compressed)
+  int query_budget_ms = 2000;        // a map query is interrupted after this
+  int shutdown_grace_ms = 5000;      // SIGTERM: calls still open after this are cancelled
+  int subscriber_stall_ms = 30000;   // a pose subscriber that reads nothing this long is
+                                     // cancelled
+  int http_head_timeout_ms = 10000;  // an HTTP request's head must arrive within this
+  int http_idle_timeout_ms = 5000;   // an HTTP connection without a request is closed after this
+  int http_max_per_address = 256;    // HTTP connections one client address may hold
   // Transport security and authentication (docs/security.md).
   std::string tls_cert;       // PEM server certificate chain (required unless plaintext)
   std::string tls_key;        // PEM private key of tls_cert

@@ -19,7 +19,9 @@ namespace {
 constexpr FlagSpec kCalibrateFlags[] = {
     {"distance", "D", "plane distance along the optical axis, metres (required)"},
     {"o", "FILE", "output noise model JSON (required)"},
-    {"bins", "N", "intensity bins over the observed range, 3..1000 (default 16)"},
+    {"bins", "N",
+     "intensity bins over the observed range, 3..256 (default 16; a noise model takes at most 256 "
+     "knots)"},
     {"sensor", "FILE", "sensor.json to read the captures with (default CAPTURES_DIR's)"},
 };
 
@@ -55,8 +57,8 @@ int RunCalibrate(std::span<const std::string> args) {
   for (const FlagNumber* n : {&distance, &bins})
     if (!n->ok()) return report.Usage(n->error);
   if (!(distance.value > 0)) return report.Usage("--distance: must be positive (metres)");
-  if (bins.value != std::floor(bins.value) || bins.value < 3 || bins.value > 1000)
-    return report.Usage("--bins: expected an integer in 3..1000");
+  if (bins.value != std::floor(bins.value) || bins.value < 3 || bins.value > 256)
+    return report.Usage("--bins: expected an integer in 3..256");
   const std::string& captures_dir = flags.positional[0];
   const std::string& output_path = flags.values.find("o")->second;
 

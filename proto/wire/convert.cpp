@@ -114,6 +114,7 @@ std::string FromProto(const v1::NoiseModel& in, core::NoiseModel* out) {
 }
 
 std::string ValidateSensor(const v1::SensorDescription& sensor) {
+  if (sensor.name().size() > 256) return "sensor: name must be at most 256 characters";
   if (!sensor.has_camera()) return "sensor: camera is missing";
   if (!sensor.has_noise()) return "sensor: noise model is missing";
   core::CameraModel camera;

@@ -7,6 +7,7 @@ import http.client
 import json
 import os
 import re
+import socket
 import ssl
 import subprocess
 import time
@@ -138,6 +139,41 @@ class GatewaySecurity(unittest.TestCase):
         self.assertEqual([s["name"] for s in body["sessions"]], ["map-b"])
         status, _, _ = call("/api/v1/sessions/map-a", headers={"Cookie": pair})
         self.assertEqual(status, 404)
+
+    def test_sign_in_attempts_are_rate_limited(self):
+        # Named to run after test_cookie_sign_in (unittest sorts by name); the bucket holds 20
+        # attempts per address and refills at 2 per second.
+        answers = [call("/api/v1/login", method="POST", body={"token": "garbage"}) for _ in range(30)]
+        statuses = [status for status, _, _ in answers]
+        self.assertIn(401, statuses)
+        limited = [(h, b) for status, h, b in answers if status == 429]
+        self.assertTrue(limited, statuses)
+        self.assertEqual(limited[0][0]["Retry-After"], "1")
+        self.assertEqual(limited[0][1]["code"], "RESOURCE_EXHAUSTED")
+        time.sleep(1.5)  # some attempts come back
+        status, _, _ = call("/api/v1/login", method="POST", body={"token": token("viewer-b")})
+        self.assertEqual(status, 200)
+
+    def test_tls12_takes_only_aead_suites(self):
+        host = "localhost"
+        def handshake(ciphers):
+            context = ssl.create_default_context(cafile=CA)
+            context.maximum_version = ssl.TLSVersion.TLSv1_2
+            context.set_ciphers(ciphers)
+            with socket.create_connection((host, PORT), timeout=10) as raw:
+                with context.wrap_socket(raw, server_hostname=host) as tls:
+                    return tls.cipher()[0]
+        self.assertIn("GCM", handshake("ECDHE+AESGCM"))
+        for legacy in ["ECDHE+AES+SHA1:@SECLEVEL=0", "AES128-SHA:AES256-SHA:@SECLEVEL=0",
+                       "ECDHE+AES+SHA256:!AESGCM:@SECLEVEL=0"]:
+            with self.assertRaises(ssl.SSLError, msg=legacy):
+                handshake(legacy)
+
+    def test_a_time_beyond_int64_nanoseconds_is_refused(self):
+        for t in ["1e300", "-1e300", "9.3e9"]:
+            status, _, body = call("/api/v1/sessions/map-a/pose?t=" + t, token("viewer-a"))
+            self.assertEqual(status, 400, t)
+            self.assertEqual(body["code"], "INVALID_ARGUMENT")
 
     def test_revoked_token_ends_a_live_stream(self):
         tok = token("viewer-a2")

@@ -38,6 +38,54 @@ TEST(RequestChecks, ValidSessionPasses) {
   EXPECT_TRUE(check.ok()) << check.message;
 }
 
+TEST(RequestChecks, NoiseModelsAndNamesAreTakenWithinTheirRangesOnly) {
+  // The probe stored 100k-knot noise models and 1 MB names; each is refused, and the edges pass.
+  auto dp200 = [] {
+    v1::CreateSessionRequest request = KinectSession();
+    v1::NoiseModel* noise = request.mutable_sensor()->mutable_noise();
+    noise->set_kind(v1::NOISE_KIND_INTENSITY);
+    noise->set_min_intensity(10);
+    noise->set_max_intensity(4000);
+    noise->set_min_sigma_m(1e-4);
+    for (const double intensity : {10.0, 4000.0}) {
+      noise->add_bias_intensity_knots(intensity);
+      noise->add_bias_m(0.0);
+    }
+    return request;
+  };
+  auto with_knots = [&](int knots, double sigma_m) {
+    v1::CreateSessionRequest request = dp200();
+    v1::NoiseModel* noise = request.mutable_sensor()->mutable_noise();
+    for (int k = 0; k < knots; ++k) {
+      noise->add_sigma_intensity_knots(10.0 + k);
+      noise->add_sigma_m(sigma_m);
+    }
+    return request;
+  };
+  core::PipelineConfig config;
+  EXPECT_TRUE(CheckCreateSession(with_knots(256, 0.01), &config).ok());
+  EXPECT_TRUE(CheckCreateSession(with_knots(2, 10.0), &config).ok());
+  for (const v1::CreateSessionRequest& bad : {with_knots(257, 0.01), with_knots(100000, 0.01),
+                                              with_knots(2, 11.0), with_knots(2, std::nan(""))}) {
+    const RequestCheck check = CheckCreateSession(bad, &config);
+    EXPECT_EQ(check.code, kInvalidArgument) << bad.sensor().noise().sigma_m_size();
+    EXPECT_NE(check.message.find("noise"), std::string::npos) << check.message;
+  }
+  v1::CreateSessionRequest infinite = with_knots(2, 0.01);
+  infinite.mutable_sensor()->mutable_noise()->set_max_intensity(INFINITY);
+  EXPECT_EQ(CheckCreateSession(infinite, &config).code, kInvalidArgument);
+  v1::CreateSessionRequest depth = KinectSession();
+  depth.mutable_sensor()->mutable_noise()->set_depth_sigma_a_m(1e6);
+  EXPECT_EQ(CheckCreateSession(depth, &config).code, kInvalidArgument);
+  v1::CreateSessionRequest named = KinectSession();
+  named.mutable_sensor()->set_name(std::string(256, 'n'));
+  EXPECT_TRUE(CheckCreateSession(named, &config).ok());
+  named.mutable_sensor()->set_name(std::string(1 << 20, 'n'));
+  EXPECT_EQ(CheckCreateSession(named, &config).code, kInvalidArgument);
+  named.set_name(std::string(1 << 20, 'n'));
+  EXPECT_EQ(CheckCreateSession(named, &config).code, kInvalidArgument);
+}
+
 TEST(RequestChecks, TrackerTuningIsTakenWithinItsRangesOnly) {
   // What a tenant could ask of the server's CPU and memory through a session's parameters.
   v1::CreateSessionRequest request = KinectSession();
