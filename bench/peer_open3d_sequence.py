@@ -118,7 +118,8 @@ def main():
     times.sort()
     p95 = times[min(len(times) - 1, int(0.95 * (len(times) - 1) + 0.5))]
     print(f"open3d {o3d.__version__}: {len(lines)} frames, voxel {args.voxel} m, "
-          f"{statistics.median(times):.1f} ms/frame median, {p95:.1f} p95 -> {args.out}")
+          f"{statistics.median(times):.1f} ms/frame median, {statistics.mean(times):.1f} mean, "
+          f"{p95:.1f} p95, {times[-1]:.1f} max -> {args.out}")
     return 0
 
 
