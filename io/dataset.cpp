@@ -140,17 +140,46 @@ std::string ApplyFolderIntrinsics(const std::string& folder, const std::vector<s
 
 }  // namespace
 
+namespace {
+
+// A note when `folder`'s own sensor.json describes another camera than the one `opened` uses: a
+// preset's intrinsics are a model's defaults, and a camera calibrated for the folder differs
+// (TUM fr1/desk: cy 255.3 against the tum preset's 239.5 tracked at 22.8 cm ATE instead of 3.9).
+void NoteAnOverriddenSensorFile(const std::string& folder, const std::string& sensor_argument,
+                                DatasetOpenResult* opened) {
+  if (!opened->ok()) return;
+  const std::string own = (fs::path(folder) / "sensor.json").string();
+  std::error_code ec;
+  if (!fs::exists(own, ec)) return;
+  const SensorLoadResult loaded = LoadSensorFile(own);
+  if (!loaded.ok()) return;
+  const core::CameraModel& used = opened->reader->Sensor().camera;
+  const core::CameraModel& c = loaded.sensor.camera;
+  if (c.width == used.width && c.height == used.height && c.fx == used.fx && c.fy == used.fy &&
+      c.cx == used.cx && c.cy == used.cy)
+    return;
+  opened->notes.push_back(own + " describes this folder's camera as " + CameraText(c) +
+                          "; --sensor " + sensor_argument + " overrides it with " +
+                          CameraText(used) + " (leave --sensor out to use it)");
+}
+
+}  // namespace
+
 DatasetOpenResult OpenDataset(const std::string& folder, const std::string& sensor_argument) {
   if (sensor_argument.empty()) return DatasetReader::Open(folder);
-  if (std::optional<SensorDescription> preset = SensorPreset(sensor_argument))
-    return DatasetReader::Open(folder, preset, SensorSource::kPreset);
-  SensorLoadResult loaded = LoadSensorFile(sensor_argument);
-  if (!loaded.ok()) {
-    DatasetOpenResult result;
-    result.error = "--sensor: " + loaded.error;
-    return result;
+  DatasetOpenResult opened;
+  if (std::optional<SensorDescription> preset = SensorPreset(sensor_argument)) {
+    opened = DatasetReader::Open(folder, preset, SensorSource::kPreset);
+  } else {
+    SensorLoadResult loaded = LoadSensorFile(sensor_argument);
+    if (!loaded.ok()) {
+      opened.error = "--sensor: " + loaded.error;
+      return opened;
+    }
+    opened = DatasetReader::Open(folder, loaded.sensor);
   }
-  return DatasetReader::Open(folder, loaded.sensor);
+  NoteAnOverriddenSensorFile(folder, sensor_argument, &opened);
+  return opened;
 }
 
 DatasetOpenResult DatasetReader::Open(const std::string& folder,

@@ -187,7 +187,14 @@ TEST_F(DatasetTest, APresetTakesTheFolderCameraIntrinsics) {
   // Without camera-intrinsics.txt the preset's 640x480 camera meets 8x6 frames.
   const DatasetOpenResult bare = OpenDataset(folder, "tum");
   ASSERT_TRUE(bare.ok()) << bare.error;
-  EXPECT_TRUE(bare.notes.empty());
+  // The folder's own sensor.json (8x6, fx 8) is overridden, and said so.
+  const std::string overridden = folder + "/sensor.json describes this folder's camera as " +
+                                 "8x6, fx 8, fy 8, cx 3.5, cy 2.5" +
+                                 "; --sensor tum overrides it with ";
+  ASSERT_EQ(bare.notes.size(), 1u);
+  EXPECT_EQ(bare.notes[0], overridden +
+                               "640x480, fx 525, fy 525, cx 319.5, cy 239.5 (leave "
+                               "--sensor out to use it)");
   EXPECT_NE(bare.reader->LoadFrame(0).error.find("8x6 but the sensor is 640x480"),
             std::string::npos);
 
@@ -204,10 +211,12 @@ TEST_F(DatasetTest, APresetTakesTheFolderCameraIntrinsics) {
   EXPECT_EQ(camera.cy, 2.4);
   EXPECT_EQ(camera.range_kind, core::RangeKind::kZDepth);  // the rest stays the preset's
   EXPECT_EQ(preset.reader->Sensor().depth_scale, 5000);
-  EXPECT_EQ(preset.notes, std::vector<std::string>{
+  EXPECT_EQ(preset.notes, (std::vector<std::string>{
                               "camera from " + intrinsics +
-                              ": 8x6, fx 7, fy 7.5, cx 3.25, cy 2.4 (instead of the tum preset's "
-                              "640x480, fx 525, fy 525, cx 319.5, cy 239.5)"});
+                                  ": 8x6, fx 7, fy 7.5, cx 3.25, cy 2.4 (instead of the tum "
+                                  "preset's 640x480, fx 525, fy 525, cx 319.5, cy 239.5)",
+                              overridden + "8x6, fx 7, fy 7.5, cx 3.25, cy 2.4 (leave --sensor "
+                                           "out to use it)"}));
   EXPECT_TRUE(preset.reader->LoadFrame(0).ok());
   {
     // A damaged first frame: the size comes from the next one that reads.
