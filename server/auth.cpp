@@ -30,6 +30,8 @@ const char* ActionName(Action action) {
       return "reading maps";
     case Action::kSubscribe:
       return "subscribing to poses";
+    case Action::kScrapeMetrics:
+      return "reading metrics";
   }
   return "this call";
 }
@@ -46,6 +48,8 @@ uint32_t ScopesFor(Action action) {
     case Action::kCloseSession:
     case Action::kIngest:
       return kScopeIngest | kScopeAdmin;
+    case Action::kScrapeMetrics:
+      return kScopeRead | kScopeAdmin | kScopeMetrics;
   }
   return 0;
 }
@@ -90,20 +94,24 @@ uint32_t ParseScopes(std::string_view text, std::string* error) {
       scopes |= kScopeRead;
     else if (name == "admin")
       scopes |= kScopeAdmin;
+    else if (name == "metrics")
+      scopes |= kScopeMetrics;
     else {
-      *error = "unknown scope '" + std::string(name) + "' (expected ingest, read or admin)";
+      *error =
+          "unknown scope '" + std::string(name) + "' (expected ingest, read, admin or metrics)";
       return 0;
     }
     start = comma + 1;
   }
-  if (scopes == 0) *error = "no scope given (expected ingest, read or admin)";
+  if (scopes == 0) *error = "no scope given (expected ingest, read, admin or metrics)";
   return scopes;
 }
 
 std::string ScopesText(uint32_t scopes) {
   std::string out;
-  for (const auto& [bit, name] : {std::pair{kScopeIngest, "ingest"}, std::pair{kScopeRead, "read"},
-                                  std::pair{kScopeAdmin, "admin"}})
+  for (const auto& [bit, name] :
+       {std::pair{kScopeIngest, "ingest"}, std::pair{kScopeRead, "read"},
+        std::pair{kScopeAdmin, "admin"}, std::pair{kScopeMetrics, "metrics"}})
     if (scopes & bit) {
       if (!out.empty()) out += ',';  // (not "," + name: GCC 12 -O3 warns wrongly, -Wrestrict)
       out += name;
@@ -116,7 +124,8 @@ AuthStatus Authorize(const Principal& principal, Action action, const std::strin
   if ((principal.scopes & ScopesFor(action)) == 0)
     return {kPermissionDenied, "a token with scopes '" + ScopesText(principal.scopes) +
                                    "' does not allow " + ActionName(action)};
-  const bool names_session = action != Action::kListSessions && action != Action::kCreateSession;
+  const bool names_session = action != Action::kListSessions && action != Action::kCreateSession &&
+                             action != Action::kScrapeMetrics;
   if (!names_session) return {};
   if (!session || session->tenant != principal.tenant)
     return {kNotFound, "no session named '" + session_name + "'"};
@@ -127,6 +136,11 @@ AuthStatus Authorize(const Principal& principal, Action action, const std::strin
                                    "principal of this tenant: only its owner or an admin may " +
                                    ActionName(action)};
   return {};
+}
+
+bool SeesServerWideMetrics(const Principal& principal) {
+  return (principal.scopes & kScopeMetrics) ||
+         ((principal.scopes & kScopeAdmin) && principal.tenant == "default");
 }
 
 bool CanRead(const Principal& principal, const SessionOwnership& session) {

@@ -23,14 +23,18 @@ namespace sightline::server {
 
 // Scope bits. `ingest`: create sessions and stream frames into the sessions it created (or
 // sessions without an owner) of its tenant. `read`: list, query and subscribe in its tenant.
-// `admin`: everything in its tenant. No scope reaches another tenant.
+// `admin`: everything in its tenant. No scope reaches another tenant. `metrics`: scrape /metrics
+// with the server-wide series (database, subscribers, HTTP), which a tenant's own read or admin
+// token does not see, since they describe every tenant's load; an admin of tenant "default"
+// sees them too.
 inline constexpr uint32_t kScopeIngest = 1;
 inline constexpr uint32_t kScopeRead = 2;
 inline constexpr uint32_t kScopeAdmin = 4;
+inline constexpr uint32_t kScopeMetrics = 8;
 
 // "ingest,read" -> bits; 0 with *error set for an empty list or an unknown name.
 uint32_t ParseScopes(std::string_view text, std::string* error);
-// Bits -> "ingest,read" (in the order ingest, read, admin).
+// Bits -> "ingest,read" (in the order ingest, read, admin, metrics).
 std::string ScopesText(uint32_t scopes);
 
 // The tenant a call acts for, and how much it may do there.
@@ -62,6 +66,7 @@ enum class Action {
   kIngest,         // admin, or ingest on its own session
   kReadMap,        // read | admin (trajectory, pose at t, mesh, stats)
   kSubscribe,      // read | admin
+  kScrapeMetrics,  // read | admin | metrics
 };
 
 // The session facts authorisation looks at.
@@ -79,6 +84,8 @@ AuthStatus Authorize(const Principal& principal, Action action, const std::strin
 // Shorthands for a session known to exist.
 bool CanRead(const Principal& principal, const SessionOwnership& session);
 bool CanIngest(const Principal& principal, const SessionOwnership& session);
+// Whether /metrics shows this principal the server-wide series.
+bool SeesServerWideMetrics(const Principal& principal);
 
 // SHA-256 of `data` as 64 lowercase hex digits (OpenSSL libcrypto).
 std::string Sha256Hex(std::string_view data);

@@ -537,22 +537,28 @@ void HttpGateway::Routes() {
                    });
              });
 
-  // Prometheus: a read or admin token (scrape_config `authorization`); the per-session series
-  // are those of the token's tenant.
+  // Prometheus: a read, admin or metrics token (scrape_config `authorization`). The per-session
+  // series are those the token may read; the server-wide ones only SeesServerWideMetrics shows.
   http_->Get("/metrics", [this, ctx](const httplib::Request& req, httplib::Response& res) {
     const std::optional<Principal> who = Authenticate(req, res);
     if (!who) return;
-    if (const AuthStatus status = Authorize(*who, Action::kListSessions, "", nullptr); !status.ok())
+    if (const AuthStatus status = Authorize(*who, Action::kScrapeMetrics, "", nullptr);
+        !status.ok())
       return SendAuthError(res, status);
     MetricsSnapshot m;
-    for (const auto& session : ctx.registry->List())
+    m.server_wide = SeesServerWideMetrics(*who);
+    for (const auto& session : ctx.registry->List()) {
       if (CanRead(*who, *OwnershipOf(session.get()))) m.sessions.push_back(session->Describe());
-    m.pose_subscribers = ctx.hub->subscribers();
-    m.database_bytes = DatabaseBytes(ctx.store->path());
-    m.commits = ctx.store->commits();
-    m.failed_commits = ctx.store->failed_commits();
-    m.commit_latency = ctx.store->CommitLatency();
-    m.http_requests = requests_.load();
+      (session->open() ? m.all_open : m.all_closed) += 1;
+    }
+    if (m.server_wide) {
+      m.pose_subscribers = ctx.hub->subscribers();
+      m.database_bytes = DatabaseBytes(ctx.store->path());
+      m.commits = ctx.store->commits();
+      m.failed_commits = ctx.store->failed_commits();
+      m.commit_latency = ctx.store->CommitLatency();
+      m.http_requests = requests_.load();
+    }
     res.set_content(RenderMetrics(m), "text/plain; version=0.0.4; charset=utf-8");
   });
 }

@@ -53,31 +53,11 @@ void PerSession(Writer* w, const MetricsSnapshot& m, const char* name, const cha
   for (const v1::Session& s : m.sessions) w->Sample(name, SessionLabels(s), value(s));
 }
 
-}  // namespace
-
-std::string EscapeLabelValue(const std::string& value) {
-  std::string out;
-  out.reserve(value.size());
-  for (const char c : value) {
-    if (c == '\\')
-      out += "\\\\";
-    else if (c == '"')
-      out += "\\\"";
-    else if (c == '\n')
-      out += "\\n";
-    else
-      out += c;
-  }
-  return out;
-}
-
-std::string RenderMetrics(const MetricsSnapshot& m) {
-  Writer w;
-  size_t open = 0;
-  for (const v1::Session& s : m.sessions) open += s.state() == v1::SESSION_STATE_OPEN;
-  w.Family("sightline_sessions", "gauge", "Sessions known to the server, by state.");
-  w.Sample("sightline_sessions", "state=\"open\"", static_cast<double>(open));
-  w.Sample("sightline_sessions", "state=\"closed\"", static_cast<double>(m.sessions.size() - open));
+void ServerWide(Writer* out, const MetricsSnapshot& m) {
+  Writer& w = *out;
+  w.Family("sightline_server_sessions", "gauge", "Sessions of every tenant, by state.");
+  w.Sample("sightline_server_sessions", "state=\"open\"", static_cast<double>(m.all_open));
+  w.Sample("sightline_server_sessions", "state=\"closed\"", static_cast<double>(m.all_closed));
   w.Family("sightline_pose_subscribers", "gauge",
            "Live pose subscribers (gRPC Poses.Subscribe and HTTP event streams).");
   w.Sample("sightline_pose_subscribers", "", static_cast<double>(m.pose_subscribers));
@@ -101,6 +81,34 @@ std::string RenderMetrics(const MetricsSnapshot& m) {
            static_cast<double>(m.commit_latency.count));
   w.Family("sightline_http_requests_total", "counter", "HTTP requests served by the gateway.");
   w.Sample("sightline_http_requests_total", "", static_cast<double>(m.http_requests));
+}
+
+}  // namespace
+
+std::string EscapeLabelValue(const std::string& value) {
+  std::string out;
+  out.reserve(value.size());
+  for (const char c : value) {
+    if (c == '\\')
+      out += "\\\\";
+    else if (c == '"')
+      out += "\\\"";
+    else if (c == '\n')
+      out += "\\n";
+    else
+      out += c;
+  }
+  return out;
+}
+
+std::string RenderMetrics(const MetricsSnapshot& m) {
+  Writer w;
+  size_t open = 0;
+  for (const v1::Session& s : m.sessions) open += s.state() == v1::SESSION_STATE_OPEN;
+  w.Family("sightline_sessions", "gauge", "Sessions the scraper may read, by state.");
+  w.Sample("sightline_sessions", "state=\"open\"", static_cast<double>(open));
+  w.Sample("sightline_sessions", "state=\"closed\"", static_cast<double>(m.sessions.size() - open));
+  if (m.server_wide) ServerWide(&w, m);
 
   auto stat = [](auto field) {
     return [field](const v1::Session& s) { return static_cast<double>(field(s.stats())); };

@@ -21,7 +21,9 @@ constexpr const char* kTokensUsage =
 
 Bearer tokens for the server in database FILE (created with its schema when missing). A token
 belongs to one tenant and has scopes: ingest (create sessions and stream frames into its own),
-read (list, query, subscribe), admin (all of it), never beyond its tenant. `create` prints the
+read (list, query, subscribe), admin (all of it), never beyond its tenant; metrics (scrape
+/metrics with the server-wide series, which only it and an admin of tenant "default" see, as
+they describe every tenant's load). `create` prints the
 secret once on stdout: store it in a file that only its user can read and give that file to
 sightline-agent / sightline with --token-file (or $SIGHTLINE_TOKEN). The database keeps only its
 SHA-256. A running server sees new and revoked tokens within token-refresh-ms (default 1 s), and
@@ -102,7 +104,7 @@ int RunTokensCommand(std::span<const std::string> args) {
     row.tenant = values["tenant"];
     if (row.tenant.empty()) return Usage("--tenant T is required");
     if (std::string e = ValidateTenantName(row.tenant); !e.empty()) return Usage("--tenant: " + e);
-    if (values["scope"].empty()) return Usage("--scope is required (ingest, read, admin)");
+    if (values["scope"].empty()) return Usage("--scope is required (ingest, read, admin, metrics)");
     std::string error;
     row.scopes = ParseScopes(values["scope"], &error);
     if (!error.empty()) return Usage("--scope: " + error);

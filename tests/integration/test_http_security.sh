@@ -42,6 +42,7 @@ token a read viewer-a
 token b read viewer-b
 token a read viewer-a2
 token a admin admin-a
+token ops metrics scraper
 
 "$SERVER" --listen 127.0.0.1:0 --http 127.0.0.1:0 --db "$DB" --tls-cert "$tmp/certs/server.pem" \
   --tls-key "$tmp/certs/server.key" </dev/null >"$tmp/server.out" 2>"$tmp/server.err" &

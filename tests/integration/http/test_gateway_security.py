@@ -53,6 +53,11 @@ SESSION_PATHS = ["/api/v1/sessions/{}", "/api/v1/sessions/{}/stats",
                  "/api/v1/sessions/{}/mesh.ply", "/api/v1/sessions/{}/events"]
 
 
+# What only a metrics token or an admin of tenant "default" sees: every tenant's load.
+SERVER_WIDE = ["sightline_server_sessions", "sightline_pose_subscribers", "sightline_database_bytes",
+               "sightline_database_commits_total", "sightline_http_requests_total"]
+
+
 class GatewaySecurity(unittest.TestCase):
     def test_plain_http_is_not_served(self):
         conn = http.client.HTTPConnection("127.0.0.1", PORT, timeout=5)
@@ -100,6 +105,8 @@ class GatewaySecurity(unittest.TestCase):
             text = metrics.decode()
             self.assertIn(f'session="{own}"', text)
             self.assertNotIn(f'session="{other}"', text)
+            for series in SERVER_WIDE:
+                self.assertNotIn(series, text, viewer)
         print(f"\n  cross-tenant requests refused: {cross + 2} of {cross + 2}")
 
     def test_scopes(self):
@@ -111,6 +118,23 @@ class GatewaySecurity(unittest.TestCase):
         status, _, body = call("/api/v1/sessions", token("admin-a"))
         self.assertEqual(status, 200)
         self.assertEqual([s["name"] for s in body["sessions"]], ["map-a"])
+
+    def test_server_wide_metrics_need_the_metrics_scope(self):
+        status, _, body = call("/metrics", token("admin-a"))
+        self.assertEqual(status, 200)
+        for series in SERVER_WIDE:
+            self.assertNotIn(series, body.decode())
+        status, _, body = call("/metrics", token("scraper"))
+        self.assertEqual(status, 200)
+        text = body.decode()
+        for series in SERVER_WIDE:
+            self.assertIn(series, text)
+        counts = [float(line.split()[-1]) for line in text.splitlines()
+                  if line.startswith("sightline_server_sessions{")]
+        self.assertEqual(sum(counts), 2)  # map-a and map-b, of two tenants
+        self.assertNotIn('session="', text)  # it reads no session
+        status, _, body = call("/api/v1/sessions", token("scraper"))
+        self.assertEqual((status, body["code"]), (403, "PERMISSION_DENIED"))
 
     def test_per_request_tokens_on_one_connection(self):
         conn = http.client.HTTPSConnection("localhost", PORT, context=TLS, timeout=10)

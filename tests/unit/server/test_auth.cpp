@@ -59,8 +59,24 @@ TEST(Scopes, ParseAndPrint) {
   EXPECT_EQ(error, "");
   EXPECT_EQ(ScopesText(kScopeAdmin | kScopeIngest), "ingest,admin");
   EXPECT_EQ(ParseScopes("ingest,write", &error), 0u);
-  EXPECT_EQ(error, "unknown scope 'write' (expected ingest, read or admin)");
+  EXPECT_EQ(error, "unknown scope 'write' (expected ingest, read, admin or metrics)");
   EXPECT_EQ(ParseScopes("", &error), 0u);
+  error.clear();
+  EXPECT_EQ(ParseScopes("metrics", &error), kScopeMetrics);
+  EXPECT_EQ(ScopesText(kScopeRead | kScopeMetrics), "read,metrics");
+}
+
+TEST(Scopes, ServerWideMetricsOnlyForTheMetricsScopeOrAnAdminOfDefault) {
+  EXPECT_TRUE(SeesServerWideMetrics(P("a", kScopeMetrics)));
+  EXPECT_TRUE(SeesServerWideMetrics(P("default", kScopeAdmin)));
+  EXPECT_FALSE(SeesServerWideMetrics(P("a", kScopeAdmin)));
+  EXPECT_FALSE(SeesServerWideMetrics(P("default", kScopeRead | kScopeIngest)));
+  // The metrics scope scrapes, and reaches no session.
+  EXPECT_TRUE(Authorize(P("a", kScopeMetrics), Action::kScrapeMetrics, "", nullptr).ok());
+  EXPECT_FALSE(Authorize(P("a", kScopeIngest), Action::kScrapeMetrics, "", nullptr).ok());
+  EXPECT_FALSE(Authorize(P("a", kScopeMetrics), Action::kListSessions, "", nullptr).ok());
+  const SessionOwnership mine{"a", ""};
+  EXPECT_FALSE(CanRead(P("a", kScopeMetrics), mine));
 }
 
 TEST(Tokens, SecretsAreRandomAndHashed) {

@@ -60,6 +60,7 @@ TEST(MetricsText, CommitHistogramIsCumulative) {
   LatencyHistogram h;
   for (double s : {0.0005, 0.003, 0.003, 0.04, 7.0}) h.Record(s);
   MetricsSnapshot m;
+  m.server_wide = true;
   m.commit_latency = h.Snapshot();
   const std::string text = RenderMetrics(m);
   EXPECT_EQ(Line(text, "sightline_database_commit_seconds_bucket{le=\"0.001\"}"),
@@ -72,6 +73,25 @@ TEST(MetricsText, CommitHistogramIsCumulative) {
             "sightline_database_commit_seconds_bucket{le=\"+Inf\"} 5");
   EXPECT_EQ(Line(text, "sightline_database_commit_seconds_count"),
             "sightline_database_commit_seconds_count 5");
+}
+
+TEST(MetricsText, ServerWideSeriesOnlyWhenAllowed) {
+  MetricsSnapshot m;
+  m.all_open = 7;
+  m.pose_subscribers = 3;
+  m.http_requests = 42;
+  const std::string tenant_view = RenderMetrics(m);
+  for (const char* name : {"sightline_server_sessions", "sightline_pose_subscribers",
+                           "sightline_database_bytes", "sightline_database_commits_total",
+                           "sightline_database_commit_seconds", "sightline_http_requests_total"})
+    EXPECT_EQ(tenant_view.find(name), std::string::npos) << name;
+  m.server_wide = true;
+  const std::string operator_view = RenderMetrics(m);
+  EXPECT_EQ(Line(operator_view, "sightline_server_sessions{state=\"open\"}"),
+            "sightline_server_sessions{state=\"open\"} 7");
+  EXPECT_EQ(Line(operator_view, "sightline_pose_subscribers "), "sightline_pose_subscribers 3");
+  EXPECT_EQ(Line(operator_view, "sightline_http_requests_total "),
+            "sightline_http_requests_total 42");
 }
 
 }  // namespace
