@@ -186,7 +186,10 @@ int main(int argc, char** argv) {
                  error.c_str());
     return 1;
   }
-  for (const SessionRegistry::Quarantined& q : registry->quarantined())
+  for (const SessionRegistry::SessionNote& r : registry->repaired())
+    std::fprintf(stderr, "sightline-server: session '%s' (tenant '%s') repaired at start: %s\n",
+                 r.name.c_str(), r.tenant.c_str(), r.reason.c_str());
+  for (const SessionRegistry::SessionNote& q : registry->quarantined())
     std::fprintf(stderr,
                  "sightline-server: session '%s' (tenant '%s') quarantined, not served: %s; "
                  "serving the others\n",

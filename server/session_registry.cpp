@@ -48,6 +48,13 @@ std::string SessionRegistry::Load() {
   for (SessionRow& row : rows) {
     std::string problem;
     error = store_->CheckInvariants(row.id, &problem);
+    if (error.empty() && !problem.empty()) {
+      std::vector<std::string> repairs;
+      error = store_->RepairGaps(row.id, &repairs);
+      for (const std::string& r : repairs)
+        repaired_.push_back({row.name, row.tenant, problem + ": " + r});
+      if (error.empty() && !repairs.empty()) error = store_->CheckInvariants(row.id, &problem);
+    }
     SessionCounts counts;
     if (error.empty() && problem.empty()) error = store_->LoadCounts(row.id, &counts);
     // One session's damaged rows (or rows its reads fail on) must not keep the rest offline.
@@ -61,7 +68,12 @@ std::string SessionRegistry::Load() {
   return "";
 }
 
-std::vector<SessionRegistry::Quarantined> SessionRegistry::quarantined() const {
+std::vector<SessionRegistry::SessionNote> SessionRegistry::repaired() const {
+  std::lock_guard lock(mutex_);
+  return repaired_;
+}
+
+std::vector<SessionRegistry::SessionNote> SessionRegistry::quarantined() const {
   std::lock_guard lock(mutex_);
   return quarantined_;
 }
@@ -73,7 +85,7 @@ RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request,
     return {check.code, check.message, nullptr};
 
   std::lock_guard lock(mutex_);
-  for (const Quarantined& q : quarantined_)
+  for (const SessionNote& q : quarantined_)
     if (q.name == request.name())
       return {kFailedPrecondition,
               "session '" + q.name + "' is quarantined: its stored state is damaged (" +

@@ -25,16 +25,19 @@ class SessionRegistry {
  public:
   SessionRegistry(Store* store, PoseHub* hub, const SessionLimits& limits);
   // Loads every stored session. "" on success. A session whose stored state breaks the store's
-  // invariants (Store::CheckInvariants) or cannot be read is quarantined instead: not served, its
-  // name refused for new sessions with FAILED_PRECONDITION, and listed by quarantined(); the
-  // others load as usual. Only a storage failure of the whole store is an error.
+  // invariants (Store::CheckInvariants) is repaired where the store can (Store::RepairGaps; listed
+  // by repaired()). One still broken, or whose state cannot be read, is quarantined instead: not
+  // served, its name refused for new sessions with FAILED_PRECONDITION, and listed by
+  // quarantined(); the others load as usual. Only a storage failure of the whole store is an
+  // error.
   std::string Load();
-  struct Quarantined {
+  struct SessionNote {
     std::string name;
     std::string tenant;
     std::string reason;
   };
-  std::vector<Quarantined> quarantined() const;
+  std::vector<SessionNote> repaired() const;
+  std::vector<SessionNote> quarantined() const;
 
   // A session of `tenant`, owned by `owner` (the creating principal's subject). Names are one
   // namespace across tenants: a name another tenant uses gives ALREADY_EXISTS, and only open
@@ -56,7 +59,8 @@ class SessionRegistry {
   int max_open_per_tenant_ = 10;
   mutable std::mutex mutex_;  // guards sessions_ and serialises Create/Close
   std::map<std::string, std::shared_ptr<Session>> sessions_;
-  std::vector<Quarantined> quarantined_;  // guarded by mutex_; set by Load() only
+  std::vector<SessionNote> repaired_;     // guarded by mutex_; set by Load() only
+  std::vector<SessionNote> quarantined_;  // guarded by mutex_; set by Load() only
 };
 
 }  // namespace sightline::server

@@ -3,6 +3,7 @@
 #include <cstring>
 #include <future>
 
+#include "server/gap_repair.hpp"
 #include "server/request_checks.hpp"
 #include "server/schema.hpp"
 
@@ -482,6 +483,10 @@ std::string Store::CheckInvariants(int64_t session_id, std::string* problem) con
       "b.to_seq || ' of epoch ' || a.epoch || ' overlap' FROM gaps a JOIN gaps b ON "
       "a.session_id = b.session_id AND a.epoch = b.epoch AND a.rowid < b.rowid AND "
       "a.from_seq <= b.to_seq AND b.from_seq <= a.to_seq WHERE a.session_id = ?1 LIMIT 1",
+      "SELECT 'gap epoch ' || g.epoch || ' ' || g.from_seq || '..' || g.to_seq || "
+      "' covers stored seq ' || f.seq FROM gaps g JOIN frames f ON f.session_id = g.session_id "
+      "AND f.epoch = g.epoch AND f.seq BETWEEN g.from_seq AND g.to_seq WHERE g.session_id = ?1 "
+      "LIMIT 1",
   };
   for (const char* sql : kChecks) {
     Statement q = db->Prepare(sql);
@@ -494,6 +499,60 @@ std::string Store::CheckInvariants(int64_t session_id, std::string* problem) con
     if (rc != SQLITE_DONE) return db->LastError();
   }
   return "";
+}
+
+std::string Store::RepairGaps(int64_t session_id, std::vector<std::string>* repairs) {
+  return RunSync([session_id, repairs](Db& db) -> std::string {
+    Statement keys = db.Prepare(
+        "SELECT 1 FROM frames WHERE session_id = ?1 AND (seq < 1 OR seq > ?2 OR epoch < 1) UNION "
+        "ALL SELECT 1 FROM poses WHERE session_id = ?1 AND (seq < 1 OR seq > ?2 OR epoch < 1) "
+        "LIMIT 1");
+    keys.Bind(1, session_id).Bind(2, static_cast<int64_t>(kMaxSeq));
+    if (int rc = keys.Step(); rc == SQLITE_ROW)
+      return "";  // frames to quarantine, not repair
+    else if (rc != SQLITE_DONE)
+      return db.LastError();
+    std::map<int64_t, std::vector<SeqRange>> by_epoch;
+    Statement gaps =
+        db.Prepare("SELECT epoch, from_seq, to_seq FROM gaps WHERE session_id = ? ORDER BY id");
+    gaps.Bind(1, session_id);
+    int rc;
+    while ((rc = gaps.Step()) == SQLITE_ROW)
+      by_epoch[gaps.Int(0)].push_back({gaps.Int(1), gaps.Int(2)});
+    if (rc != SQLITE_DONE) return db.LastError();
+    for (const auto& [epoch, stored] : by_epoch) {
+      std::vector<int64_t> seqs;
+      Statement frames =
+          db.Prepare("SELECT seq FROM frames WHERE session_id = ? AND epoch = ? ORDER BY seq");
+      frames.Bind(1, session_id).Bind(2, epoch);
+      while ((rc = frames.Step()) == SQLITE_ROW) seqs.push_back(frames.Int(0));
+      if (rc != SQLITE_DONE) return db.LastError();
+      std::vector<SeqRange> sorted = stored;
+      std::sort(sorted.begin(), sorted.end(),
+                [](const SeqRange& a, const SeqRange& b) { return a.from < b.from; });
+      const std::vector<SeqRange> repaired =
+          server::RepairGaps(stored, seqs, static_cast<int64_t>(kMaxSeq));
+      if (repaired == sorted) continue;
+      auto text = [](const std::vector<SeqRange>& ranges) {
+        std::string out;
+        for (const SeqRange& r : ranges)
+          out += (out.empty() ? "" : ", ") + std::to_string(r.from) + ".." + std::to_string(r.to);
+        return out.empty() ? std::string("none") : out;
+      };
+      Statement drop = db.Prepare("DELETE FROM gaps WHERE session_id = ? AND epoch = ?");
+      if (std::string e = drop.Bind(1, session_id).Bind(2, epoch).Run(); !e.empty()) return e;
+      for (const SeqRange& r : repaired) {
+        Statement add = db.Prepare(
+            "INSERT INTO gaps (session_id, epoch, from_seq, to_seq, declared_by, "
+            "recorded_unix_ns) VALUES (?, ?, ?, ?, 'server', ?)");
+        add.Bind(1, session_id).Bind(2, epoch).Bind(3, r.from).Bind(4, r.to).Bind(5, NowUnixNs());
+        if (std::string e = add.Run(); !e.empty()) return e;
+      }
+      repairs->push_back("epoch " + std::to_string(epoch) + " gaps " + text(sorted) + " became " +
+                         text(repaired));
+    }
+    return "";
+  });
 }
 
 std::string Store::LoadCounts(int64_t session_id, SessionCounts* out) const {

@@ -150,6 +150,10 @@ class Store {
   // from_seq <= to_seq, and no two gaps of one epoch overlapping. *problem names the first one
   // broken, or is empty. Returns a storage error, or "".
   std::string CheckInvariants(int64_t session_id, std::string* problem) const;
+  // Repairs what CheckInvariants finds in the gaps (RepairGaps: reversed, overflowed, overlapping
+  // and covering stored frames) in one transaction, when the session's frame and pose keys are in
+  // range; nothing otherwise. *repairs gets one line per epoch whose gaps changed. "" or an error.
+  std::string RepairGaps(int64_t session_id, std::vector<std::string>* repairs);
   std::string LoadFrame(int64_t session_id, int64_t frame_index, FrameRecord* out) const;
   // A registered frame with what the tracker gave it: what a restart fuses into the map again.
   struct TrackedRecord {

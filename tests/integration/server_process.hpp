@@ -56,6 +56,8 @@ class ServerProcess {
   }
   // Starts again on the same database and port (after Stop).
   void Restart() { Start(port_); }
+  // From the next start on, the server's stderr goes to (the end of) this file.
+  void set_stderr_file(std::string path) { stderr_file_ = std::move(path); }
 
   // The next line the server prints after "listening on ..." (e.g. "http on HOST:PORT" when
   // started with --http), without its newline; empty at end of output.
@@ -80,6 +82,7 @@ class ServerProcess {
       dup2(out[1], STDOUT_FILENO);
       close(out[0]);
       close(out[1]);
+      if (!stderr_file_.empty() && !std::freopen(stderr_file_.c_str(), "a", stderr)) _exit(126);
       const std::string listen = "127.0.0.1:" + std::to_string(port);
       // A short shutdown grace: gRPC 1.51 waits the whole grace while a client connection is
       // open, even an idle one, and the tests keep theirs open across a SIGTERM.
@@ -121,6 +124,7 @@ class ServerProcess {
   std::string dir_;
   std::string db_;
   std::vector<std::string> extra_args_;
+  std::string stderr_file_;
   std::string address_;
   int port_ = 0;
   pid_t pid_ = 0;

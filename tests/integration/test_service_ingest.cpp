@@ -8,6 +8,7 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <optional>
@@ -673,35 +674,47 @@ TEST(Service, AResumeWithoutReadableFramesRestartsAtTheLastPoseNotTheOrigin) {
 
 // Issue 32, finding 2: a server before the seq checks stored a seq above INT64_MAX as a negative
 // number, and the next start refused to run at all ("integer overflow"). Such a database now
-// starts: the damaged session is quarantined (not served, its name refused with the reason), the
-// others are served and take frames, and nothing stored is changed.
-TEST(Service, ADamagedSessionIsQuarantinedAndTheOthersAreServed) {
+// starts. Gaps it can repair (reversed, overflowed, overlapping, covering stored frames) are
+// repaired with a log line, and that session is served again. A session whose frames themselves
+// have keys out of range is quarantined: not served, its name refused with the reason, nothing
+// of it changed. The others are served and take frames.
+TEST(Service, DamagedSessionsAreRepairedOrQuarantinedAndTheOthersAreServed) {
   ServerProcess server;
-  CreateSession(server.Channel().get(), "g2");
-  CreateSession(server.Channel().get(), "healthy");
-  StreamRobotRun(server.Channel(), "g2", 3);
-  StreamRobotRun(server.Channel(), "healthy", 3);
+  for (const char* name : {"g2", "bad-frame", "healthy"}) {
+    CreateSession(server.Channel().get(), name);
+    StreamRobotRun(server.Channel(), name, 3);
+  }
   server.Stop(SIGTERM);
   {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(server.db().c_str(), &db), SQLITE_OK);
-    // What the old server wrote for seq 2^63 + 4 and its own gap 4..2^63 + 3; the second gap
-    // overflowed SUM() at start-up.
+    // What the old server wrote for seq 2^63 + 4 and its own gap 4..2^63 + 3 (the end read back
+    // negative), an agent's Gap{2, 2^63 - 1} over stored frames, and a gap ending before it
+    // starts; the negative end overflowed SUM() at start-up.
     const char* damage =
         "INSERT INTO gaps (session_id, epoch, from_seq, to_seq, declared_by, recorded_unix_ns) "
         "SELECT id, 1, 4, -9223372036854775805, 'server', 0 FROM sessions WHERE name = 'g2';"
         "INSERT INTO gaps (session_id, epoch, from_seq, to_seq, declared_by, recorded_unix_ns) "
         "SELECT id, 1, 2, 9223372036854775807, 'agent', 0 FROM sessions WHERE name = 'g2';"
         "INSERT INTO gaps (session_id, epoch, from_seq, to_seq, declared_by, recorded_unix_ns) "
-        "SELECT id, 2, 2, 9223372036854775807, 'agent', 0 FROM sessions WHERE name = 'g2';";
+        "SELECT id, 2, 9, 5, 'agent', 0 FROM sessions WHERE name = 'g2';"
+        "UPDATE frames SET seq = -9223372036854775804 WHERE seq = 3 AND session_id = "
+        "(SELECT id FROM sessions WHERE name = 'bad-frame');";
     char* message = nullptr;
     ASSERT_EQ(sqlite3_exec(db, damage, nullptr, nullptr, &message), SQLITE_OK)
         << (message ? message : "");
     sqlite3_close(db);
   }
   const int frames_before = Count(server.db(), "SELECT COUNT(*) FROM frames");
+  const std::string log = server.db() + ".err";
+  server.set_stderr_file(log);
   server.Restart();
   ASSERT_TRUE(server.running());
+  std::string text;
+  {
+    std::ifstream in(log);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
   // The healthy session is served and takes its next frame.
   {
     Ingest ingest(server.Channel(), "healthy", 1);
@@ -710,20 +723,45 @@ TEST(Service, ADamagedSessionIsQuarantinedAndTheOthersAreServed) {
     EXPECT_EQ(r.ack().committed_through(), 4u);
     EXPECT_TRUE(ingest.Close().ok());
   }
-  // The damaged one is not served, and its name says why.
+  // g2: one gap 4..2^53-1 (the stored frames 1..3 cut the agent's gap, the overflowed end is the
+  // largest seq), the reversed one gone; served, and a new boot epoch takes frames.
+  EXPECT_NE(text.find("session 'g2' (tenant 'default') repaired at start: "), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("epoch 1 gaps 2..9223372036854775807, 4..-9223372036854775805 became "
+                      "4..9007199254740991"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("epoch 2 gaps 9..5 became none"), std::string::npos) << text;
+  EXPECT_EQ(Count(server.db(),
+                  "SELECT COUNT(*) FROM gaps WHERE session_id = (SELECT id FROM sessions WHERE "
+                  "name = 'g2') AND epoch = 1 AND from_seq = 4 AND to_seq = 9007199254740991"),
+            1);
+  EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM gaps"), 1);
   auto stub = v1::Sessions::NewStub(server.Channel());
   v1::GetSessionRequest get;
   get.set_name("g2");
   v1::Session session;
+  EXPECT_TRUE(stub->Get(Context().get(), get, &session).ok());
+  {
+    Ingest ingest(server.Channel(), "g2", 2);
+    const v1::IngestResponse r = ingest.Send(wire::EncodeFrame(RobotRun().frames[3], 1));
+    ASSERT_TRUE(r.has_ack()) << r.DebugString();
+    EXPECT_EQ(r.ack().committed_through(), 1u);
+    EXPECT_TRUE(ingest.Close().ok());
+  }
+  // bad-frame: quarantined, and its name says why.
+  EXPECT_NE(text.find("session 'bad-frame' (tenant 'default') quarantined, not served: frame "
+                      "epoch 1 seq -9223372036854775804 is outside"),
+            std::string::npos)
+      << text;
+  get.set_name("bad-frame");
   EXPECT_EQ(stub->Get(Context().get(), get, &session).error_code(), grpc::StatusCode::NOT_FOUND);
   grpc::Status status;
-  CreateSession(server.Channel().get(), "g2", &status);
+  CreateSession(server.Channel().get(), "bad-frame", &status);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
   EXPECT_NE(status.error_message().find("quarantined"), std::string::npos)
       << status.error_message();
-  EXPECT_NE(status.error_message().find("gap epoch 1 4..-9223372036854775805"), std::string::npos)
-      << status.error_message();
-  EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM frames"), frames_before + 1);
+  EXPECT_EQ(Count(server.db(), "SELECT COUNT(*) FROM frames"), frames_before + 2);
 }
 
 // Runs `command` (stderr included) under a 10 s timeout; returns its exit status and output.
