@@ -5,13 +5,20 @@ find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)  # the map snapshot codec
 
+find_package(SQLite3 REQUIRED)  # fuzz_session runs the session on the real store
+find_package(Threads REQUIRED)
+
 # The few app sources the targets exercise, compiled here so that a fuzz build does not compile
-# the whole server and agent (their gRPC services, SQLite store and USB driver are not fuzzed here).
-add_library(sightline_fuzz_app STATIC ${PROJECT_SOURCE_DIR}/server/request_checks.cpp
-            ${PROJECT_SOURCE_DIR}/server/map_snapshot_codec.cpp
+# the whole server and agent (their gRPC services and USB driver are not fuzzed here).
+set(server_dir ${PROJECT_SOURCE_DIR}/server)
+add_library(sightline_fuzz_app STATIC ${server_dir}/request_checks.cpp
+            ${server_dir}/map_snapshot_codec.cpp ${server_dir}/session.cpp ${server_dir}/store.cpp
+            ${server_dir}/sqlite_db.cpp ${server_dir}/schema.cpp ${server_dir}/gap_repair.cpp
+            ${server_dir}/pose_hub.cpp ${server_dir}/motion_state_codec.cpp
             ${PROJECT_SOURCE_DIR}/robot_agent/spool.cpp
             ${PROJECT_SOURCE_DIR}/robot_agent/spool_record.cpp)
-target_link_libraries(sightline_fuzz_app PUBLIC sightline_wire sightline_io PRIVATE PkgConfig::ZSTD)
+target_link_libraries(sightline_fuzz_app PUBLIC sightline_wire sightline_io SQLite::SQLite3
+                      Threads::Threads PRIVATE PkgConfig::ZSTD)
 sightline_warnings(sightline_fuzz_app)
 
 set(SIGHTLINE_FUZZ_TARGETS)

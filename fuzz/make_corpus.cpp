@@ -185,6 +185,53 @@ void ServiceRequests() {
       std::string(1, '\1') + mesh.SerializeAsString());
 }
 
+// One fuzz_session item: [kind][seq step][time step][base][scale][holes][pattern...].
+std::string SessionItem(int kind, int seq_step, int base) {
+  std::string item = {
+      static_cast<char>(kind), static_cast<char>(seq_step), 33, static_cast<char>(base), 20, 0};
+  for (int i = 0; i < 29; ++i) item += static_cast<char>(37 * i % 251 + 4);
+  return item;
+}
+
+void Session() {
+  v1::CreateSessionRequest create;
+  create.set_name("robot-run");
+  const io::SensorDescription sensor = SmallSensor(64, 48);
+  *create.mutable_sensor()->mutable_camera() = wire::ToProto(sensor.camera);
+  *create.mutable_sensor()->mutable_noise() = wire::ToProto(sensor.noise);
+  const auto put = [](const std::string& name, const v1::CreateSessionRequest& request,
+                      std::vector<std::string> items) {
+    items.insert(items.begin(), request.SerializeAsString());
+    Put("fuzz_session", name, Fields(items));
+  };
+  const std::vector<std::string> moving = {SessionItem(0, 1, 40), SessionItem(0, 1, 41),
+                                           SessionItem(1, 1, 42), SessionItem(0, 1, 44),
+                                           SessionItem(0, 1, 45)};
+  put("default-five-frames", create, moving);
+  put("gap-resend-duplicate", create,
+      {SessionItem(0, 1, 40), SessionItem(2, 2, 0), SessionItem(0, 1, 41), SessionItem(3, 0, 0),
+       SessionItem(0, 0, 60), SessionItem(0, 3, 42)});
+  v1::CreateSessionRequest paper = create;
+  paper.mutable_tracker()->set_method(v1::TRACKING_METHOD_PAPER);
+  *paper.mutable_sensor()->mutable_noise() = wire::ToProto(IntensityNoise());
+  paper.set_retention(v1::FRAME_RETENTION_KEYFRAMES);
+  put("paper-intensity-noise-keyframes", paper, moving);
+  // Issue 32, finding 1: intrinsics that crashed the server on a session's second frame.
+  const std::pair<const char*, void (*)(v1::Camera*)> absurd[] = {
+      {"fx-1e12", [](v1::Camera* c) { c->set_fx(1e12); }},
+      {"fx-1e20", [](v1::Camera* c) { c->set_fx(1e20); }},
+      {"fx-1e308", [](v1::Camera* c) { c->set_fx(1e308); }},
+      {"cx-plus-1e12", [](v1::Camera* c) { c->set_cx(1e12); }},
+      {"cx-minus-1e12", [](v1::Camera* c) { c->set_cx(-1e12); }},
+      {"cy-1e20", [](v1::Camera* c) { c->set_cy(1e20); }},
+  };
+  for (const auto& [name, change] : absurd) {
+    v1::CreateSessionRequest bad = create;
+    change(bad.mutable_sensor()->mutable_camera());
+    put(std::string("finding1-") + name, bad, moving);
+  }
+}
+
 void Png() {
   Put("fuzz_png16", "gray16-8x6", std::string(1, '\1') + Png16(8, 6, 1000));
   Put("fuzz_png16", "gray16-1x1", std::string(1, '\1') + Png16(1, 1, 65535));
@@ -307,6 +354,7 @@ int main(int argc, char** argv) {
   FrameDecode();
   IngestRequest();
   ServiceRequests();
+  Session();
   Png();
   Dataset();
   MapSnapshot();

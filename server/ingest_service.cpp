@@ -232,25 +232,7 @@ class IngestReactor final : public Reactor {
   bool HandleFrame(const v1::Frame& frame) {
     if (!session_) return Fail(grpc::StatusCode::FAILED_PRECONDITION, "send a hello first");
     if (const RequestCheck check = CheckFrame(frame); !check.ok()) return Fail(check);
-    IngestItem item;
-    item.record.epoch = epoch_;
-    item.record.seq = frame.seq();
-    item.record.capture_time_ns = frame.capture_time_ns();
-    item.record.width = frame.width();
-    item.record.height = frame.height();
-    item.record.crc32c = frame.crc32c();
-    const wire::FrameError error = wire::DecodeFrame(frame, session_->camera(), &item.image);
-    if (!error.ok()) {
-      item.kind = IngestItem::Kind::kReject;
-      item.reject_code = error.code;
-      item.reject_reason = "frame " + std::to_string(frame.seq()) + ": " + error.message;
-      return Queue(std::move(item));
-    }
-    item.kind = IngestItem::Kind::kFrame;
-    item.record.encoding = frame.encoding();
-    item.record.range_data = frame.range();
-    item.record.intensity_data = frame.intensity();
-    return Queue(std::move(item));
+    return Queue(FrameItem(frame, epoch_, session_->camera()));
   }
 
   bool HandleGap(const v1::Gap& gap) {

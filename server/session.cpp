@@ -77,6 +77,28 @@ v1::IngestResponse RejectedOf(uint64_t seq, int code, const std::string& message
 
 }  // namespace
 
+IngestItem FrameItem(const v1::Frame& frame, uint64_t epoch, const core::CameraModel& camera) {
+  IngestItem item;
+  item.record.epoch = epoch;
+  item.record.seq = frame.seq();
+  item.record.capture_time_ns = frame.capture_time_ns();
+  item.record.width = frame.width();
+  item.record.height = frame.height();
+  item.record.crc32c = frame.crc32c();
+  const wire::FrameError error = wire::DecodeFrame(frame, camera, &item.image);
+  if (!error.ok()) {
+    item.kind = IngestItem::Kind::kReject;
+    item.reject_code = error.code;
+    item.reject_reason = "frame " + std::to_string(frame.seq()) + ": " + error.message;
+    return item;
+  }
+  item.kind = IngestItem::Kind::kFrame;
+  item.record.encoding = frame.encoding();
+  item.record.range_data = frame.range();
+  item.record.intensity_data = frame.intensity();
+  return item;
+}
+
 Session::Session(SessionRow row, const SessionCounts& counts, Store* store, PoseHub* hub,
                  const SessionLimits& limits)
     : row_(std::move(row)),
@@ -194,14 +216,25 @@ void Session::WorkerLoop() {
       queue_.pop_front();
     }
     if (item.link && item.link->failed()) continue;  // its stream ended; the agent resends
-    if (needs_restore_.exchange(false)) {
-      Restore();
-      // The failed commit that asked for the restore may be an earlier frame of this item's own
-      // stream, reported after the check above: taking the item now would make the frames
-      // between a server-declared gap, acknowledged with it (found by the disk-full fault test).
-      if (item.link && item.link->failed()) continue;
+    try {
+      if (needs_restore_.exchange(false)) {
+        Restore();
+        // The failed commit that asked for the restore may be an earlier frame of this item's
+        // own stream, reported after the check above: taking the item now would make the frames
+        // between a server-declared gap, acknowledged with it (found by the disk-full fault test).
+        if (item.link && item.link->failed()) continue;
+      }
+      Process(item);
+    } catch (const std::exception& e) {
+      // One session's fault stays in it (out of memory in its map, say): its stream ends, and
+      // the next frame finds the tracker rebuilt from what is committed.
+      std::fprintf(stderr, "sightline-server: session '%s': registration failed: %s\n",
+                   row_.name.c_str(), e.what());
+      if (item.link)
+        item.link->Fail(13, "session '" + row_.name + "': registration failed (" + e.what() +
+                                "); resend from the committed position");
+      needs_restore_ = true;
     }
-    Process(item);
   }
 }
 

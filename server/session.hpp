@@ -47,6 +47,10 @@ struct IngestItem {
   std::shared_ptr<IngestLink> link;
 };
 
+// A frame as an ingest stream hands it on: decoded and checked against the session's camera, or a
+// rejection with the decoder's reason. `frame` has passed CheckFrame.
+IngestItem FrameItem(const v1::Frame& frame, uint64_t epoch, const core::CameraModel& camera);
+
 // What every session of a server is allowed (ServerConfig).
 struct SessionLimits {
   int max_queued_frames = 8;      // waiting for the worker; beyond, Enqueue() refuses
