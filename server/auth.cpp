@@ -24,6 +24,8 @@ const char* ActionName(Action action) {
       return "creating sessions";
     case Action::kCloseSession:
       return "closing sessions";
+    case Action::kDeleteSession:
+      return "deleting sessions";
     case Action::kIngest:
       return "ingesting frames";
     case Action::kReadMap:
@@ -50,6 +52,8 @@ uint32_t ScopesFor(Action action) {
       return kScopeIngest | kScopeAdmin;
     case Action::kScrapeMetrics:
       return kScopeRead | kScopeAdmin | kScopeMetrics;
+    case Action::kDeleteSession:
+      return kScopeAdmin;
   }
   return 0;
 }

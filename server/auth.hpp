@@ -63,6 +63,7 @@ enum class Action {
   kGetSession,     // read | admin | ingest
   kCreateSession,  // ingest | admin
   kCloseSession,   // admin, or ingest on its own session
+  kDeleteSession,  // admin
   kIngest,         // admin, or ingest on its own session
   kReadMap,        // read | admin (trajectory, pose at t, mesh, stats)
   kSubscribe,      // read | admin

@@ -17,6 +17,7 @@
 #include "server/ingest_service.hpp"
 #include "server/maps_service.hpp"
 #include "server/poses_service.hpp"
+#include "server/quota_command.hpp"
 #include "server/server_config.hpp"
 #include "server/sessions_service.hpp"
 #include "server/tokens_command.hpp"
@@ -29,6 +30,7 @@ constexpr const char* kUsage =
                         [--listen HOST:PORT] [--config FILE] [options]
        sightline-server --db FILE --insecure-plaintext [--no-auth] (loopback development only)
        sightline-server tokens create|list|revoke ...   (sightline-server tokens --help)
+       sightline-server quota set|clear|show ...        (sightline-server quota --help)
 
 Runs the Sightline mapping service: agents stream range frames in (Ingest), the server registers
 them with line-of-sight ICP, one worker per session, and stores frames, poses and meshes in the
@@ -76,6 +78,10 @@ Security (docs/security.md): TLS is required, and every call needs a bearer toke
                              --insecure-plaintext
   --token-refresh-ms N       new and revoked tokens take effect within this (default 1000)
   --max-open-sessions-per-tenant N   Sessions.Create beyond: RESOURCE_EXHAUSTED (default 10)
+  --tenant-max-sessions N    a tenant's stored sessions, open and closed, beyond which
+                             Sessions.Create gives RESOURCE_EXHAUSTED (default 1000; 0 = none)
+  --tenant-max-stored-gb G   the same for the bytes its sessions store (default 0 = no limit);
+                             per tenant: sightline-server quota set (sightline-server quota --help)
   --rate-limit-calls N       calls per token per second, burst 2N; beyond: RESOURCE_EXHAUSTED
                              (default 50; 0 = no limit)
   --rate-limit-frames N      ingest frames per token per second, burst 2N; beyond, the server
@@ -110,6 +116,8 @@ int main(int argc, char** argv) {
   using namespace sightline::server;
   if (argc >= 2 && std::string(argv[1]) == "tokens")
     return RunTokensCommand(std::vector<std::string>(argv + 2, argv + argc));
+  if (argc >= 2 && std::string(argv[1]) == "quota")
+    return RunQuotaCommand(std::vector<std::string>(argv + 2, argv + argc));
   ServerConfig config;
   std::string config_file;
   std::vector<std::pair<std::string, std::string>> flags;
@@ -196,6 +204,8 @@ int main(int argc, char** argv) {
                  q.name.c_str(), q.tenant.c_str(), q.reason.c_str());
   auto pool = std::make_unique<QueryPool>(config.query_threads, config.max_queued_queries);
   registry->set_max_open_per_tenant(config.max_open_sessions_per_tenant);
+  registry->set_default_quota(
+      {config.tenant_max_sessions, int64_t{config.tenant_max_stored_gb} * 1'000'000'000});
   std::shared_ptr<grpc::ServerCredentials> credentials = MakeServerCredentials(config, &error);
   if (!credentials) return Usage(error);
   AuthenticatorConfig auth_config;

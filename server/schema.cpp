@@ -133,6 +133,16 @@ ALTER TABLE poses ADD COLUMN lost INTEGER NOT NULL DEFAULT 0;
 ALTER TABLE poses ADD COLUMN reanchored INTEGER NOT NULL DEFAULT 0;
 ALTER TABLE poses ADD COLUMN samples INTEGER NOT NULL DEFAULT 0;
 )sql",
+    // 5 -> 6: per-tenant storage quotas (server/tenant_quota.hpp), set with `sightline-server
+    // quota`; a tenant without a row has the server's --tenant-max-* defaults.
+    R"sql(
+CREATE TABLE tenant_quotas (
+  tenant           TEXT PRIMARY KEY,
+  max_sessions     INTEGER NOT NULL,
+  max_stored_bytes INTEGER NOT NULL,
+  updated_unix_ns  INTEGER NOT NULL
+);
+)sql",
 };
 
 }  // namespace

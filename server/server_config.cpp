@@ -72,6 +72,9 @@ std::string ApplySetting(const std::string& key, const std::string& value, Serve
   if (key == "token-refresh-ms") return SetInt(key, value, 100, 60000, &c->token_refresh_ms);
   if (key == "max-open-sessions-per-tenant")
     return SetInt(key, value, 1, 100000, &c->max_open_sessions_per_tenant);
+  if (key == "tenant-max-sessions") return SetInt(key, value, 0, 10000000, &c->tenant_max_sessions);
+  if (key == "tenant-max-stored-gb")
+    return SetInt(key, value, 0, 1000000, &c->tenant_max_stored_gb);
   if (key == "rate-limit-calls") return SetInt(key, value, 0, 1000000, &c->rate_limit_calls);
   if (key == "rate-limit-frames") return SetInt(key, value, 0, 1000000, &c->rate_limit_frames);
   return "unknown setting '" + key + "'";

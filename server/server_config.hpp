@@ -39,6 +39,10 @@ struct ServerConfig {
                                 // admin of tenant "default"
   int token_refresh_ms = 1000;  // the tokens table is re-read this often (revocations)
   int max_open_sessions_per_tenant = 10;  // beyond: Sessions.Create gives RESOURCE_EXHAUSTED
+  // A tenant's storage quota where `sightline-server quota set` gave it none (0 = no limit):
+  // sessions stored, open and closed, and the bytes they hold.
+  int tenant_max_sessions = 1000;
+  int tenant_max_stored_gb = 0;
   int rate_limit_calls = 50;    // calls and stream starts per token per second (burst 2x); 0 = off
   int rate_limit_frames = 100;  // ingest frames per token per second (burst 2x), by delaying
                                 // reads; 0 = off

@@ -112,6 +112,13 @@ RegistryResult SessionRegistry::Create(const v1::CreateSessionRequest& request,
             "tenant '" + tenant + "' already has " + std::to_string(open_in_tenant) +
                 " open sessions, the most allowed: close one first",
             nullptr};
+  TenantUsage usage;
+  std::optional<TenantQuota> own_quota;
+  if (const std::string error = store_->LoadTenantUsage(tenant, &usage, &own_quota); !error.empty())
+    return {kInternal, "storage: " + error, nullptr};
+  if (const std::string problem = QuotaProblem(tenant, usage, own_quota.value_or(default_quota_));
+      !problem.empty())
+    return {kResourceExhausted, problem, nullptr};
   SessionRow row;
   row.uuid = NewUuid();
   row.tenant = tenant;
@@ -154,6 +161,24 @@ RegistryResult SessionRegistry::Close(const std::string& name) {
     it->second->Close(now);
   }
   return {0, "", it->second};
+}
+
+RegistryResult SessionRegistry::Delete(const std::string& name, const std::string& tenant) {
+  std::lock_guard lock(mutex_);
+  auto it = sessions_.find(name);
+  if (it == sessions_.end() || it->second->row().tenant != tenant)
+    return {kNotFound, "no session named '" + name + "'", nullptr};
+  if (it->second->open())
+    return {kFailedPrecondition, "session '" + name + "' is open: close it first", nullptr};
+  it->second->Stop();
+  // After the worker's last commit, whose callbacks have run once this returns.
+  int64_t bytes = 0;
+  const std::string error = store_->DeleteSession(it->second->id(), &bytes);
+  if (!error.empty()) return {kInternal, "storage: " + error, nullptr};
+  RegistryResult result{0, "", it->second};
+  result.bytes_freed = bytes;
+  sessions_.erase(it);
+  return result;
 }
 
 void SessionRegistry::StopAll() {

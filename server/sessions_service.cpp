@@ -113,4 +113,28 @@ grpc::ServerUnaryReactor* SessionsService::Close(grpc::CallbackServerContext* co
   return reactor;
 }
 
+grpc::ServerUnaryReactor* SessionsService::Delete(grpc::CallbackServerContext* context,
+                                                  const v1::DeleteSessionRequest* request,
+                                                  v1::DeleteSessionResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  Principal principal;
+  if (grpc::Status s =
+          Admit(context_, context, Action::kDeleteSession, request->name(), &principal);
+      !s.ok()) {
+    reactor->Finish(s);
+    return reactor;
+  }
+  SessionRegistry* registry = context_.registry;
+  if (!context_.pool->Post([=] {
+        const RegistryResult r = registry->Delete(request->name(), principal.tenant);
+        if (r.ok()) {
+          response->set_name(request->name());
+          response->set_bytes_freed(static_cast<uint64_t>(r.bytes_freed));
+        }
+        reactor->Finish(StatusOf(r));
+      }))
+    reactor->Finish(Busy());
+  return reactor;
+}
+
 }  // namespace sightline::server

@@ -1,6 +1,6 @@
 #pragma once
 // Sessions: create / get / list / close. Get and List answer from memory in the reaction;
-// Create and Close write through the store on a query thread.
+// Create, Close and Delete write through the store on a query thread.
 #include "server/service_context.hpp"
 #include "sightline/v1/sessions.grpc.pb.h"
 
@@ -22,6 +22,9 @@ class SessionsService final : public v1::Sessions::CallbackService {
   grpc::ServerUnaryReactor* Close(grpc::CallbackServerContext* context,
                                   const v1::CloseSessionRequest* request,
                                   v1::Session* response) override;
+  grpc::ServerUnaryReactor* Delete(grpc::CallbackServerContext* context,
+                                   const v1::DeleteSessionRequest* request,
+                                   v1::DeleteSessionResponse* response) override;
 
  private:
   ServiceContext context_;

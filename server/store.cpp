@@ -413,6 +413,35 @@ std::string Store::CloseSession(int64_t session_id, int64_t now_unix_ns) {
   });
 }
 
+std::string Store::DeleteSession(int64_t session_id, int64_t* bytes_freed) {
+  return RunSync([session_id, bytes_freed](Db& db) -> std::string {
+    if (std::string e = MeasureSessionBytes(db, session_id, bytes_freed); !e.empty()) return e;
+    // Children before parents (foreign keys): bounds and meshes, then what refers to frames.
+    static constexpr const char* kDeletes[] = {
+        "DELETE FROM mesh_bounds WHERE id IN (SELECT id FROM meshes WHERE session_id = ?)",
+        "DELETE FROM meshes WHERE session_id = ?",
+        "DELETE FROM keyframes WHERE session_id = ?",
+        "DELETE FROM poses WHERE session_id = ?",
+        "DELETE FROM gaps WHERE session_id = ?",
+        "DELETE FROM map_snapshots WHERE session_id = ?",
+        "DELETE FROM frames WHERE session_id = ?",
+        "DELETE FROM sessions WHERE id = ?",
+    };
+    for (const char* sql : kDeletes)
+      if (std::string e = db.Prepare(sql).Bind(1, session_id).Run(); !e.empty()) return e;
+    return "";
+  });
+}
+
+std::string Store::LoadTenantUsage(const std::string& tenant, TenantUsage* usage,
+                                   std::optional<TenantQuota>* quota) const {
+  std::string error;
+  std::unique_ptr<Db> db = Reader(&error);
+  if (!db) return error;
+  if (error = MeasureTenantUsage(*db, tenant, usage); !error.empty()) return error;
+  return LoadTenantQuota(*db, tenant, quota);
+}
+
 std::unique_ptr<Db> Store::Reader(std::string* error) const {
   std::unique_ptr<Db> db = Db::Open(path_, /*create=*/false, /*read_only=*/true, error, config_.db);
   if (db) db->SetDeadline(std::chrono::steady_clock::now() + config_.query_budget);

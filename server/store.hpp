@@ -18,6 +18,7 @@
 
 #include "server/latency_histogram.hpp"
 #include "server/sqlite_db.hpp"
+#include "server/tenant_quota.hpp"
 #include "sightline/v1/types.pb.h"
 
 namespace sightline::server {
@@ -139,9 +140,15 @@ class Store {
   // Synchronous writes through the writer thread. "" on success.
   std::string CreateSession(SessionRow* row);  // sets row->id
   std::string CloseSession(int64_t session_id, int64_t now_unix_ns);
+  // Removes the session and every row of it, in one transaction; *bytes_freed as TenantUsage
+  // counts them.
+  std::string DeleteSession(int64_t session_id, int64_t* bytes_freed);
 
   // Reads, each on its own connection. "" on success.
   std::string LoadSessions(std::vector<SessionRow>* out) const;
+  // What the tenant stores, and its own quota row (none: the server's defaults apply).
+  std::string LoadTenantUsage(const std::string& tenant, TenantUsage* usage,
+                              std::optional<TenantQuota>* quota) const;
   // The resume columns of one session (tracker_state, reference and last frame index) into *row.
   std::string LoadResumeState(int64_t session_id, SessionRow* row) const;
   std::string LoadCounts(int64_t session_id, SessionCounts* out) const;

@@ -1,4 +1,5 @@
-// `sightline sessions list | show NAME | close NAME`: the Sessions service of a running server.
+// `sightline sessions list | show NAME | close NAME | delete NAME`: the Sessions service of a
+// running server.
 #include <cstdio>
 #include <string>
 
@@ -22,11 +23,14 @@ void PrintSessionsUsage(std::FILE* out) {
                "usage: sightline sessions list [--server HOST:PORT] [--deadline-ms MS]\n"
                "       sightline sessions show NAME [--server HOST:PORT] [--deadline-ms MS]\n"
                "       sightline sessions close NAME [--server HOST:PORT] [--deadline-ms MS]\n"
+               "       sightline sessions delete NAME [--server HOST:PORT] [--deadline-ms MS]\n"
                "list: a table of the server's sessions (name, state, frames registered / failed "
                "/ rejected,\n      path length, last capture time).\n"
                "show: every field of one session: sensor, tracker parameters, retention, "
                "statistics.\n"
-               "close: stop the session accepting frames; its map stays queryable.\n\n%s",
+               "close: stop the session accepting frames; its map stays queryable.\n"
+               "delete: remove a closed session and all it stored (an admin token); frees the "
+               "tenant's\n        storage quota.\n\n%s",
                FormatFlagHelp(kSessionsFlags).c_str());
 }
 
@@ -67,6 +71,20 @@ int Close(const client::CallOptions& options, const std::string& name,
   return kExitOk;
 }
 
+int Delete(const client::CallOptions& options, const std::string& name,
+           const CommandErrors& report) {
+  const auto stub = v1::Sessions::NewStub(client::MakeChannel(options.server, options.security));
+  const auto context = client::MakeCallContext(options.deadline_ms);
+  v1::DeleteSessionRequest request;
+  request.set_name(name);
+  v1::DeleteSessionResponse response;
+  const grpc::Status status = stub->Delete(context.get(), request, &response);
+  if (!status.ok()) return report.Failure(client::DescribeError(status, options));
+  std::printf("sessions delete: '%s' deleted, %.1f MB freed\n", response.name().c_str(),
+              static_cast<double>(response.bytes_freed()) / 1e6);
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunSessions(std::span<const std::string> args) {
@@ -78,11 +96,11 @@ int RunSessions(std::span<const std::string> args) {
   const CommandErrors report{"sessions"};
   if (!flags.ok()) return report.Usage(flags.error);
   if (flags.positional.empty())
-    return report.Usage("expected list, show NAME or close NAME (see --help)");
+    return report.Usage("expected list, show NAME, close NAME or delete NAME (see --help)");
   const std::string& verb = flags.positional[0];
   const size_t expected = verb == "list" ? 1 : 2;
-  if (verb != "list" && verb != "show" && verb != "close")
-    return report.Usage("unknown subcommand '" + verb + "': expected list, show or close");
+  if (verb != "list" && verb != "show" && verb != "close" && verb != "delete")
+    return report.Usage("unknown subcommand '" + verb + "': expected list, show, close or delete");
   if (flags.positional.size() != expected)
     return report.Usage(verb + (expected == 1 ? " takes no arguments" : " takes one NAME") +
                         ", got " + std::to_string(flags.positional.size() - 1) + " (see --help)");
@@ -94,6 +112,8 @@ int RunSessions(std::span<const std::string> args) {
       return report.Usage(error);
   if (verb == "list") return List(options, CommandErrors{"sessions list"});
   if (verb == "show") return Show(options, flags.positional[1], CommandErrors{"sessions show"});
+  if (verb == "delete")
+    return Delete(options, flags.positional[1], CommandErrors{"sessions delete"});
   return Close(options, flags.positional[1], CommandErrors{"sessions close"});
 }
 

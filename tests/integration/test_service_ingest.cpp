@@ -799,5 +799,78 @@ TEST(Service, OneServerPerDatabaseAndPerPort) {
   CreateSession(server.Channel().get(), "after-restart");
 }
 
+// Issue 32, finding 7: closed sessions counted against no limit. A tenant's stored sessions, open
+// and closed, now count against its storage quota (the server's default, or the tenant's own row
+// from `sightline-server quota set`), and Sessions.Delete frees it.
+TEST(Service, ClosedSessionsCountAgainstTheTenantsQuotaUntilDeleted) {
+  ServerProcess server("", 0, {"--tenant-max-sessions", "2"});
+  auto stub = v1::Sessions::NewStub(server.Channel());
+  CreateSession(server.Channel().get(), "q1");
+  StreamRobotRun(server.Channel(), "q1", 3);
+  CreateSession(server.Channel().get(), "q2");
+  v1::CloseSessionRequest close;
+  close.set_name("q1");
+  v1::Session closed;
+  ASSERT_TRUE(stub->Close(Context().get(), close, &closed).ok());
+  grpc::Status status;
+  CreateSession(server.Channel().get(), "q3", &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(status.error_message().find("tenant 'default' stores 2 sessions"), std::string::npos)
+      << status.error_message();
+
+  v1::DeleteSessionRequest del;
+  del.set_name("q2");
+  v1::DeleteSessionResponse deleted;
+  EXPECT_EQ(stub->Delete(Context().get(), del, &deleted).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);  // open
+  del.set_name("no-such");
+  EXPECT_EQ(stub->Delete(Context().get(), del, &deleted).error_code(), grpc::StatusCode::NOT_FOUND);
+  const int64_t q1 = Count(server.db(), "SELECT id FROM sessions WHERE name = 'q1'");
+  ASSERT_GT(
+      Count(server.db(), "SELECT COUNT(*) FROM frames WHERE session_id = " + std::to_string(q1)),
+      0);
+  del.set_name("q1");
+  ASSERT_TRUE(stub->Delete(Context().get(), del, &deleted).ok());
+  EXPECT_GT(deleted.bytes_freed(), 3u * 1000u);  // three frames' payloads at least
+  for (const char* table : {"frames", "poses", "keyframes", "meshes", "gaps", "map_snapshots"})
+    EXPECT_EQ(Count(server.db(), std::string("SELECT COUNT(*) FROM ") + table +
+                                     " WHERE session_id = " + std::to_string(q1)),
+              0)
+        << table;
+  EXPECT_EQ(Count(server.db(),
+                  "SELECT COUNT(*) FROM mesh_bounds WHERE id NOT IN (SELECT id FROM "
+                  "meshes)"),
+            0);
+  v1::GetSessionRequest get;
+  get.set_name("q1");
+  v1::Session session;
+  EXPECT_EQ(stub->Get(Context().get(), get, &session).error_code(), grpc::StatusCode::NOT_FOUND);
+  CreateSession(server.Channel().get(), "q3");  // room again
+  StreamRobotRun(server.Channel(), "q3", 2);
+
+  // The tenant's own quota, set while the server runs, applies at its next Create.
+  const std::string binary = SIGHTLINE_SERVER_BINARY;
+  const auto [set_status, set_output] =
+      RunBriefly(binary + " quota set --db " + server.db() + " --tenant default --max-sessions 5");
+  EXPECT_EQ(set_status, 0) << set_output;
+  EXPECT_NE(set_output.find("tenant 'default': at most 5 sessions, no limit"), std::string::npos)
+      << set_output;
+  CreateSession(server.Channel().get(), "q4");
+  // A byte quota below what the tenant stores (1 byte: the unit the tool takes is GB).
+  ASSERT_EQ(ExecSql(server.db(), "UPDATE tenant_quotas SET max_stored_bytes = 1"), "");
+  CreateSession(server.Channel().get(), "q5", &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(status.error_message().find("MB, its quota is 0.0 MB"), std::string::npos)
+      << status.error_message();
+  const auto [show_status, show_output] = RunBriefly(binary + " quota show --db " + server.db());
+  EXPECT_EQ(show_status, 0) << show_output;
+  EXPECT_NE(show_output.find("default"), std::string::npos) << show_output;
+  const auto [bad_status, bad_output] =
+      RunBriefly(binary + " quota set --db " + server.db() + " --tenant default --max-sessions -1");
+  EXPECT_EQ(bad_status, 2) << bad_output;
+  EXPECT_NE(bad_output.find("--max-sessions: expected 0..10000000, got '-1'"), std::string::npos)
+      << bad_output;
+}
+
 }  // namespace
 }  // namespace sightline::testing

@@ -66,6 +66,14 @@ TEST(Scopes, ParseAndPrint) {
   EXPECT_EQ(ScopesText(kScopeRead | kScopeMetrics), "read,metrics");
 }
 
+TEST(Scopes, OnlyAnAdminOfTheTenantDeletesSessions) {
+  const SessionOwnership mine{"a", "robot-1"};
+  EXPECT_TRUE(Authorize(P("a", kScopeAdmin), Action::kDeleteSession, "s", &mine).ok());
+  EXPECT_EQ(Authorize(P("a", kScopeIngest), Action::kDeleteSession, "s", &mine).code, 7);
+  EXPECT_EQ(Authorize(P("a", kScopeRead), Action::kDeleteSession, "s", &mine).code, 7);
+  EXPECT_EQ(Authorize(P("b", kScopeAdmin), Action::kDeleteSession, "s", &mine).code, 5);
+}
+
 TEST(Scopes, ServerWideMetricsOnlyForTheMetricsScopeOrAnAdminOfDefault) {
   EXPECT_TRUE(SeesServerWideMetrics(P("a", kScopeMetrics)));
   EXPECT_TRUE(SeesServerWideMetrics(P("default", kScopeAdmin)));
