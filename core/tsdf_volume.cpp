@@ -36,6 +36,19 @@ const TsdfVolume::Block* TsdfVolume::Find(int bx, int by, int bz) const {
   return it == index_.end() ? nullptr : &blocks_[it->second];
 }
 
+TsdfVolume::BlockVoxels TsdfVolume::FindBlock(int bx, int by, int bz) const {
+  const Block* block = Find(bx, by, bz);
+  return block ? BlockVoxels{block->tsdf, block->weight} : BlockVoxels{};
+}
+
+std::vector<TsdfVolume::BlockStamp> TsdfVolume::BlockStamps() const {
+  std::vector<BlockStamp> out;
+  out.reserve(coords_.size());
+  for (size_t k = 0; k < coords_.size(); ++k)
+    out.push_back({coords_[k].x, coords_[k].y, coords_[k].z, stamp_[k]});
+  return out;
+}
+
 int TsdfVolume::FindOrAdd(int bx, int by, int bz) {
   const auto [it, added] = index_.try_emplace(Key(bx, by, bz), static_cast<int>(blocks_.size()));
   if (added) {

@@ -74,6 +74,20 @@ class TsdfVolume {
   TsdfState State() const;
   bool SetState(const TsdfState& state);
 
+  // Read access for surface extraction. A block's voxels, x fastest (voxel (i, j, k) of block
+  // (bx, by, bz) is centred at ((8 bx + i + 0.5) voxel_m, ...)); null pointers where no block.
+  struct BlockVoxels {
+    const float* tsdf = nullptr;
+    const float* weight = nullptr;
+  };
+  BlockVoxels FindBlock(int bx, int by, int bz) const;
+  // Every block's coordinates and the last Integrate() that touched it (its stamp).
+  struct BlockStamp {
+    int x, y, z;
+    uint32_t stamp;
+  };
+  std::vector<BlockStamp> BlockStamps() const;
+
   size_t block_count() const { return blocks_.size(); }
   size_t memory_bytes() const { return blocks_.size() * sizeof(Block); }
   const TsdfConfig& config() const { return config_; }
