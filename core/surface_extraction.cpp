@@ -84,7 +84,7 @@ Eigen::Vector3f Gradient(const Neighbourhood& n, int i, int j, int k) {
 
 }  // namespace
 
-SurfaceExtractor::SurfaceExtractor(const TsdfConfig& tsdf, const SurfaceConfig& config)
+SurfaceExtractor::SurfaceExtractor(const TsdfConfig& tsdf, const FusedSurfaceConfig& config)
     : voxel_m_(static_cast<float>(tsdf.voxel_m)), config_(config) {}
 
 SurfaceExtractor::Piece SurfaceExtractor::MeshBlock(const TsdfVolume& map, int bx, int by,
@@ -220,7 +220,7 @@ TriangleMesh SurfaceExtractor::Mesh() const {
   return mesh;
 }
 
-TriangleMesh ExtractSurface(const TsdfVolume& map, const SurfaceConfig& config) {
+TriangleMesh ExtractSurface(const TsdfVolume& map, const FusedSurfaceConfig& config) {
   SurfaceExtractor extractor(map.config(), config);
   extractor.Update(map);
   return extractor.Mesh();

@@ -14,7 +14,7 @@
 
 namespace sightline::core {
 
-struct SurfaceConfig {
+struct FusedSurfaceConfig {
   // Voxels observed fewer times than this are left out, with every cell that touches them: one
   // frame's noise and the fringes of the truncation band. Weights grow by one per frame.
   float min_weight = 3.0f;
@@ -22,7 +22,7 @@ struct SurfaceConfig {
 
 class SurfaceExtractor {
  public:
-  SurfaceExtractor(const TsdfConfig& tsdf, const SurfaceConfig& config);
+  SurfaceExtractor(const TsdfConfig& tsdf, const FusedSurfaceConfig& config);
 
   // Meshes again what changed in `map` since the last update (everything the first time), and
   // forgets blocks the map dropped. Returns the number of blocks meshed.
@@ -40,12 +40,12 @@ class SurfaceExtractor {
   Piece MeshBlock(const TsdfVolume& map, int bx, int by, int bz) const;
 
   float voxel_m_;
-  SurfaceConfig config_;
+  FusedSurfaceConfig config_;
   std::unordered_map<uint64_t, uint32_t> stamps_;  // block key -> stamp when last meshed
   std::unordered_map<uint64_t, Piece> pieces_;     // block key -> its piece (non-empty only)
 };
 
 // The whole surface at once.
-TriangleMesh ExtractSurface(const TsdfVolume& map, const SurfaceConfig& config = {});
+TriangleMesh ExtractSurface(const TsdfVolume& map, const FusedSurfaceConfig& config = {});
 
 }  // namespace sightline::core

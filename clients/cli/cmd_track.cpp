@@ -20,6 +20,7 @@
 #include "core/map_refinement.hpp"
 #include "core/median_filter.hpp"
 #include "core/ply_writer.hpp"
+#include "core/surface_extraction.hpp"
 #include "core/tracking_pipeline.hpp"
 #include "core/trajectory_metrics.hpp"
 #include "core/tum_format.hpp"
@@ -33,8 +34,12 @@ namespace {
 constexpr FlagSpec kTrackFlags[] = {
     {"o", "FILE", "output TUM trajectory (required)"},
     {"mesh", "FILE",
-     "also write a PLY mesh map: the mesh policy's frames (every keyframe by default; the "
-     "config's mesh_every and mesh_width)"},
+     "also write a PLY mesh map: the fused surface of every tracked frame (marching cubes over "
+     "a TSDF of them at the tracked width, the tracker's voxel size), or see --mesh-kind"},
+    {"mesh-kind", "K",
+     "fused | keyframes: the fused surface (default), or each meshed frame's range mesh placed "
+     "at its pose (the mesh policy's frames: every keyframe by default; the config's "
+     "mesh_every and mesh_width)"},
     {"ascii-ply", "", "write the mesh as ASCII PLY (default binary little-endian)"},
     {"sensor", "FILE|NAME",
      "sensor.json path or preset (tum | 7scenes; a preset takes DATASET_DIR/camera-intrinsics.txt "
@@ -72,7 +77,8 @@ constexpr FlagSpec kTrackFlags[] = {
 void PrintTrackUsage(std::FILE* out) {
   std::fprintf(
       out,
-      "usage: sightline track DATASET_DIR -o TRAJECTORY.tum [--mesh MAP.ply] [--ascii-ply]\n"
+      "usage: sightline track DATASET_DIR -o TRAJECTORY.tum [--mesh MAP.ply [--mesh-kind K]] "
+      "[--ascii-ply]\n"
       "                       [--sensor FILE|tum|7scenes] [--method default|paper | --config "
       "FILE] [--print-config]\n"
       "                       [--[no-]model] [--median XxYxT] [--max-frames N] [--strict] "
@@ -247,6 +253,14 @@ int RunTrack(std::span<const std::string> args) {
   const std::string& dataset_dir = flags.positional[0];
   const std::string& trajectory_path = flags.values.find("o")->second;
   const std::string mesh_path = flags.Has("mesh") ? flags.values.find("mesh")->second : "";
+  const std::string mesh_kind =
+      flags.Has("mesh-kind") ? flags.values.find("mesh-kind")->second : "fused";
+  if (mesh_kind != "fused" && mesh_kind != "keyframes")
+    return report.Usage("--mesh-kind: expected fused or keyframes, got '" + mesh_kind + "'");
+  if (flags.Has("mesh-kind") && mesh_path.empty())
+    return report.Usage("--mesh-kind goes with --mesh FILE");
+  const bool fused_mesh = !mesh_path.empty() && mesh_kind == "fused";
+  const bool keyframe_mesh = !mesh_path.empty() && mesh_kind == "keyframes";
   const std::string method = parameters.method() == v1::TRACKING_METHOD_PAPER    ? "paper"
                              : parameters.method() == v1::TRACKING_METHOD_CUSTOM ? "custom"
                                                                                  : "default";
@@ -298,12 +312,24 @@ int RunTrack(std::span<const std::string> args) {
   core::Trajectory estimate;
   estimate.reserve(frames);
   core::TriangleMesh mesh;
+  // The fused surface's own map: every tracked frame at the tracked width, at its pose (with
+  // --refine, fused once the poses are final). Not the tracker's map: that one holds recent
+  // surroundings only (max_blocks), and none with --no-model.
+  core::TsdfConfig surface_config = config.tsdf;
+  surface_config.max_blocks = std::max<size_t>(surface_config.max_blocks, 262144);  // 1 GiB
+  std::unique_ptr<core::TsdfVolume> surface_map =
+      fused_mesh ? std::make_unique<core::TsdfVolume>(surface_config) : nullptr;
   // --refine: every frame at the tracked width, and the meshed frames' meshes in their sensor
   // frame (placed once the poses are final).
   std::vector<core::RefinementFrame> refinement;
   std::vector<std::pair<int, core::TriangleMesh>> sensor_meshes;
   if (refine_passes > 0) refinement.reserve(frames);
   const float max_jump_m = static_cast<float>(config.surface.continuity.noise_margin_m);
+  const auto at_tracked_width = [&](const core::RangeImage& image) {
+    core::RangeImage out = image;
+    while (out.width > tracker.LastSurface().width()) out = core::Downsample2x(out, max_jump_m);
+    return out;
+  };
   int tracked = 0, failed = 0, degenerate = 0, aligned = 0, meshed = 0, lost = 0, recovered = 0,
       continued = 0, reanchored = 0;
   std::vector<int> unreadable;  // frames skipped because they could not be read
@@ -358,7 +384,7 @@ int RunTrack(std::span<const std::string> args) {
     }
     const Eigen::Isometry3d T_world_sensor = T_world_first * frame.T_world_sensor;
     estimate.push_back({reader.TimestampsS()[i], T_world_sensor});
-    if (!mesh_path.empty() && step.mesh_due) {
+    if (keyframe_mesh && step.mesh_due) {
       // With --refine the pose is not final yet: meshed in the sensor frame, placed later.
       core::TriangleMesh piece =
           pipeline.Mesh(image, refine_passes > 0 ? Eigen::Isometry3d::Identity() : T_world_sensor);
@@ -368,12 +394,11 @@ int RunTrack(std::span<const std::string> args) {
         mesh.Append(piece);
       ++meshed;
     }
-    if (refine_passes > 0) {
-      core::RangeImage at_tracked_width = image;
-      while (at_tracked_width.width > tracker.LastSurface().width())
-        at_tracked_width = core::Downsample2x(at_tracked_width, max_jump_m);
-      refinement.push_back({std::move(at_tracked_width), frame.T_world_sensor, frame.tracked});
-    }
+    if (refine_passes > 0)
+      refinement.push_back({at_tracked_width(image), frame.T_world_sensor, frame.tracked});
+    else if (surface_map && frame.tracked)
+      surface_map->Integrate(at_tracked_width(image).range_m, tracker.LastSurface().camera,
+                             T_world_sensor);
     if ((i + 1) % progress_every == 0 && i + 1 < frames)
       std::fprintf(stderr, "track: %d/%d frames, %.1f ms/frame\n", i + 1, frames,
                    track_ms / static_cast<double>(std::max<size_t>(1, estimate.size())));
@@ -421,6 +446,11 @@ int RunTrack(std::span<const std::string> args) {
       piece.Transform(estimate[index].T_world_sensor);
       mesh.Append(piece);
     }
+    if (surface_map)
+      for (size_t k = 0; k < estimate.size(); ++k)
+        if (refinement[k].use)
+          surface_map->Integrate(refinement[k].image.range_m, tracker.LastSurface().camera,
+                                 estimate[k].T_world_sensor);
     std::printf("track: refined against the map of all frames: %d pass(es) in %.1f s\n",
                 static_cast<int>(refined.passes.size()), refine_ms / 1000);
     refine_json = ",\n  \"refine\": {\"passes\": " + std::to_string(refined.passes.size()) +
@@ -433,6 +463,12 @@ int RunTrack(std::span<const std::string> args) {
     if (!out) return report.Failure(trajectory_path + ": cannot write (nothing written)");
   }
   std::string written_note;
+  if (surface_map) {
+    const auto extract_start = std::chrono::steady_clock::now();
+    mesh = core::ExtractSurface(*surface_map);
+    std::fprintf(stderr, "track: fused surface of %zu TSDF blocks extracted in %.1f s\n",
+                 surface_map->block_count(), MsSince(extract_start) / 1000);
+  }
   if (!mesh_path.empty()) {
     std::ofstream out(mesh_path, std::ios::binary);
     const bool ok =
@@ -442,7 +478,10 @@ int RunTrack(std::span<const std::string> args) {
     if (!ok)
       return report.Failure(mesh_path + ": cannot write the mesh (trajectory written to " +
                             trajectory_path + ")");
-    written_note = ", mesh " + mesh_path + " (" + std::to_string(meshed) + " frames, " +
+    written_note = ", mesh " + mesh_path + " (" +
+                   (surface_map ? std::string("fused surface of ") + std::to_string(tracked) +
+                                      " tracked frames, "
+                                : std::to_string(meshed) + " keyframe meshes, ") +
                    std::to_string(mesh.vertices.size()) + " vertices, " +
                    std::to_string(mesh.triangles.size()) + " triangles)";
   }

@@ -15,8 +15,9 @@ trap 'rm -rf "$tmp"' EXIT
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-# The default tracker: ~3 ms/frame tracking on one core (docs/results.md); the map of every
-# keyframe at mesh_width 160 is ~1 M vertices.
+# The default tracker: ~3 ms/frame tracking on one core (docs/results.md); the fused surface of
+# the 300 frames is ~100 k vertices, the keyframe meshes (--mesh-kind keyframes)
+# ~250 k.
 echo "== track 7-Scenes redkitchen (300 frames) --sensor 7scenes"
 "$SL" track "$DATA" --sensor 7scenes -o "$tmp/t.tum" --mesh "$tmp/map.ply" 2>"$tmp/track.err" | tee "$tmp/track.out"
 cat "$tmp/track.err" >&2
@@ -33,8 +34,16 @@ poses=$(grep -cv '^#' "$tmp/t.tum" || true)
 echo "check: TUM file has 300 poses (got $poses)"
 [ "$poses" -eq 300 ] || fail "expected 300 poses, got $poses"
 vertices=$(LC_ALL=C sed -n '1,/^end_header/p' "$tmp/map.ply" | awk '$2 == "vertex" {print $3}')
-echo "check: the map is meshed at map size: 100 k < vertices < 3 M (got $vertices)"
-[ "$vertices" -gt 100000 ] && [ "$vertices" -lt 3000000 ] || fail "map has '$vertices' vertices"
+echo "check: the fused surface is meshed at map size: 50 k < vertices < 500 k (got $vertices)"
+[ "$vertices" -gt 50000 ] && [ "$vertices" -lt 500000 ] || fail "map has '$vertices' vertices"
+grep -q "mesh $tmp/map.ply (fused surface of 300 tracked frames" "$tmp/track.out" ||
+  fail "the summary does not say the mesh is the fused surface"
+"$SL" track "$DATA" --sensor 7scenes -o "$tmp/k.tum" --mesh "$tmp/keyframes.ply" \
+  --mesh-kind keyframes >"$tmp/keyframes.out" 2>/dev/null || fail "--mesh-kind keyframes failed"
+kvertices=$(LC_ALL=C sed -n '1,/^end_header/p' "$tmp/keyframes.ply" | awk '$2 == "vertex" {print $3}')
+echo "check: the keyframe meshes are several overlapping sheets: > 2x the fused ($kvertices)"
+[ "$kvertices" -gt $((2 * vertices)) ] || fail "keyframe meshes have '$kvertices' vertices"
+cmp "$tmp/t.tum" "$tmp/k.tum" || fail "the mesh kind changed the trajectory"
 ate=$(awk '$1 == "ate_rmse_m:" {print $2}' "$tmp/eval.out")
 echo "check: ATE is a finite number (got $ate)"
 /usr/bin/python3 -c 'import math, sys; sys.exit(0 if math.isfinite(float(sys.argv[1])) else 1)' \

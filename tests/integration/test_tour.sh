@@ -18,6 +18,25 @@ echo "== simulate robot run (room, 64x64)"
 echo "== track with --mesh"
 "$SL" track "$tmp/run" -o "$tmp/t.tum" --mesh "$tmp/map.ply" --stats-json "$tmp/stats.json" |
   tee "$tmp/track.out"
+grep -q "(fused surface of [0-9]* tracked frames" "$tmp/track.out" || fail "no fused surface"
+echo "== the fused surface: one sheet per wall, every edge in at most two triangles"
+/usr/bin/python3 - "$tmp/map.ply" <<'PY' || fail "the fused surface is not a clean mesh"
+import sys
+import numpy as np
+import open3d as o3d
+mesh = o3d.io.read_triangle_mesh(sys.argv[1])
+t = np.asarray(mesh.triangles)
+edges = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+_, counts = np.unique(edges, axis=0, return_counts=True)
+v = np.asarray(mesh.vertices)
+print(f"fused surface: {len(v)} vertices, {len(t)} triangles, {(counts > 2).sum()} edges in more "
+      f"than two, {len(v) - len(np.unique(v, axis=0))} duplicate vertices")
+assert len(t) > 1000 and (counts > 2).sum() == 0 and len(np.unique(v, axis=0)) == len(v)
+PY
+"$SL" track "$tmp/run" -o "$tmp/tk.tum" --mesh "$tmp/keyframes.ply" --mesh-kind keyframes |
+  grep -q "keyframe meshes" || fail "--mesh-kind keyframes does not write keyframe meshes"
+! "$SL" track "$tmp/run" -o "$tmp/tk.tum" --mesh-kind keyframes 2>"$tmp/kind.err" &&
+  grep -q "goes with --mesh" "$tmp/kind.err" || fail "--mesh-kind without --mesh is not refused"
 echo "== evaluate"
 "$SL" evaluate "$tmp/run/groundtruth.txt" "$tmp/t.tum" | tee "$tmp/eval.out"
 

@@ -179,7 +179,7 @@ TEST(SurfaceExtraction, VoxelsSeenTooRarelyAreLeftOut) {
   const TriangleMesh mesh = ExtractSurface(map);
   ASSERT_GT(mesh.triangles.size(), 500u);
   for (const Eigen::Vector3f& v : mesh.vertices) EXPECT_LE(v.x(), kCentre.x() + 1e-6);
-  SurfaceConfig all;
+  FusedSurfaceConfig all;
   all.min_weight = 1;
   EXPECT_GT(ExtractSurface(map, all).triangles.size(), mesh.triangles.size() * 3 / 2);
 }
@@ -187,7 +187,7 @@ TEST(SurfaceExtraction, VoxelsSeenTooRarelyAreLeftOut) {
 TEST(SurfaceExtraction, AnUpdateMeshesOnlyWhatChangedAndMatchesAFreshExtraction) {
   const Eigen::Vector3i lo(-4, -5, 4), hi(4, 4, 12);
   TsdfVolume map = Map(FillState(Sphere, lo, hi, Seen));
-  SurfaceExtractor extractor(Config(), SurfaceConfig{});
+  SurfaceExtractor extractor(Config(), FusedSurfaceConfig{});
   const int first = extractor.Update(map);
   EXPECT_EQ(first, static_cast<int>(map.block_count()));
   EXPECT_EQ(extractor.Update(map), 0) << "nothing changed";
