@@ -466,8 +466,8 @@ int RunTrack(std::span<const std::string> args) {
   if (surface_map) {
     const auto extract_start = std::chrono::steady_clock::now();
     mesh = core::ExtractSurface(*surface_map);
-    std::fprintf(stderr, "track: fused surface of %zu TSDF blocks extracted in %.1f s\n",
-                 surface_map->block_count(), MsSince(extract_start) / 1000);
+    std::fprintf(stderr, "track: fused surface of %zu TSDF blocks extracted in %.0f ms\n",
+                 surface_map->block_count(), MsSince(extract_start));
   }
   if (!mesh_path.empty()) {
     std::ofstream out(mesh_path, std::ios::binary);
