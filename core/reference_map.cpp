@@ -74,4 +74,9 @@ bool ReferenceMap::SetState(const TsdfState& state) {
   return volume_->SetState(state);
 }
 
+const TsdfVolume& ReferenceMap::Volume() {
+  WaitForFusion();
+  return *volume_;
+}
+
 }  // namespace sightline::core

@@ -46,6 +46,8 @@ class ReferenceMap {
   TrackerMapSnapshot Snapshot(int frames);
   // The map set to a snapshot's (false: refused, the map unchanged; TsdfVolume::SetState).
   bool SetState(const TsdfState& state);
+  // The map itself, e.g. for surface extraction (waits for a background fusion).
+  const TsdfVolume& Volume();
 
  private:
   void WaitForFusion();  // before anything reads or replaces the map

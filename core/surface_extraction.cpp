@@ -87,9 +87,9 @@ Eigen::Vector3f Gradient(const Neighbourhood& n, int i, int j, int k) {
 SurfaceExtractor::SurfaceExtractor(const TsdfConfig& tsdf, const FusedSurfaceConfig& config)
     : voxel_m_(static_cast<float>(tsdf.voxel_m)), config_(config) {}
 
-SurfaceExtractor::Piece SurfaceExtractor::MeshBlock(const TsdfVolume& map, int bx, int by,
-                                                    int bz) const {
-  Piece piece;
+SurfacePiece SurfaceExtractor::MeshBlock(const TsdfVolume& map, int bx, int by, int bz) const {
+  SurfacePiece piece;
+  piece.block = BlockKey(bx, by, bz);
   static thread_local Neighbourhood n;
   Gather(map, bx, by, bz, config_.min_weight, &n);
   const std::array<CellCase, 256>& cases = MarchingCubesCases();
@@ -119,13 +119,13 @@ SurfaceExtractor::Piece SurfaceExtractor::MeshBlock(const TsdfVolume& map, int b
               const int ai = i + (a & 1), aj = j + ((a >> 1) & 1), ak = k + ((a >> 2) & 1);
               const uint64_t key = EdgeKey(gx0 + ai, gy0 + aj, gz0 + ak, kCellEdgeAxis[e]);
               const auto [it, added] =
-                  vertex_of.try_emplace(key, static_cast<int>(piece.keys.size()));
+                  vertex_of.try_emplace(key, static_cast<int>(piece.edges.size()));
               if (added) {
                 const float s = corner[a] / (corner[a] - corner[b]);  // a and b differ in sign
                 Eigen::Vector3f p(static_cast<float>(gx0 + ai), static_cast<float>(gy0 + aj),
                                   static_cast<float>(gz0 + ak));
                 p[kCellEdgeAxis[e]] += s;
-                piece.keys.push_back(key);
+                piece.edges.push_back(key);
                 piece.positions.push_back((p + Eigen::Vector3f::Constant(0.5f)) * voxel_m_);
                 const int bi = i + (b & 1), bj = j + ((b >> 1) & 1), bk = k + ((b >> 2) & 1);
                 const Eigen::Vector3f g =
@@ -145,7 +145,7 @@ SurfaceExtractor::Piece SurfaceExtractor::MeshBlock(const TsdfVolume& map, int b
   return piece;
 }
 
-int SurfaceExtractor::Update(const TsdfVolume& map) {
+SurfaceUpdate SurfaceExtractor::Update(const TsdfVolume& map) {
   const std::vector<TsdfVolume::BlockStamp> blocks = map.BlockStamps();
   // A block's piece reads its 26 neighbours (cells reach one voxel on, gradients one more), so
   // each changed or dropped block makes its neighbours due as well.
@@ -159,18 +159,20 @@ int SurfaceExtractor::Update(const TsdfVolume& map) {
     if (it == stamps_.end() || it->second != b.stamp) changed.push_back({b.x, b.y, b.z});
     stamps_[key] = b.stamp;
   }
+  SurfaceUpdate update;
   for (auto it = stamps_.begin(); it != stamps_.end();) {
     if (present.count(it->first)) {
       ++it;
       continue;
     }
-    pieces_.erase(it->first);
     const uint64_t key = it->first;
+    it = stamps_.erase(it);
+    if (config_.keep_dropped_blocks) continue;  // its piece stays as it was
+    if (pieces_.erase(key)) update.removed.push_back(key);
     const int x = static_cast<int>(key >> 42) - kMaxBlock - 2;
     const int y = static_cast<int>((key >> 21) & ((1u << 21) - 1)) - kMaxBlock - 2;
     const int z = static_cast<int>(key & ((1u << 21) - 1)) - kMaxBlock - 2;
     changed.push_back({x, y, z});
-    it = stamps_.erase(it);
   }
   for (const std::array<int, 3>& c : changed)
     for (int oz = -1; oz <= 1; ++oz)
@@ -179,45 +181,66 @@ int SurfaceExtractor::Update(const TsdfVolume& map) {
           const uint64_t key = BlockKey(c[0] + ox, c[1] + oy, c[2] + oz);
           if (present.count(key)) due.insert(key);
         }
-  int meshed = 0;
   for (const TsdfVolume::BlockStamp& b : blocks) {
     if (!Meshable(b.x, b.y, b.z)) continue;
     const uint64_t key = BlockKey(b.x, b.y, b.z);
     if (!due.count(key)) continue;
-    Piece piece = MeshBlock(map, b.x, b.y, b.z);
-    ++meshed;
-    if (piece.triangles.empty())
-      pieces_.erase(key);
-    else
-      pieces_[key] = std::move(piece);
+    SurfacePiece piece = MeshBlock(map, b.x, b.y, b.z);
+    ++update.meshed;
+    if (piece.triangles.empty()) {
+      if (pieces_.erase(key)) update.removed.push_back(key);
+      continue;
+    }
+    auto existing = pieces_.find(key);
+    if (existing != pieces_.end() && existing->second.positions == piece.positions &&
+        existing->second.triangles == piece.triangles && existing->second.normals == piece.normals)
+      continue;  // meshed again, the same
+    pieces_[key] = std::move(piece);
+    update.changed.push_back(key);
   }
-  return meshed;
+  std::sort(update.changed.begin(), update.changed.end());
+  std::sort(update.removed.begin(), update.removed.end());
+  return update;
+}
+
+const SurfacePiece* SurfaceExtractor::Piece(uint64_t block) const {
+  const auto it = pieces_.find(block);
+  return it == pieces_.end() ? nullptr : &it->second;
 }
 
 TriangleMesh SurfaceExtractor::Mesh() const {
-  // In block order, so that the same map gives the same mesh however it was updated.
-  std::vector<uint64_t> order;
-  order.reserve(pieces_.size());
-  for (const auto& entry : pieces_) order.push_back(entry.first);
-  std::sort(order.begin(), order.end());
+  std::vector<const SurfacePiece*> all;
+  all.reserve(pieces_.size());
+  for (const auto& entry : pieces_) all.push_back(&entry.second);
+  return WeldPieces(std::move(all));
+}
+
+TriangleMesh WeldPieces(std::vector<const SurfacePiece*> pieces) {
+  std::sort(pieces.begin(), pieces.end(),
+            [](const SurfacePiece* a, const SurfacePiece* b) { return a->block < b->block; });
   TriangleMesh mesh;
   std::unordered_map<uint64_t, int> vertex_of;
-  for (const uint64_t block : order) {
-    const Piece& piece = pieces_.at(block);
-    std::vector<int> global(piece.keys.size());
-    for (size_t v = 0; v < piece.keys.size(); ++v) {
+  for (const SurfacePiece* piece : pieces) {
+    std::vector<int> global(piece->edges.size());
+    for (size_t v = 0; v < piece->edges.size(); ++v) {
       const auto [it, added] =
-          vertex_of.try_emplace(piece.keys[v], static_cast<int>(mesh.vertices.size()));
+          vertex_of.try_emplace(piece->edges[v], static_cast<int>(mesh.vertices.size()));
       if (added) {
-        mesh.vertices.push_back(piece.positions[v]);
-        mesh.normals.push_back(piece.normals[v]);
+        mesh.vertices.push_back(piece->positions[v]);
+        mesh.normals.push_back(piece->normals[v]);
       }
       global[v] = it->second;
     }
-    for (const Eigen::Vector3i& t : piece.triangles)
+    for (const Eigen::Vector3i& t : piece->triangles)
       mesh.triangles.emplace_back(global[t[0]], global[t[1]], global[t[2]]);
   }
   return mesh;
+}
+
+Eigen::AlignedBox3f SurfacePiece::Bounds() const {
+  Eigen::AlignedBox3f box;
+  for (const Eigen::Vector3f& p : positions) box.extend(p);
+  return box;
 }
 
 TriangleMesh ExtractSurface(const TsdfVolume& map, const FusedSurfaceConfig& config) {

@@ -18,6 +18,26 @@ struct FusedSurfaceConfig {
   // Voxels observed fewer times than this are left out, with every cell that touches them: one
   // frame's noise and the fringes of the truncation band. Weights grow by one per frame.
   float min_weight = 3.0f;
+  // A block the map dropped keeps its piece (a tracker's map forgets what it left long ago,
+  // TsdfConfig::max_blocks, while the surface should not); false: its piece goes too.
+  bool keep_dropped_blocks = false;
+};
+
+// One block's part of the surface: the cells whose first corner lies in the block.
+struct SurfacePiece {
+  uint64_t block = 0;                      // SurfaceExtractor's block key
+  std::vector<uint64_t> edges;             // of each vertex: the voxel edge it lies on, for welding
+  std::vector<Eigen::Vector3f> positions;  // world, m
+  std::vector<Eigen::Vector3f> normals;
+  std::vector<Eigen::Vector3i> triangles;  // into this piece's vertices
+  Eigen::AlignedBox3f Bounds() const;
+};
+
+// What an update changed: pieces meshed anew (and not empty), and pieces that went away.
+struct SurfaceUpdate {
+  std::vector<uint64_t> changed;
+  std::vector<uint64_t> removed;
+  int meshed = 0;  // blocks meshed
 };
 
 class SurfaceExtractor {
@@ -25,25 +45,24 @@ class SurfaceExtractor {
   SurfaceExtractor(const TsdfConfig& tsdf, const FusedSurfaceConfig& config);
 
   // Meshes again what changed in `map` since the last update (everything the first time), and
-  // forgets blocks the map dropped. Returns the number of blocks meshed.
-  int Update(const TsdfVolume& map);
+  // forgets blocks the map dropped (unless keep_dropped_blocks).
+  SurfaceUpdate Update(const TsdfVolume& map);
+  const SurfacePiece* Piece(uint64_t block) const;
   // The surface: vertices welded across blocks, no duplicates.
   TriangleMesh Mesh() const;
 
  private:
-  struct Piece {
-    std::vector<uint64_t> keys;  // of each vertex: its voxel edge (EdgeKey)
-    std::vector<Eigen::Vector3f> positions;
-    std::vector<Eigen::Vector3f> normals;
-    std::vector<Eigen::Vector3i> triangles;  // into this piece's vertices
-  };
-  Piece MeshBlock(const TsdfVolume& map, int bx, int by, int bz) const;
+  SurfacePiece MeshBlock(const TsdfVolume& map, int bx, int by, int bz) const;
 
   float voxel_m_;
   FusedSurfaceConfig config_;
-  std::unordered_map<uint64_t, uint32_t> stamps_;  // block key -> stamp when last meshed
-  std::unordered_map<uint64_t, Piece> pieces_;     // block key -> its piece (non-empty only)
+  std::unordered_map<uint64_t, uint32_t> stamps_;      // block key -> stamp when last meshed
+  std::unordered_map<uint64_t, SurfacePiece> pieces_;  // block key -> its piece (non-empty only)
 };
+
+// Pieces welded into one mesh by their edges (a vertex two pieces share appears once), in
+// ascending block order, so that the same pieces give the same mesh.
+TriangleMesh WeldPieces(std::vector<const SurfacePiece*> pieces);
 
 // The whole surface at once.
 TriangleMesh ExtractSurface(const TsdfVolume& map, const FusedSurfaceConfig& config = {});

@@ -50,6 +50,8 @@ void Tracker::SetReference(PyramidPtr scene, const Eigen::Isometry3d& T_world_se
   state_.reference_index = index;
 }
 
+const TsdfVolume* Tracker::Map() { return map_ ? &map_->Volume() : nullptr; }
+
 std::optional<TrackerMapSnapshot> Tracker::MapSnapshot() {
   // After a two-frame rebuild the map lacks the frames before it; a restore replays from there
   // (ReplayRebuild), and a snapshot would have to say so too. Not worth it: rare, and short.

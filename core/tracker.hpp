@@ -94,6 +94,8 @@ class Tracker {
   // fusion). Only with `model` on and while every frame since the first is in the map (not after
   // a restore that rebuilt it from two frames); nullopt otherwise.
   std::optional<TrackerMapSnapshot> MapSnapshot();
+  // The map after the newest Track() (waits for a background fusion); null without `model`.
+  const TsdfVolume* Map();
   // The snapshot's frame count the last Restore() started from (0: it replayed every frame, or
   // needed none).
   int restored_from_snapshot() const { return restored_from_snapshot_; }

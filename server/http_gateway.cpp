@@ -458,6 +458,13 @@ void HttpGateway::Routes() {
     const std::string format = req.has_param("format") ? req.get_param_value("format") : "binary";
     if (format != "binary" && format != "ascii")
       return SendError(res, 400, "INVALID_ARGUMENT", "parameter 'format' must be binary or ascii");
+    const std::string kind = req.has_param("kind") ? req.get_param_value("kind") : "";
+    if (kind == "fused")
+      request.set_kind(v1::MESH_KIND_FUSED);
+    else if (kind == "keyframes")
+      request.set_kind(v1::MESH_KIND_KEYFRAMES);
+    else if (!kind.empty())
+      return SendError(res, 400, "INVALID_ARGUMENT", "parameter 'kind' must be fused or keyframes");
     MeshQuery query;
     if (const RequestCheck check = CheckMeshRequest(request, &query); !check.ok())
       return SendError(res, 400, "INVALID_ARGUMENT", check.message);
@@ -466,7 +473,9 @@ void HttpGateway::Routes() {
     std::vector<core::TriangleMesh> pieces;
     std::string error;
     if (!OnQueryThread(ctx.pool, [&] {
-          error = LoadMapMesh(*ctx.store, session->id(), query.box, query.decimate, &pieces);
+          error = LoadMapMesh(*ctx.store, session->id(),
+                              ResolveMeshKind(query.kind, session->row().tracker), query.box,
+                              query.decimate, &pieces);
         }))
       return SendBusy(res);
     if (!error.empty()) return SendStorageError(res, error);

@@ -25,12 +25,30 @@ core::TriangleMesh ToMesh(const MeshPiece& piece) {
 
 }  // namespace
 
-std::string LoadMapMesh(const Store& store, int64_t session_id,
+v1::MeshKind ResolveMeshKind(v1::MeshKind requested, const v1::TrackerParameters& tracker) {
+  if (requested != v1::MESH_KIND_UNSPECIFIED) return requested;
+  return tracker.model() ? v1::MESH_KIND_FUSED : v1::MESH_KIND_KEYFRAMES;
+}
+
+std::string LoadMapMesh(const Store& store, int64_t session_id, v1::MeshKind kind,
                         const std::optional<Eigen::AlignedBox3f>& box, int decimate,
                         std::vector<core::TriangleMesh>* pieces) {
+  pieces->clear();
+  if (kind == v1::MESH_KIND_FUSED) {
+    std::vector<core::SurfacePiece> stored;
+    if (std::string error = store.LoadSurface(session_id, box, &stored); !error.empty())
+      return error;
+    std::vector<const core::SurfacePiece*> all;
+    for (const core::SurfacePiece& piece : stored) all.push_back(&piece);
+    core::TriangleMesh mesh = core::WeldPieces(std::move(all));
+    if (box) mesh = core::CropToBox(mesh, *box);
+    if (decimate > 1)
+      mesh = core::DecimateByClustering(mesh, core::ClusterCellForFactor(mesh, decimate));
+    if (!mesh.triangles.empty()) pieces->push_back(std::move(mesh));
+    return "";
+  }
   std::vector<MeshPiece> stored;
   if (std::string error = store.LoadMeshes(session_id, box, &stored); !error.empty()) return error;
-  pieces->clear();
   for (const MeshPiece& piece : stored) {
     core::TriangleMesh mesh = ToMesh(piece);
     if (box) mesh = core::CropToBox(mesh, *box);

@@ -78,11 +78,12 @@ class MeshReactor final : public grpc::ServerWriteReactor<v1::MeshChunk> {
     const std::optional<Eigen::AlignedBox3f> box = query.box;
     const int decimate = query.decimate;
     const size_t max_triangles = query.max_chunk_triangles;
+    const v1::MeshKind kind = ResolveMeshKind(query.kind, session->row().tracker);
     Store* store = context.store;
     const int64_t session_id = session->id();
-    if (!context.pool->Post([this, store, session_id, box, decimate, max_triangles] {
+    if (!context.pool->Post([this, store, session_id, kind, box, decimate, max_triangles] {
           std::vector<core::TriangleMesh> pieces;
-          const std::string error = LoadMapMesh(*store, session_id, box, decimate, &pieces);
+          const std::string error = LoadMapMesh(*store, session_id, kind, box, decimate, &pieces);
           if (!error.empty()) return Finish(StorageError(error));
           std::vector<v1::MeshChunk> chunks;
           for (const core::TriangleMesh& mesh : pieces) AppendChunks(mesh, max_triangles, &chunks);

@@ -73,6 +73,9 @@ RequestCheck CheckMeshRequest(const v1::MeshRequest& request, MeshQuery* query) 
   if (request.decimate() > 1000) return Invalid("decimate must be 0..1000");
   q.decimate = static_cast<int>(request.decimate());
   if (request.max_chunk_triangles()) q.max_chunk_triangles = request.max_chunk_triangles();
+  if (!v1::MeshKind_IsValid(request.kind()))
+    return Invalid("unknown mesh kind " + std::to_string(request.kind()));
+  q.kind = request.kind();
   *query = q;
   return {};
 }

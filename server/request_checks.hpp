@@ -48,6 +48,7 @@ struct MeshQuery {
   std::optional<Eigen::AlignedBox3f> box;  // absent: the whole map
   int decimate = 0;                        // 0 or 1: full resolution
   size_t max_chunk_triangles = 65536;
+  v1::MeshKind kind = v1::MESH_KIND_UNSPECIFIED;  // the caller resolves UNSPECIFIED per session
 };
 RequestCheck CheckMeshRequest(const v1::MeshRequest& request, MeshQuery* query);
 

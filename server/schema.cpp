@@ -143,6 +143,23 @@ CREATE TABLE tenant_quotas (
   updated_unix_ns  INTEGER NOT NULL
 );
 )sql",
+    // 6 -> 7: each session's fused surface (core/surface_extraction.hpp), one row per TSDF block
+    // with surface, replaced as the map changes; surface_bounds is its R*Tree (docs/storage.md).
+    R"sql(
+CREATE TABLE surface_chunks (
+  id              INTEGER PRIMARY KEY,
+  session_id      INTEGER NOT NULL REFERENCES sessions(id),
+  block_key       INTEGER NOT NULL,
+  vertex_count    INTEGER NOT NULL,
+  triangle_count  INTEGER NOT NULL,
+  edges           BLOB NOT NULL,
+  positions       BLOB NOT NULL,
+  normals         BLOB NOT NULL,
+  triangles       BLOB NOT NULL,
+  UNIQUE (session_id, block_key)
+);
+CREATE VIRTUAL TABLE surface_bounds USING rtree(id, min_x, max_x, min_y, max_y, min_z, max_z);
+)sql",
 };
 
 }  // namespace

@@ -6,7 +6,7 @@
 
 namespace sightline::server {
 
-inline constexpr int kSchemaVersion = 6;
+inline constexpr int kSchemaVersion = 7;
 
 // Brings a database to kSchemaVersion, one migration per transaction. A database newer than this
 // server is refused (the error says so). "" on success.

@@ -23,6 +23,9 @@ const bool kTestNoDedupe = [] {
   return v && std::string(v) == "1";
 }();
 constexpr size_t kRecentFrames = 64;
+// Frames between refreshes of the stored fused surface while frames keep coming (an idle queue
+// refreshes at once): each refresh meshes the blocks the frames since changed.
+constexpr int kSurfaceEvery = 10;
 constexpr size_t kIcpTimesKept = 1000;
 
 bool SameContent(const FrameRecord& a, const FrameRecord& b) {
@@ -225,6 +228,13 @@ void Session::WorkerLoop() {
         if (item.link && item.link->failed()) continue;
       }
       Process(item);
+      bool idle;
+      {
+        std::lock_guard lock(mutex_);
+        idle = queue_.empty();
+      }
+      if (frames_since_surface_ >= kSurfaceEvery || (idle && frames_since_surface_ > 0))
+        RefreshSurface();
     } catch (const std::exception& e) {
       // One session's fault stays in it (out of memory in its map, say): its stream ends, and
       // the next frame finds the tracker rebuilt from what is committed.
@@ -247,6 +257,14 @@ void Session::Restore() {
   drained.get_future().wait();
   needs_restore_ = false;  // failures reported while draining are covered by this restore
   pipeline_ = std::make_unique<core::TrackingPipeline>(camera_, noise_, pipeline_config_);
+  // A fresh extractor meshes the restored map whole at its first refresh, replacing the stored
+  // pieces; pieces of blocks the map dropped before the restart stay stored.
+  core::FusedSurfaceConfig surface_config;
+  surface_config.keep_dropped_blocks = true;
+  surface_ = pipeline_config_.tracker.model ? std::make_unique<core::SurfaceExtractor>(
+                                                  pipeline_config_.tracker.tsdf, surface_config)
+                                            : nullptr;
+  frames_since_surface_ = 0;
   core::Tracker* tracker = &pipeline_->tracker();
   SessionCounts counts;
   if (store_->LoadResumeState(row_.id, &row_).empty() &&
@@ -505,6 +523,7 @@ void Session::ProcessFrame(IngestItem& item) {
   const double icp_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   const int64_t frame_index = next_frame_index_++;
+  ++frames_since_surface_;
 
   RegisteredFrame commit;
   commit.session_id = row_.id;
@@ -583,6 +602,27 @@ void Session::ProcessFrame(IngestItem& item) {
   if (map_snapshot_every_ > 0 && pipeline_config_.tracker.model &&
       (frame_index + 1) % map_snapshot_every_ == 0)
     SubmitMapSnapshot();
+}
+
+void Session::RefreshSurface() {
+  frames_since_surface_ = 0;
+  const core::TsdfVolume* map = surface_ ? pipeline_->tracker().Map() : nullptr;
+  if (!map) return;
+  const core::SurfaceUpdate update = surface_->Update(*map);
+  if (update.changed.empty() && update.removed.empty()) return;
+  SurfaceRecord record;
+  record.session_id = row_.id;
+  record.removed = update.removed;
+  record.changed.reserve(update.changed.size());
+  for (const uint64_t block : update.changed) record.changed.push_back(*surface_->Piece(block));
+  const size_t changed = record.changed.size();
+  store_->Submit(std::move(record), [this, changed](const std::string& error) {
+    // Not fatal: the next refresh after a restart meshes the whole map again.
+    if (!error.empty())
+      std::fprintf(stderr,
+                   "sightline-server: session '%s': %zu fused surface pieces not stored: %s\n",
+                   row_.name.c_str(), changed, error.c_str());
+  });
 }
 
 void Session::SubmitMapSnapshot() {

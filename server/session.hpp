@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/surface_extraction.hpp"
 #include "core/tracking_pipeline.hpp"
 #include "server/pose_hub.hpp"
 #include "server/store.hpp"
@@ -95,6 +96,9 @@ class Session {
   void OnCommitFailed(const std::shared_ptr<IngestLink>& link, const std::string& error);
   // Stores the tracker's map snapshot (after the frame just submitted), replacing the last.
   void SubmitMapSnapshot();
+  // Meshes again the map's changed blocks (core::SurfaceExtractor) and stores the pieces that
+  // changed: every kSurfaceEvery frames, and whenever the queue runs empty.
+  void RefreshSurface();
 
   SessionRow row_;  // immutable after construction except where noted
   Store* store_;
@@ -110,6 +114,8 @@ class Session {
   core::NoiseModel noise_;
   core::PipelineConfig pipeline_config_;
   std::unique_ptr<core::TrackingPipeline> pipeline_;
+  std::unique_ptr<core::SurfaceExtractor> surface_;  // of pipeline_'s map; model on only
+  int frames_since_surface_ = 0;
   std::map<uint64_t, uint64_t> accepted_through_;  // per epoch: highest seq taken into the pipeline
   int64_t next_frame_index_ = 0;
   int64_t reference_frame_index_ = -1;

@@ -3,6 +3,7 @@
 #include <cstring>
 #include <future>
 
+#include "server/blob_pack.hpp"
 #include "server/gap_repair.hpp"
 #include "server/request_checks.hpp"
 #include "server/schema.hpp"
@@ -31,18 +32,6 @@ v1::FrameRetention RetentionFromName(const std::string& s) {
   if (s == "keyframes") return v1::FRAME_RETENTION_KEYFRAMES;
   if (s == "none") return v1::FRAME_RETENTION_NONE;
   return v1::FRAME_RETENTION_ALL;
-}
-
-template <typename T>
-std::string PackVector(const std::vector<T>& v) {
-  return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
-}
-
-template <typename T>
-std::vector<T> UnpackVector(const std::string& bytes) {
-  std::vector<T> v(bytes.size() / sizeof(T));
-  std::memcpy(v.data(), bytes.data(), v.size() * sizeof(T));
-  return v;
 }
 
 // How a pose lies in the poses table: this and ReadPose are the only places that know.
@@ -319,6 +308,18 @@ std::string Store::RunSync(std::function<std::string(Db&)> apply) {
   return future.get();
 }
 
+void Store::Submit(SurfaceRecord item, Done done) {
+  Enqueue({[item = std::move(item)](Db& db) { return ApplySurface(db, item); }, std::move(done)});
+}
+
+std::string Store::LoadSurface(int64_t session_id, const std::optional<Eigen::AlignedBox3f>& box,
+                               std::vector<core::SurfacePiece>* out) const {
+  std::string error;
+  std::unique_ptr<Db> db = Reader(&error);
+  if (!db) return error;
+  return LoadSurfacePieces(*db, session_id, box, out);
+}
+
 void Store::Submit(RegisteredFrame item, Done done) {
   Enqueue(
       {[item = std::move(item)](Db& db) { return ApplyRegistered(db, item); }, std::move(done)});
@@ -427,6 +428,7 @@ std::string Store::DeleteSession(int64_t session_id, int64_t* bytes_freed) {
         "DELETE FROM frames WHERE session_id = ?",
         "DELETE FROM sessions WHERE id = ?",
     };
+    if (std::string e = DeleteSurface(db, session_id); !e.empty()) return e;
     for (const char* sql : kDeletes)
       if (std::string e = db.Prepare(sql).Bind(1, session_id).Run(); !e.empty()) return e;
     return "";

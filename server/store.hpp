@@ -18,6 +18,7 @@
 
 #include "server/latency_histogram.hpp"
 #include "server/sqlite_db.hpp"
+#include "server/surface_chunks.hpp"
 #include "server/tenant_quota.hpp"
 #include "sightline/v1/types.pb.h"
 
@@ -134,6 +135,7 @@ class Store {
   void Submit(RejectedFrame item, Done done);
   void Submit(GapRecord item, Done done);
   void Submit(MapSnapshotRecord item, Done done);
+  void Submit(SurfaceRecord item, Done done);
   // Runs `done` once everything submitted before it has been committed (or failed).
   void AfterCommitted(Done done);
 
@@ -187,6 +189,9 @@ class Store {
                               std::optional<v1::Pose>* after) const;
   std::string LoadMeshes(int64_t session_id, const std::optional<Eigen::AlignedBox3f>& box,
                          std::vector<MeshPiece>* out) const;
+  // The session's fused surface pieces whose bounds touch the box (all without one).
+  std::string LoadSurface(int64_t session_id, const std::optional<Eigen::AlignedBox3f>& box,
+                          std::vector<core::SurfacePiece>* out) const;
   // A recent sample of registration times for the statistics (newest last).
   std::string LoadIcpTimes(int64_t session_id, int limit, std::vector<double>* out) const;
 

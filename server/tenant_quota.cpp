@@ -12,6 +12,8 @@ constexpr const char* kBytesOf =
     "(SELECT COALESCE(SUM(LENGTH(positions) + LENGTH(normals) + LENGTH(triangles)), 0) FROM "
     "meshes WHERE session_id IN (@)) + "
     "(SELECT COALESCE(SUM(LENGTH(data)), 0) FROM map_snapshots WHERE session_id IN (@)) + "
+    "(SELECT COALESCE(SUM(LENGTH(edges) + LENGTH(positions) + LENGTH(normals) + "
+    "LENGTH(triangles)), 0) FROM surface_chunks WHERE session_id IN (@)) + "
     "(SELECT COALESCE(SUM(LENGTH(information) + COALESCE(LENGTH(world_sensor), 0)), 0) FROM "
     "poses WHERE session_id IN (@)) + "
     "(SELECT COALESCE(SUM(LENGTH(sensor) + LENGTH(sensor_text) + LENGTH(tracker) + "

@@ -20,7 +20,8 @@ struct TenantQuota {
 };
 
 // What a tenant holds: its sessions, and the bytes of what they store (frame payloads, meshes,
-// map snapshots, poses' matrices, session descriptions), not counting SQLite's own overhead.
+// fused surfaces, map snapshots, poses' matrices, session descriptions), not counting SQLite's own
+// overhead.
 struct TenantUsage {
   int64_t sessions = 0;
   int64_t stored_bytes = 0;

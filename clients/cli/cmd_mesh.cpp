@@ -1,4 +1,4 @@
-// `sightline mesh NAME -o map.ply [--bbox x0,y0,z0,x1,y1,z1] [--decimate N] [--ascii-ply]`: a
+// `sightline mesh NAME -o map.ply [--bbox ...] [--decimate N] [--kind K] [--ascii-ply]`: a
 // session's map mesh (Maps.GetMesh, streamed in chunks) merged into one PLY file.
 #include <cstdio>
 #include <fstream>
@@ -20,6 +20,10 @@ constexpr FlagSpec kMeshFlags[] = {
     {"o", "FILE", "output PLY file (required)"},
     {"bbox", "x0,y0,z0,x1,y1,z1", "only the mesh inside this world-frame box, m (default all)"},
     {"decimate", "N", "about 1/N of the triangles (default 1: full resolution)"},
+    {"kind", "K",
+     "fused | keyframes: the fused surface of the session's map (the default for sessions that "
+     "track against a map), or each keyframe's range mesh at its pose (overlapping sheets; the "
+     "default without a map)"},
     {"ascii-ply", "", "write ASCII PLY (default binary little-endian)"},
     kServerFlag,
     kDeadlineFlag,
@@ -33,7 +37,7 @@ constexpr FlagSpec kMeshFlags[] = {
 void PrintMeshUsage(std::FILE* out) {
   std::fprintf(out,
                "usage: sightline mesh NAME -o MAP.ply [--bbox x0,y0,z0,x1,y1,z1] [--decimate N] "
-               "[--ascii-ply] [--server HOST:PORT] [--deadline-ms MS]\n"
+               "[--kind fused|keyframes] [--ascii-ply] [--server HOST:PORT] [--deadline-ms MS]\n"
                "The map mesh of session NAME in its world frame, as one PLY file. The deadline "
                "covers the whole\ndownload: raise --deadline-ms for large maps.\n\n%s",
                FormatFlagHelp(kMeshFlags).c_str());
@@ -67,6 +71,15 @@ int RunMesh(std::span<const std::string> args) {
       !error.empty())
     return report.Usage(error);
   request.set_decimate(static_cast<uint32_t>(decimate));
+  if (flags.Has("kind")) {
+    const std::string& kind = flags.values.find("kind")->second;
+    if (kind == "fused")
+      request.set_kind(v1::MESH_KIND_FUSED);
+    else if (kind == "keyframes")
+      request.set_kind(v1::MESH_KIND_KEYFRAMES);
+    else
+      return report.Usage("--kind: expected fused or keyframes, got '" + kind + "'");
+  }
   client::CallOptions options;
   if (const std::string error = GetCallOptions(flags, &options); !error.empty())
     return report.Usage(error);

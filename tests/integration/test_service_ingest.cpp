@@ -12,8 +12,10 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "core/range_correction.hpp"
@@ -21,6 +23,7 @@
 #include "core/sim/scenes.hpp"
 #include "core/sim/sim_trajectories.hpp"
 #include "core/trajectory_metrics.hpp"
+#include "core/triangle_mesh.hpp"
 #include "proto/wire/convert.hpp"
 #include "proto/wire/frame_codec.hpp"
 #include "server_process.hpp"
@@ -870,6 +873,109 @@ TEST(Service, ClosedSessionsCountAgainstTheTenantsQuotaUntilDeleted) {
   EXPECT_EQ(bad_status, 2) << bad_output;
   EXPECT_NE(bad_output.find("--max-sessions: expected 0..10000000, got '-1'"), std::string::npos)
       << bad_output;
+}
+
+// Maps.GetMesh of `kind` merged into one mesh (chunk-local indices made global).
+core::TriangleMesh FetchMesh(grpc::Channel* channel, const std::string& name, v1::MeshKind kind,
+                             grpc::Status* status) {
+  auto stub = v1::Maps::NewStub(std::shared_ptr<grpc::Channel>(channel, [](auto*) {}));
+  v1::MeshRequest request;
+  request.set_session(name);
+  request.set_kind(kind);
+  auto context = Context(20000);
+  auto reader = stub->GetMesh(context.get(), request);
+  core::TriangleMesh mesh;
+  v1::MeshChunk chunk;
+  while (reader->Read(&chunk)) {
+    const int base = static_cast<int>(mesh.vertices.size());
+    for (int i = 0; i + 2 < chunk.positions_size(); i += 3)
+      mesh.vertices.emplace_back(chunk.positions(i), chunk.positions(i + 1),
+                                 chunk.positions(i + 2));
+    for (int i = 0; i + 2 < chunk.triangles_size(); i += 3)
+      mesh.triangles.emplace_back(base + static_cast<int>(chunk.triangles(i)),
+                                  base + static_cast<int>(chunk.triangles(i + 1)),
+                                  base + static_cast<int>(chunk.triangles(i + 2)));
+  }
+  *status = reader->Finish();
+  return mesh;
+}
+
+size_t DistinctVertices(const core::TriangleMesh& mesh) {
+  std::set<std::tuple<float, float, float>> seen;
+  for (const Eigen::Vector3f& v : mesh.vertices) seen.insert({v.x(), v.y(), v.z()});
+  return seen.size();
+}
+
+// Issue 28: the map a session serves by default is the fused surface of its TSDF map, stored
+// per block as the map grows (not per frame on the ingest path's acks), the same after a
+// restart; the keyframe meshes stay available as a second kind.
+TEST(Service, SessionsServeTheirFusedSurfaceByDefaultAndTheSameAfterARestart) {
+  ServerProcess server;
+  // The worker refreshes when its queue runs empty, after the last ack: wait until what is
+  // served is what is stored.
+  const auto settled = [&](const std::string& name) {
+    grpc::Status status;
+    core::TriangleMesh mesh;
+    const std::string id = "(SELECT id FROM sessions WHERE name = '" + name + "')";
+    for (int attempt = 0; attempt < 50; ++attempt) {
+      mesh = FetchMesh(server.Channel().get(), name, v1::MESH_KIND_UNSPECIFIED, &status);
+      EXPECT_TRUE(status.ok()) << status.error_message();
+      const int64_t stored = Count(
+          server.db(), "SELECT SUM(triangle_count) FROM surface_chunks WHERE session_id = " + id);
+      if (stored > 0 && mesh.triangles.size() == static_cast<size_t>(stored)) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return mesh;
+  };
+  CreateSession(server.Channel().get(), "fused");
+  StreamRobotRun(server.Channel(), "fused", 57);
+  const core::TriangleMesh fused = settled("fused");
+  ASSERT_GT(fused.triangles.size(), 1000u);
+  EXPECT_EQ(DistinctVertices(fused), fused.vertices.size()) << "welded: no vertex twice";
+  grpc::Status status;
+  const core::TriangleMesh keyframes =
+      FetchMesh(server.Channel().get(), "fused", v1::MESH_KIND_KEYFRAMES, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_GT(keyframes.triangles.size(), 1000u);
+  EXPECT_EQ(Count(server.db(),
+                  "SELECT COUNT(*) FROM surface_chunks WHERE id NOT IN (SELECT id "
+                  "FROM surface_bounds)"),
+            0);
+
+  // The same frames into another session, with a restart half way: the same surface.
+  CreateSession(server.Channel().get(), "resumed");
+  StreamRobotRun(server.Channel(), "resumed", 27);
+  settled("resumed");
+  server.Stop(SIGTERM);
+  server.Restart();
+  {
+    Ingest ingest(server.Channel(), "resumed", 1);
+    for (int i = 27; i < 57; ++i) {
+      const v1::IngestResponse r = ingest.Send(wire::EncodeFrame(RobotRun().frames[i], i + 1));
+      ASSERT_TRUE(r.has_ack()) << "frame " << i + 1 << ": " << r.DebugString();
+    }
+    EXPECT_TRUE(ingest.Close().ok());
+  }
+  const core::TriangleMesh resumed = settled("resumed");
+  ASSERT_EQ(resumed.vertices.size(), fused.vertices.size());
+  ASSERT_EQ(resumed.triangles.size(), fused.triangles.size());
+  EXPECT_TRUE(resumed.vertices == fused.vertices);
+  EXPECT_TRUE(resumed.triangles == fused.triangles);
+  // And the uninterrupted session's, served after the restart, is unchanged.
+  const core::TriangleMesh again = settled("fused");
+  EXPECT_TRUE(again.vertices == fused.vertices);
+
+  // A session without a map serves its keyframe meshes by default.
+  CreateSession(server.Channel().get(), "no-map", nullptr, v1::FRAME_RETENTION_ALL, false);
+  StreamRobotRun(server.Channel(), "no-map", 10);
+  const core::TriangleMesh plain =
+      FetchMesh(server.Channel().get(), "no-map", v1::MESH_KIND_UNSPECIFIED, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_GT(plain.triangles.size(), 100u);
+  EXPECT_EQ(Count(server.db(),
+                  "SELECT COUNT(*) FROM surface_chunks WHERE session_id = (SELECT id "
+                  "FROM sessions WHERE name = 'no-map')"),
+            0);
 }
 
 }  // namespace

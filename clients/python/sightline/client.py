@@ -154,16 +154,25 @@ class Client:
         base = Pose.from_proto(r.pose)
         return InterpolatedPose(**base.__dict__, before_seq=r.before_seq, after_seq=r.after_seq)
 
-    def mesh(self, name, bbox=None, decimate=0, max_chunk_triangles=0):
+    def mesh(self, name, bbox=None, decimate=0, max_chunk_triangles=0, kind=None):
         """The session's map mesh, merged from the streamed chunks: a :class:`Mesh`
         (vertices (V, 3) float32, normals (V, 3) float32, triangles (T, 3) uint32).
+
+        ``kind``: ``"fused"`` (the surface of the session's TSDF map, the default for sessions
+        that track against one), ``"keyframes"`` (each keyframe's range mesh at its pose, the
+        default without a map), or None for the session's default.
 
         ``bbox``: ((min_x, min_y, min_z), (max_x, max_y, max_z)) in m, or six numbers in that
         order; only triangles whose three corners lie inside are kept. ``decimate``: 0 or 1 for
         full resolution, n for about 1/n of the triangles (at most 1000)."""
         pb = self._pb
+        kinds = {None: pb.maps_pb2.MESH_KIND_UNSPECIFIED, "fused": pb.maps_pb2.MESH_KIND_FUSED,
+                 "keyframes": pb.maps_pb2.MESH_KIND_KEYFRAMES}
+        if kind not in kinds:
+            raise ValueError(f"kind: expected 'fused', 'keyframes' or None, got {kind!r}")
         request = pb.maps_pb2.MeshRequest(session=name, decimate=int(decimate),
-                                          max_chunk_triangles=int(max_chunk_triangles))
+                                          max_chunk_triangles=int(max_chunk_triangles),
+                                          kind=kinds[kind])
         if bbox is not None:
             b = np.asarray(bbox, dtype=np.float64).reshape(-1)
             if b.size != 6:

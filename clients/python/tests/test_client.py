@@ -199,11 +199,17 @@ class ClientTest(unittest.TestCase):
     # Mesh
 
     def test_mesh_non_empty_valid_and_as_the_cli_writes_it(self):
-        mesh = self.client.mesh("s1")
+        mesh = self.client.mesh("s1")  # the fused surface
         self.check_mesh(mesh)
-        self.assertEqual(len(mesh.triangles), self.client.stats("s1").mesh_triangles)
         cli("mesh", "s1", "-o", os.path.join(TMP, "cli.ply"))
         self.assert_mesh_equal(mesh, read_ply(os.path.join(TMP, "cli.ply")))
+        keyframes = self.client.mesh("s1", kind="keyframes")
+        self.check_mesh(keyframes)
+        self.assertEqual(len(keyframes.triangles), self.client.stats("s1").mesh_triangles)
+        cli("mesh", "s1", "--kind", "keyframes", "-o", os.path.join(TMP, "cli-k.ply"))
+        self.assert_mesh_equal(keyframes, read_ply(os.path.join(TMP, "cli-k.ply")))
+        with self.assertRaises(ValueError):
+            self.client.mesh("s1", kind="other")
 
     def test_mesh_merged_from_many_chunks(self):
         # a chunk per stored piece (a piece is never split): the merge must give the same mesh

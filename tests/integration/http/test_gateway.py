@@ -177,7 +177,9 @@ class T2Queries(unittest.TestCase):
         self.assertIn("before the first", e["error"])
 
     def test_mesh_ply_equals_grpc(self):
-        status, headers, ply = get("/api/v1/sessions/live/mesh.ply")
+        # The keyframe meshes are what stats.mesh_triangles counts; the default is the fused
+        # surface, one sheet where they overlap.
+        status, headers, ply = get("/api/v1/sessions/live/mesh.ply?kind=keyframes")
         self.assertEqual(status, 200)
         v, f, fmt = ply_counts(ply)
         self.assertEqual(fmt, "binary_little_endian")
@@ -185,6 +187,11 @@ class T2Queries(unittest.TestCase):
         self.assertEqual(int(headers["X-Sightline-Triangles"]), f)
         _, _, s = get_json("/api/v1/sessions/live")
         self.assertEqual(s["stats"]["mesh_triangles"], f)
+        _, _, fused = get("/api/v1/sessions/live/mesh.ply")
+        self.assertGreater(ply_counts(fused)[1], 1000)
+        self.assertNotEqual(ply_counts(fused)[1], f)
+        status, _, e = get_json("/api/v1/sessions/live/mesh.ply?kind=other")
+        self.assertEqual((status, e["code"]), (400, "INVALID_ARGUMENT"))
         # Binary body size: vertices (x y z nx ny nz float32) and faces (uchar + 3 int32).
         body = ply[ply.index(b"end_header\n") + len(b"end_header\n"):]
         self.assertEqual(len(body), v * 24 + f * 13)

@@ -188,9 +188,9 @@ TEST(SurfaceExtraction, AnUpdateMeshesOnlyWhatChangedAndMatchesAFreshExtraction)
   const Eigen::Vector3i lo(-4, -5, 4), hi(4, 4, 12);
   TsdfVolume map = Map(FillState(Sphere, lo, hi, Seen));
   SurfaceExtractor extractor(Config(), FusedSurfaceConfig{});
-  const int first = extractor.Update(map);
+  const int first = extractor.Update(map).meshed;
   EXPECT_EQ(first, static_cast<int>(map.block_count()));
-  EXPECT_EQ(extractor.Update(map), 0) << "nothing changed";
+  EXPECT_EQ(extractor.Update(map).meshed, 0) << "nothing changed";
   // A bump on the sphere inside one block, stamped by a second integration.
   TsdfState state = map.State();
   const Eigen::Vector3d bump = kCentre + Eigen::Vector3d(0, 0, -kRadius);
@@ -211,7 +211,10 @@ TEST(SurfaceExtraction, AnUpdateMeshesOnlyWhatChangedAndMatchesAFreshExtraction)
   }
   ASSERT_GE(changed_blocks, 1);
   ASSERT_TRUE(map.SetState(state));
-  const int again = extractor.Update(map);
+  const SurfaceUpdate update = extractor.Update(map);
+  const int again = update.meshed;
+  EXPECT_GT(update.changed.size(), 0u);
+  EXPECT_LT(update.changed.size(), static_cast<size_t>(again) + 1);
   EXPECT_GT(again, 0);
   EXPECT_LE(again, 27 * changed_blocks);
   EXPECT_LT(again, first / 4);
