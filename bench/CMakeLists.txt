@@ -84,3 +84,10 @@ if(SIGHTLINE_BUILD_TESTS)
                    $<TARGET_FILE:sightline> ${PROJECT_SOURCE_DIR})
   set_tests_properties(bench.restart PROPERTIES LABELS integration TIMEOUT 120)
 endif()
+
+# What a session's fused surface costs to keep: SurfaceExtractor::Update every N frames of a
+# dataset tracked as a server session tracks it.
+add_executable(sightline_bench_surface surface_refresh.cpp)
+target_link_libraries(sightline_bench_surface PRIVATE sightline_core sightline_io)
+target_include_directories(sightline_bench_surface PRIVATE ${PROJECT_SOURCE_DIR})
+sightline_warnings(sightline_bench_surface)

@@ -147,6 +147,7 @@ SurfacePiece SurfaceExtractor::MeshBlock(const TsdfVolume& map, int bx, int by, 
 
 SurfaceUpdate SurfaceExtractor::Update(const TsdfVolume& map) {
   const std::vector<TsdfVolume::BlockStamp> blocks = map.BlockStamps();
+  const bool first = stamps_.empty() && pieces_.empty();
   // A block's piece reads its 26 neighbours (cells reach one voxel on, gradients one more), so
   // each changed or dropped block makes its neighbours due as well.
   std::unordered_set<uint64_t> present, due;
@@ -188,7 +189,7 @@ SurfaceUpdate SurfaceExtractor::Update(const TsdfVolume& map) {
     SurfacePiece piece = MeshBlock(map, b.x, b.y, b.z);
     ++update.meshed;
     if (piece.triangles.empty()) {
-      if (pieces_.erase(key)) update.removed.push_back(key);
+      if (pieces_.erase(key) || first) update.removed.push_back(key);
       continue;
     }
     auto existing = pieces_.find(key);

@@ -33,7 +33,10 @@ struct SurfacePiece {
   Eigen::AlignedBox3f Bounds() const;
 };
 
-// What an update changed: pieces meshed anew (and not empty), and pieces that went away.
+// What an update changed: pieces meshed anew (and not empty), and pieces that went away. The
+// first update of an extractor also lists in `removed` the map's blocks without surface, so that
+// a copy of pieces kept from an earlier extractor of the same map (a restarted server's) can
+// drop what no longer holds.
 struct SurfaceUpdate {
   std::vector<uint64_t> changed;
   std::vector<uint64_t> removed;

@@ -23,9 +23,11 @@ const bool kTestNoDedupe = [] {
   return v && std::string(v) == "1";
 }();
 constexpr size_t kRecentFrames = 64;
-// Frames between refreshes of the stored fused surface while frames keep coming (an idle queue
-// refreshes at once): each refresh meshes the blocks the frames since changed.
+// Frames between refreshes of the stored fused surface while frames keep coming, and how long
+// the queue stays empty before the frames since are refreshed anyway. A refresh meshes the
+// blocks those frames changed: ~16 ms at 640x480 for 10 frames (bench/surface_refresh.cpp).
 constexpr int kSurfaceEvery = 10;
+constexpr std::chrono::milliseconds kSurfaceIdle{300};
 constexpr size_t kIcpTimesKept = 1000;
 
 bool SameContent(const FrameRecord& a, const FrameRecord& b) {
@@ -213,7 +215,21 @@ void Session::WorkerLoop() {
     IngestItem item;
     {
       std::unique_lock lock(mutex_);
-      wake_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      const auto ready = [&] { return stopping_ || !queue_.empty(); };
+      // Frames whose surface is not stored yet: refreshed once no frame came for a while (a
+      // robot that stopped, a closed stream), never after every frame of a live stream.
+      if (frames_since_surface_ > 0 && !wake_.wait_for(lock, kSurfaceIdle, ready)) {
+        lock.unlock();
+        try {
+          RefreshSurface();
+        } catch (const std::exception& e) {
+          std::fprintf(stderr, "sightline-server: session '%s': fused surface not refreshed: %s\n",
+                       row_.name.c_str(), e.what());
+          frames_since_surface_ = 0;
+        }
+        continue;
+      }
+      wake_.wait(lock, ready);
       if (stopping_) return;
       item = std::move(queue_.front());
       queue_.pop_front();
@@ -228,13 +244,7 @@ void Session::WorkerLoop() {
         if (item.link && item.link->failed()) continue;
       }
       Process(item);
-      bool idle;
-      {
-        std::lock_guard lock(mutex_);
-        idle = queue_.empty();
-      }
-      if (frames_since_surface_ >= kSurfaceEvery || (idle && frames_since_surface_ > 0))
-        RefreshSurface();
+      if (frames_since_surface_ >= kSurfaceEvery) RefreshSurface();
     } catch (const std::exception& e) {
       // One session's fault stays in it (out of memory in its map, say): its stream ends, and
       // the next frame finds the tracker rebuilt from what is committed.
@@ -609,19 +619,26 @@ void Session::RefreshSurface() {
   const core::TsdfVolume* map = surface_ ? pipeline_->tracker().Map() : nullptr;
   if (!map) return;
   const core::SurfaceUpdate update = surface_->Update(*map);
-  if (update.changed.empty() && update.removed.empty()) return;
+  const uint64_t frames = static_cast<uint64_t>(next_frame_index_);
+  const auto covered = [this, frames](const std::string& error) {
+    if (!error.empty()) return;
+    std::lock_guard lock(mutex_);
+    stats_.set_surface_frames(std::max<uint64_t>(stats_.surface_frames(), frames));
+  };
+  if (update.changed.empty() && update.removed.empty()) return store_->AfterCommitted(covered);
   SurfaceRecord record;
   record.session_id = row_.id;
   record.removed = update.removed;
   record.changed.reserve(update.changed.size());
   for (const uint64_t block : update.changed) record.changed.push_back(*surface_->Piece(block));
   const size_t changed = record.changed.size();
-  store_->Submit(std::move(record), [this, changed](const std::string& error) {
+  store_->Submit(std::move(record), [this, changed, covered](const std::string& error) {
     // Not fatal: the next refresh after a restart meshes the whole map again.
     if (!error.empty())
       std::fprintf(stderr,
                    "sightline-server: session '%s': %zu fused surface pieces not stored: %s\n",
                    row_.name.c_str(), changed, error.c_str());
+    covered(error);
   });
 }
 

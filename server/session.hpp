@@ -97,7 +97,7 @@ class Session {
   // Stores the tracker's map snapshot (after the frame just submitted), replacing the last.
   void SubmitMapSnapshot();
   // Meshes again the map's changed blocks (core::SurfaceExtractor) and stores the pieces that
-  // changed: every kSurfaceEvery frames, and whenever the queue runs empty.
+  // changed: every kSurfaceEvery frames, and once the queue has stayed empty for kSurfaceIdle.
   void RefreshSurface();
 
   SessionRow row_;  // immutable after construction except where noted

@@ -911,20 +911,22 @@ size_t DistinctVertices(const core::TriangleMesh& mesh) {
 // restart; the keyframe meshes stay available as a second kind.
 TEST(Service, SessionsServeTheirFusedSurfaceByDefaultAndTheSameAfterARestart) {
   ServerProcess server;
-  // The worker refreshes when its queue runs empty, after the last ack: wait until what is
-  // served is what is stored.
+  // The worker refreshes the surface once its queue has been empty a while after the last ack:
+  // wait until the stats say it covers every frame.
   const auto settled = [&](const std::string& name) {
-    grpc::Status status;
-    core::TriangleMesh mesh;
-    const std::string id = "(SELECT id FROM sessions WHERE name = '" + name + "')";
-    for (int attempt = 0; attempt < 50; ++attempt) {
-      mesh = FetchMesh(server.Channel().get(), name, v1::MESH_KIND_UNSPECIFIED, &status);
-      EXPECT_TRUE(status.ok()) << status.error_message();
-      const int64_t stored = Count(
-          server.db(), "SELECT SUM(triangle_count) FROM surface_chunks WHERE session_id = " + id);
-      if (stored > 0 && mesh.triangles.size() == static_cast<size_t>(stored)) break;
+    auto stub = v1::Maps::NewStub(server.Channel());
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      v1::StatsRequest request;
+      request.set_session(name);
+      v1::SessionStats stats;
+      EXPECT_TRUE(stub->GetStats(Context().get(), request, &stats).ok());
+      if (stats.surface_frames() > 0 && stats.surface_frames() == stats.frames_received()) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
+    grpc::Status status;
+    core::TriangleMesh mesh =
+        FetchMesh(server.Channel().get(), name, v1::MESH_KIND_UNSPECIFIED, &status);
+    EXPECT_TRUE(status.ok()) << status.error_message();
     return mesh;
   };
   CreateSession(server.Channel().get(), "fused");
