@@ -10,7 +10,7 @@ namespace sightline::core {
 namespace {
 
 constexpr int kSide = 8;          // voxels per block edge (TsdfVolume's blocks)
-constexpr int kGrid = kSide + 3;  // a block's voxels with one before and two after, per axis
+constexpr int kGrid = kSide + 2;  // a block's voxels and the next block's first two, per axis
 constexpr int kCoordBits = 20;    // per voxel coordinate in a key: +-2^19 voxels
 constexpr int64_t kCoordBias = int64_t{1} << (kCoordBits - 1);
 // Blocks beyond this are not meshed: their voxel coordinates would not fit a key.
@@ -33,26 +33,27 @@ bool Meshable(int bx, int by, int bz) {
   return std::abs(bx) <= kMaxBlock && std::abs(by) <= kMaxBlock && std::abs(bz) <= kMaxBlock;
 }
 
-// One block's voxels and their neighbours', index -1 .. 9 per axis; NaN where the voxel is
-// missing or observed too rarely.
+// One block's voxels and the first two of each following neighbour's, index 0 .. 9 per axis:
+// all that the block's cells (corners up to 8) and their vertices' normals (forward differences
+// up to 9) read. So a block's piece depends on itself and its 7 neighbours at +x, +y, +z only.
+// NaN where the voxel is missing or observed too rarely.
 struct Neighbourhood {
   float d[kGrid * kGrid * kGrid];
-  static int Index(int i, int j, int k) { return ((k + 1) * kGrid + (j + 1)) * kGrid + (i + 1); }
+  static int Index(int i, int j, int k) { return (k * kGrid + j) * kGrid + i; }
   float At(int i, int j, int k) const { return d[Index(i, j, k)]; }
 };
 
 void Gather(const TsdfVolume& map, int bx, int by, int bz, float min_weight, Neighbourhood* out) {
   const float nan = std::nanf("");
-  for (int oz = -1; oz <= 1; ++oz)
-    for (int oy = -1; oy <= 1; ++oy)
-      for (int ox = -1; ox <= 1; ++ox) {
+  for (int oz = 0; oz <= 1; ++oz)
+    for (int oy = 0; oy <= 1; ++oy)
+      for (int ox = 0; ox <= 1; ++ox) {
         const TsdfVolume::BlockVoxels block = map.FindBlock(bx + ox, by + oy, bz + oz);
-        // The part of this neighbour inside the -1 .. 9 window.
-        const int lo[3] = {ox < 0 ? kSide - 1 : 0, oy < 0 ? kSide - 1 : 0, oz < 0 ? kSide - 1 : 0};
-        const int hi[3] = {ox > 0 ? 2 : kSide, oy > 0 ? 2 : kSide, oz > 0 ? 2 : kSide};
-        for (int k = lo[2]; k < hi[2]; ++k)
-          for (int j = lo[1]; j < hi[1]; ++j)
-            for (int i = lo[0]; i < hi[0]; ++i) {
+        // The part of this neighbour inside the 0 .. 9 window.
+        const int hi[3] = {ox ? 2 : kSide, oy ? 2 : kSide, oz ? 2 : kSide};
+        for (int k = 0; k < hi[2]; ++k)
+          for (int j = 0; j < hi[1]; ++j)
+            for (int i = 0; i < hi[0]; ++i) {
               const int v = (k * kSide + j) * kSide + i;
               const bool seen = block.tsdf && block.weight[v] >= min_weight;
               out->d[Neighbourhood::Index(ox * kSide + i, oy * kSide + j, oz * kSide + k)] =
@@ -61,23 +62,40 @@ void Gather(const TsdfVolume& map, int bx, int by, int bz, float min_weight, Nei
       }
 }
 
-// The distance's gradient at voxel (i, j, k) of the window (0 .. 8 per axis), by central
-// differences, one-sided where a neighbour is missing.
-Eigen::Vector3f Gradient(const Neighbourhood& n, int i, int j, int k) {
+// The distance's gradient at the crossing a fraction s along the edge from corner a to corner
+// b (b = a + 1 along `axis`; both observed): along the edge the difference of its ends, across
+// it the forward differences at both ends blended by s (backward at the surface's rim, one end's
+// where the other's are missing). It reads only the block's window, so a block's piece depends
+// on the 8 blocks of the window alone.
+Eigen::Vector3f EdgeGradient(const Neighbourhood& n, const int a[3], int axis, float s) {
+  int b[3] = {a[0], a[1], a[2]};
+  ++b[axis];
+  const float fa = n.At(a[0], a[1], a[2]), fb = n.At(b[0], b[1], b[2]);
   Eigen::Vector3f g;
-  const int step[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-  const float centre = n.At(i, j, k);
-  for (int a = 0; a < 3; ++a) {
-    const float after = n.At(i + step[a][0], j + step[a][1], k + step[a][2]);
-    const float before = n.At(i - step[a][0], j - step[a][1], k - step[a][2]);
-    if (!std::isnan(after) && !std::isnan(before))
-      g[a] = 0.5f * (after - before);
-    else if (!std::isnan(after))
-      g[a] = after - centre;
-    else if (!std::isnan(before))
-      g[a] = centre - before;
+  g[axis] = fb - fa;
+  for (int other = 0; other < 3; ++other) {
+    if (other == axis) continue;
+    int an[3] = {a[0], a[1], a[2]}, bn[3] = {b[0], b[1], b[2]};
+    ++an[other];
+    ++bn[other];
+    // Forward differences; backward ones where the next voxel is missing and the one before
+    // lies in the window (the surface's rim).
+    const auto difference = [&](const int at[3], const int next[3], float f) {
+      const float forward = n.At(next[0], next[1], next[2]) - f;
+      if (!std::isnan(forward) || at[other] == 0) return forward;
+      int before[3] = {at[0], at[1], at[2]};
+      --before[other];
+      return f - n.At(before[0], before[1], before[2]);
+    };
+    const float da = difference(a, an, fa), db = difference(b, bn, fb);
+    if (!std::isnan(da) && !std::isnan(db))
+      g[other] = (1 - s) * da + s * db;
+    else if (!std::isnan(da))
+      g[other] = da;
+    else if (!std::isnan(db))
+      g[other] = db;
     else
-      g[a] = 0;
+      g[other] = 0;
   }
   return g;
 }
@@ -92,8 +110,21 @@ SurfacePiece SurfaceExtractor::MeshBlock(const TsdfVolume& map, int bx, int by, 
   piece.block = BlockKey(bx, by, bz);
   static thread_local Neighbourhood n;
   Gather(map, bx, by, bz, config_.min_weight, &n);
+  // Most blocks of a truncation band hold no crossing: both signs among the cells' corners
+  // (0 .. 8 per axis) or no surface.
+  bool negative = false, positive = false;
+  for (int k = 0; k <= kSide && !(negative && positive); ++k)
+    for (int j = 0; j <= kSide; ++j)
+      for (int i = 0; i <= kSide; ++i) {
+        const float d = n.At(i, j, k);
+        negative |= d < 0;
+        positive |= d >= 0;
+      }
+  if (!negative || !positive) return piece;
   const std::array<CellCase, 256>& cases = MarchingCubesCases();
-  std::unordered_map<uint64_t, int> vertex_of;  // edge key -> index in this piece
+  // Each window edge's vertex in this piece, by (lower corner, axis); -1: none yet.
+  static thread_local int vertex_of[(kSide + 1) * (kSide + 1) * (kSide + 1) * 3];
+  std::fill(std::begin(vertex_of), std::end(vertex_of), -1);
   const int64_t gx0 = int64_t{bx} * kSide, gy0 = int64_t{by} * kSide, gz0 = int64_t{bz} * kSide;
   for (int k = 0; k < kSide; ++k)
     for (int j = 0; j < kSide; ++j)
@@ -117,24 +148,24 @@ SurfacePiece SurfaceExtractor::MeshBlock(const TsdfVolume& map, int bx, int by, 
             if (local[e] < 0) {
               const int a = kCellEdges[e][0], b = kCellEdges[e][1];
               const int ai = i + (a & 1), aj = j + ((a >> 1) & 1), ak = k + ((a >> 2) & 1);
-              const uint64_t key = EdgeKey(gx0 + ai, gy0 + aj, gz0 + ak, kCellEdgeAxis[e]);
-              const auto [it, added] =
-                  vertex_of.try_emplace(key, static_cast<int>(piece.edges.size()));
-              if (added) {
+              int& slot =
+                  vertex_of[((ak * (kSide + 1) + aj) * (kSide + 1) + ai) * 3 + kCellEdgeAxis[e]];
+              if (slot < 0) {
+                slot = static_cast<int>(piece.edges.size());
+                const uint64_t key = EdgeKey(gx0 + ai, gy0 + aj, gz0 + ak, kCellEdgeAxis[e]);
                 const float s = corner[a] / (corner[a] - corner[b]);  // a and b differ in sign
                 Eigen::Vector3f p(static_cast<float>(gx0 + ai), static_cast<float>(gy0 + aj),
                                   static_cast<float>(gz0 + ak));
                 p[kCellEdgeAxis[e]] += s;
                 piece.edges.push_back(key);
                 piece.positions.push_back((p + Eigen::Vector3f::Constant(0.5f)) * voxel_m_);
-                const int bi = i + (b & 1), bj = j + ((b >> 1) & 1), bk = k + ((b >> 2) & 1);
-                const Eigen::Vector3f g =
-                    (1 - s) * Gradient(n, ai, aj, ak) + s * Gradient(n, bi, bj, bk);
+                const int at[3] = {ai, aj, ak};
+                const Eigen::Vector3f g = EdgeGradient(n, at, kCellEdgeAxis[e], s);
                 const float norm = g.norm();
                 piece.normals.push_back(norm > 0 ? Eigen::Vector3f(g / norm)
                                                  : Eigen::Vector3f::Zero());
               }
-              local[e] = it->second;
+              local[e] = slot;
             }
             v[m] = local[e];
           }
@@ -148,8 +179,8 @@ SurfacePiece SurfaceExtractor::MeshBlock(const TsdfVolume& map, int bx, int by, 
 SurfaceUpdate SurfaceExtractor::Update(const TsdfVolume& map) {
   const std::vector<TsdfVolume::BlockStamp> blocks = map.BlockStamps();
   const bool first = stamps_.empty() && pieces_.empty();
-  // A block's piece reads its 26 neighbours (cells reach one voxel on, gradients one more), so
-  // each changed or dropped block makes its neighbours due as well.
+  // A block's piece reads its neighbours at +x, +y, +z (Neighbourhood), so each changed or
+  // dropped block makes the 7 blocks before it due as well.
   std::unordered_set<uint64_t> present, due;
   std::vector<std::array<int, 3>> changed;
   for (const TsdfVolume::BlockStamp& b : blocks) {
@@ -176,9 +207,9 @@ SurfaceUpdate SurfaceExtractor::Update(const TsdfVolume& map) {
     changed.push_back({x, y, z});
   }
   for (const std::array<int, 3>& c : changed)
-    for (int oz = -1; oz <= 1; ++oz)
-      for (int oy = -1; oy <= 1; ++oy)
-        for (int ox = -1; ox <= 1; ++ox) {
+    for (int oz = -1; oz <= 0; ++oz)
+      for (int oy = -1; oy <= 0; ++oy)
+        for (int ox = -1; ox <= 0; ++ox) {
           const uint64_t key = BlockKey(c[0] + ox, c[1] + oy, c[2] + oz);
           if (present.count(key)) due.insert(key);
         }
@@ -202,6 +233,13 @@ SurfaceUpdate SurfaceExtractor::Update(const TsdfVolume& map) {
   std::sort(update.changed.begin(), update.changed.end());
   std::sort(update.removed.begin(), update.removed.end());
   return update;
+}
+
+void SurfaceExtractor::Seed(std::vector<SurfacePiece> pieces) {
+  for (SurfacePiece& piece : pieces) {
+    const uint64_t block = piece.block;
+    pieces_[block] = std::move(piece);
+  }
 }
 
 const SurfacePiece* SurfaceExtractor::Piece(uint64_t block) const {

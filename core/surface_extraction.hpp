@@ -34,9 +34,9 @@ struct SurfacePiece {
 };
 
 // What an update changed: pieces meshed anew (and not empty), and pieces that went away. The
-// first update of an extractor also lists in `removed` the map's blocks without surface, so that
-// a copy of pieces kept from an earlier extractor of the same map (a restarted server's) can
-// drop what no longer holds.
+// first update of an extractor neither seeded nor updated before also lists in `removed` the
+// map's blocks without surface, so that pieces stored by an earlier extractor that could not be
+// seeded go where they no longer hold.
 struct SurfaceUpdate {
   std::vector<uint64_t> changed;
   std::vector<uint64_t> removed;
@@ -50,6 +50,9 @@ class SurfaceExtractor {
   // Meshes again what changed in `map` since the last update (everything the first time), and
   // forgets blocks the map dropped (unless keep_dropped_blocks).
   SurfaceUpdate Update(const TsdfVolume& map);
+  // Before the first Update: the pieces an earlier extractor of the same map left (a restarted
+  // server's, from its store). The first Update then reports only what differs from them.
+  void Seed(std::vector<SurfacePiece> pieces);
   const SurfacePiece* Piece(uint64_t block) const;
   // The surface: vertices welded across blocks, no duplicates.
   TriangleMesh Mesh() const;

@@ -23,10 +23,12 @@ const bool kTestNoDedupe = [] {
   return v && std::string(v) == "1";
 }();
 constexpr size_t kRecentFrames = 64;
-// Frames between refreshes of the stored fused surface while frames keep coming, and how long
-// the queue stays empty before the frames since are refreshed anyway. A refresh meshes the
-// blocks those frames changed: ~16 ms at 640x480 for 10 frames (bench/surface_refresh.cpp).
-constexpr int kSurfaceEvery = 10;
+// How often the stored fused surface is refreshed while frames keep coming, and how long the
+// queue stays empty before the frames since are refreshed anyway. A refresh meshes the blocks
+// those frames changed, about the part of the map in view whatever their number: ~10-15 ms at
+// 640x480 (bench/surface_refresh.cpp), so by time rather than by frame count: under 1 ms per
+// frame at 30 Hz, and a surface at most this far behind.
+constexpr std::chrono::milliseconds kSurfaceInterval{500};
 constexpr std::chrono::milliseconds kSurfaceIdle{300};
 constexpr size_t kIcpTimesKept = 1000;
 
@@ -244,7 +246,9 @@ void Session::WorkerLoop() {
         if (item.link && item.link->failed()) continue;
       }
       Process(item);
-      if (frames_since_surface_ >= kSurfaceEvery) RefreshSurface();
+      if (frames_since_surface_ > 0 &&
+          std::chrono::steady_clock::now() - last_surface_ >= kSurfaceInterval)
+        RefreshSurface();
     } catch (const std::exception& e) {
       // One session's fault stays in it (out of memory in its map, say): its stream ends, and
       // the next frame finds the tracker rebuilt from what is committed.
@@ -267,13 +271,20 @@ void Session::Restore() {
   drained.get_future().wait();
   needs_restore_ = false;  // failures reported while draining are covered by this restore
   pipeline_ = std::make_unique<core::TrackingPipeline>(camera_, noise_, pipeline_config_);
-  // A fresh extractor meshes the restored map whole at its first refresh, replacing the stored
-  // pieces; pieces of blocks the map dropped before the restart stay stored.
+  // A fresh extractor meshes the restored map whole at its first refresh; pieces of blocks the
+  // map dropped before the restart stay stored.
   core::FusedSurfaceConfig surface_config;
   surface_config.keep_dropped_blocks = true;
   surface_ = pipeline_config_.tracker.model ? std::make_unique<core::SurfaceExtractor>(
                                                   pipeline_config_.tracker.tsdf, surface_config)
                                             : nullptr;
+  if (surface_) {
+    // Seeded with what is stored, so that a restore rewrites only the pieces that differ (a
+    // whole surface per restore would be megabytes, e.g. on every retry against a full disk).
+    std::vector<core::SurfacePiece> stored;
+    if (store_->LoadSurface(row_.id, std::nullopt, &stored).empty())
+      surface_->Seed(std::move(stored));
+  }
   frames_since_surface_ = 0;
   core::Tracker* tracker = &pipeline_->tracker();
   SessionCounts counts;
@@ -616,6 +627,7 @@ void Session::ProcessFrame(IngestItem& item) {
 
 void Session::RefreshSurface() {
   frames_since_surface_ = 0;
+  last_surface_ = std::chrono::steady_clock::now();
   const core::TsdfVolume* map = surface_ ? pipeline_->tracker().Map() : nullptr;
   if (!map) return;
   const core::SurfaceUpdate update = surface_->Update(*map);

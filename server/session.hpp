@@ -4,6 +4,7 @@
 // them in order, meshes them, submits the results to the store, and acknowledges each frame on
 // its stream only when the store says it is committed.
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -97,7 +98,8 @@ class Session {
   // Stores the tracker's map snapshot (after the frame just submitted), replacing the last.
   void SubmitMapSnapshot();
   // Meshes again the map's changed blocks (core::SurfaceExtractor) and stores the pieces that
-  // changed: every kSurfaceEvery frames, and once the queue has stayed empty for kSurfaceIdle.
+  // changed: every kSurfaceInterval while frames come, and once the queue has stayed empty for
+  // kSurfaceIdle.
   void RefreshSurface();
 
   SessionRow row_;  // immutable after construction except where noted
@@ -116,6 +118,7 @@ class Session {
   std::unique_ptr<core::TrackingPipeline> pipeline_;
   std::unique_ptr<core::SurfaceExtractor> surface_;  // of pipeline_'s map; model on only
   int frames_since_surface_ = 0;
+  std::chrono::steady_clock::time_point last_surface_;
   std::map<uint64_t, uint64_t> accepted_through_;  // per epoch: highest seq taken into the pipeline
   int64_t next_frame_index_ = 0;
   int64_t reference_frame_index_ = -1;

@@ -12,7 +12,9 @@ BUILD=$(cd "$1" && pwd)
 ROOT=$(cd "$2" && pwd)
 source "$ROOT/tests/fault/lib.sh"
 
-FRAMES=200 DISK_MB=48 FILLER_MB=40
+# Two sessions of 200 frames store ~22 MB each (frames, keyframe meshes, the fused surface), so
+# the disk holds both once the filler goes; 8 MiB free at the start fills within a second.
+FRAMES=200 DISK_MB=64 FILLER_MB=56
 mkdir -p "$tmp/disk"
 skip() {
   echo "SKIP: $*"

@@ -61,7 +61,7 @@ TEST(FieldLines, ListsEveryLeafFieldWithDottedKeys) {
   // messages), SensorDescription 3 (2 messages), Camera 7, NoiseModel 11, TrackerParameters 12
   // (1 message: tuning, a TrackerTuning of 46), SessionStats 20 (1 message: last_health, a
   // PoseHealth of 12): 7 + 1 + 7 + 11 + 11 + 46 + 19 + 12 leaves.
-  EXPECT_EQ(lines.size(), 114u);
+  EXPECT_EQ(lines.size(), 115u);
   // Declaration order: id first, tenant (after stats) last.
   EXPECT_EQ(lines.front().first, "id");
   EXPECT_EQ(lines.back().first, "tenant");

@@ -216,7 +216,7 @@ TEST(SurfaceExtraction, AnUpdateMeshesOnlyWhatChangedAndMatchesAFreshExtraction)
   EXPECT_GT(update.changed.size(), 0u);
   EXPECT_LT(update.changed.size(), static_cast<size_t>(again) + 1);
   EXPECT_GT(again, 0);
-  EXPECT_LE(again, 27 * changed_blocks);
+  EXPECT_LE(again, 8 * changed_blocks);  // a block and the 7 before it
   EXPECT_LT(again, first / 4);
   const TriangleMesh incremental = extractor.Mesh();
   const TriangleMesh whole = ExtractSurface(map);
