@@ -14,7 +14,7 @@ set(server_dir ${PROJECT_SOURCE_DIR}/server)
 add_library(sightline_fuzz_app STATIC ${server_dir}/request_checks.cpp
             ${server_dir}/map_snapshot_codec.cpp ${server_dir}/session.cpp ${server_dir}/store.cpp
             ${server_dir}/sqlite_db.cpp ${server_dir}/schema.cpp ${server_dir}/gap_repair.cpp
-            ${server_dir}/surface_chunks.cpp
+            ${server_dir}/surface_chunks.cpp ${server_dir}/tenant_quota.cpp
             ${server_dir}/pose_hub.cpp ${server_dir}/motion_state_codec.cpp
             ${PROJECT_SOURCE_DIR}/robot_agent/spool.cpp
             ${PROJECT_SOURCE_DIR}/robot_agent/spool_record.cpp)
